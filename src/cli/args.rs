@@ -1,0 +1,92 @@
+//! The syntactic layer of the command line: flags only, no I/O.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// hollowface: make a static object that seems to move as you walk past it (the hollow-face illusion).
+#[derive(Debug, Parser)]
+#[command(name = "hollowface", version, about, long_about = None)]
+pub struct Cli {
+    /// Print the full report as JSON on standard output.
+    #[arg(long, global = true)]
+    pub json: bool,
+    /// Print nothing but errors on standard error.
+    #[arg(short, long, global = true)]
+    pub quiet: bool,
+    /// The command.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Make a self-moving relief from a rest mesh and example poses (or per-vertex weights).
+    #[command(
+        after_help = "Example:\n  hollowface relief --mesh bunny.obj --pose turn1.obj --pose turn2.obj -o bunny-relief\n  hollowface relief --mesh face.obj --weights face_weights.txt --mode flat -o face-relief"
+    )]
+    Relief(ReliefArgs),
+    /// Run the built-in example: the Stanford bunny turning its head (no input files needed).
+    #[command(after_help = "Example:\n  hollowface demo -o hollowface-demo")]
+    Demo(DemoArgs),
+}
+
+/// λ from the weights.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ModeArg {
+    /// λ = 1 − 2w: a 3-D object whose moving parts are hollow (eq. 3).
+    Object,
+    /// λ = −w: a flat print where only the moving parts leave the plane (eq. 9).
+    Flat,
+}
+
+/// Options shared by the commands that build a relief.
+#[derive(Debug, Args)]
+pub struct ReliefTuning {
+    /// How λ follows from the motion weight w.
+    #[arg(long, value_enum, default_value = "object")]
+    pub mode: ModeArg,
+    /// Grid cells along the longer side.
+    #[arg(long, default_value_t = hollowface::heightfield::RasterOptions::DEFAULT_RESOLUTION)]
+    pub resolution: usize,
+    /// Relative residual at which the Poisson solve stops.
+    #[arg(long, default_value_t = 1e-8)]
+    pub tolerance: f64,
+    /// Slopes steeper than this (unitless) count as occlusion jumps and are flattened.
+    #[arg(long, default_value_t = hollowface::gradient::GradientOptions::DEFAULT_DISCONTINUITY_SLOPE)]
+    pub discontinuity_slope: f64,
+    /// Samples along the longer side of the relief mesh written as OBJ (0 = every cell).
+    #[arg(long, default_value_t = hollowface::heightfield::GridMeshOptions::DEFAULT_MAX_RESOLUTION)]
+    pub mesh_resolution: usize,
+}
+
+/// `hollowface relief`.
+#[derive(Debug, Args)]
+pub struct ReliefArgs {
+    /// The rest mesh (OBJ), facing +Z with Y up.
+    #[arg(long, value_name = "REST.obj")]
+    pub mesh: PathBuf,
+    /// An example pose (OBJ with the rest mesh's vertices in the same order); repeat for several.
+    #[arg(long = "pose", value_name = "POSE.obj")]
+    pub poses: Vec<PathBuf>,
+    /// Per-vertex weights (one number in [0, 1] per line, in vertex order) instead of solving them from poses.
+    #[arg(long, value_name = "FILE")]
+    pub weights: Option<PathBuf>,
+    /// The output folder.
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    /// Relief options.
+    #[command(flatten)]
+    pub tuning: ReliefTuning,
+}
+
+/// `hollowface demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// The output folder.
+    #[arg(short, long, value_name = "DIR", default_value = "hollowface-demo")]
+    pub output: PathBuf,
+    /// Relief options.
+    #[command(flatten)]
+    pub tuning: ReliefTuning,
+}

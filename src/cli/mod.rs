@@ -1,0 +1,5 @@
+//! The command line: flag parsing, the commands, terminal feedback.
+
+pub mod args;
+pub mod relief;
+pub mod ui;

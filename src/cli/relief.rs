@@ -1,0 +1,239 @@
+//! `hollowface relief` and `hollowface demo`: mesh and poses in, a relief folder out.
+
+use super::args::{DemoArgs, ModeArg, ReliefArgs, ReliefTuning};
+use super::ui::Ui;
+use anyhow::Result;
+use hollowface::heatmap::{ColorScale, heat_map};
+use hollowface::heightfield::{GridMeshOptions, RasterOptions, grid_to_mesh, rasterize};
+use hollowface::io::fs::OutputDir;
+use hollowface::io::image::encode_rgb8;
+use hollowface::io::obj::{encode_mtl, encode_obj, load_obj, load_obj_positions};
+use hollowface::io::{relief_dir, weights as weights_io};
+use hollowface::mesh::{Animation, Pose};
+use hollowface::relief::{ReliefMode, ReliefOptions, make_relief};
+use hollowface::solver::PoissonSolver;
+use hollowface::weights::{WeightsOptions, check_weights, solve_weights};
+use hollowface::{Error, ErrorKind};
+use serde_json::{Value, json};
+
+use std::time::Instant;
+
+/// Where the animation and weights come from.
+enum WeightSource {
+    Solve,
+    Given(Vec<f64>, String),
+}
+
+pub fn run_relief(args: &ReliefArgs, ui: &Ui) -> Result<Value> {
+    let started = Instant::now();
+    let stage = ui.stage("load", "reading meshes");
+    let (mesh, warnings) = load_obj(&args.mesh)?;
+    ui.warnings(&warnings);
+    let mut poses = Vec::new();
+    for path in &args.poses {
+        poses.push(Pose { name: path.display().to_string(), positions: load_obj_positions(path)? });
+    }
+    let animation =
+        Animation::new(mesh, poses).map_err(|e| Error::new(ErrorKind::PoseMismatch, e.to_string()))?;
+    let source = match &args.weights {
+        Some(path) => {
+            let name = path.display().to_string();
+            let values = weights_io::decode_weights(&hollowface::io::fs::read_text(path)?, &name)?;
+            check_weights(&values, animation.rest().vertex_count(), &name)?;
+            WeightSource::Given(values, name)
+        }
+        None if animation.poses().is_empty() => {
+            return Err(Error::new(
+                ErrorKind::InvalidWeights,
+                "no poses and no weights: give at least one --pose POSE.obj, or --weights FILE",
+            )
+            .into());
+        }
+        None => WeightSource::Solve,
+    };
+    let rest = animation.rest();
+    stage.done(format!(
+        "{}: {} vertices, {} triangles{}; {} pose(s)",
+        args.mesh.display(),
+        rest.vertex_count(),
+        rest.triangle_count(),
+        if rest.has_texture() {
+            ", textured"
+        } else if rest.has_albedo() {
+            ", coloured"
+        } else {
+            ""
+        },
+        animation.poses().len()
+    ));
+    let out = OutputDir::create(&args.output)?;
+    let inputs = json!({
+        "mesh": args.mesh.display().to_string(),
+        "poses": args.poses.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "weights": args.weights.as_ref().map(|p| p.display().to_string()),
+    });
+    build(&animation, source, &args.tuning, inputs, out, ui, started, "relief")
+}
+
+pub fn run_demo(args: &DemoArgs, ui: &Ui) -> Result<Value> {
+    let started = Instant::now();
+    let stage = ui.stage("load", "building the built-in bunny");
+    let animation = hollowface::demo::bunny_animation()?;
+    stage.done(format!(
+        "built-in bunny: {} vertices, {} triangles; head turns of 10°, 20° and 30°",
+        animation.rest().vertex_count(),
+        animation.rest().triangle_count()
+    ));
+    let out = OutputDir::create(&args.output)?;
+    let inputs = json!({ "mesh": "bunny.obj (built in)", "poses": ["head turn 10°", "head turn 20°", "head turn 30°"], "weights": null });
+    build(&animation, WeightSource::Solve, &args.tuning, inputs, out, ui, started, "demo")
+}
+
+#[allow(clippy::too_many_arguments)]
+fn build(
+    animation: &Animation,
+    source: WeightSource,
+    tuning: &ReliefTuning,
+    inputs: Value,
+    mut out: OutputDir,
+    ui: &Ui,
+    started: Instant,
+    command: &str,
+) -> Result<Value> {
+    let mut timings = serde_json::Map::new();
+    timings.insert("load".into(), json!(started.elapsed().as_secs_f64()));
+    let mut all_warnings = Vec::new();
+
+    let t = Instant::now();
+    let stage = ui.stage("weights", "solving motion weights");
+    let (weights, weights_report) = match source {
+        WeightSource::Given(values, name) => {
+            stage.done(format!("{} weights read from {name}", values.len()));
+            (values, json!({ "given": name }))
+        }
+        WeightSource::Solve => {
+            let w = solve_weights(animation, &WeightsOptions::default())?;
+            let angles: Vec<String> =
+                w.report.poses.iter().map(|p| format!("{:.1}°", p.angle_degrees)).collect();
+            stage.done(format!(
+                "{} pose(s): rotations {}, relative residual {:.2e}, {} moving vertices ({} rounds)",
+                w.report.poses.len(),
+                angles.join(", "),
+                w.report.relative_residual,
+                w.report.moving_vertex_count,
+                w.report.iterations
+            ));
+            let report = serde_json::to_value(&w.report)?;
+            (w.values, report)
+        }
+    };
+    timings.insert("weights".into(), json!(t.elapsed().as_secs_f64()));
+
+    let t = Instant::now();
+    let stage = ui.stage("raster", "rasterizing the height field");
+    let raster_options = RasterOptions::default().with_resolution(tuning.resolution);
+    let (field, raster_report, warnings) = rasterize(animation.rest(), &weights, &raster_options)?;
+    stage.done(format!(
+        "{}×{} cells of {:.4}, {} covered",
+        raster_report.width, raster_report.height, raster_report.cell_size, raster_report.covered_cells
+    ));
+    ui.warnings(&warnings);
+    all_warnings.extend(warnings);
+    timings.insert("raster".into(), json!(t.elapsed().as_secs_f64()));
+
+    let t = Instant::now();
+    let stage = ui.stage("relief", "integrating the relief");
+    let mode = match tuning.mode {
+        ModeArg::Object => ReliefMode::Object,
+        ModeArg::Flat => ReliefMode::Flat,
+    };
+    if !(tuning.tolerance > 0.0 && tuning.tolerance < 1.0) {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!("--tolerance {} must be in (0, 1)", tuning.tolerance),
+        )
+        .into());
+    }
+    if !(tuning.discontinuity_slope > 0.0) {
+        return Err(Error::new(ErrorKind::InvalidOptions, "--discontinuity-slope must be positive").into());
+    }
+    let mut options = ReliefOptions::default().with_mode(mode).with_tolerance(tuning.tolerance);
+    options.gradient = options.gradient.with_discontinuity_slope(tuning.discontinuity_slope);
+    let mut solver = PoissonSolver::new();
+    let (relief, relief_report) = make_relief(&field, &options, &mut solver)?;
+    stage.done(format!(
+        "{} mode, λ in [{:.2}, {:.2}], depth {:.4}, {} jumps flattened; solver {} iterations, residual {:.1e}",
+        mode.name(),
+        relief_report.lambda_range[0],
+        relief_report.lambda_range[1],
+        relief_report.depth,
+        relief_report.gradient.discontinuity_edges,
+        relief_report.solver.iterations,
+        relief_report.solver.relative_residual
+    ));
+    timings.insert("relief".into(), json!(t.elapsed().as_secs_f64()));
+
+    let t = Instant::now();
+    let stage = ui.stage("write", "writing outputs");
+    let options_json = json!({
+        "mode": mode.name(),
+        "resolution": tuning.resolution,
+        "tolerance": tuning.tolerance,
+        "discontinuity_slope": tuning.discontinuity_slope,
+        "mesh_resolution": tuning.mesh_resolution,
+    });
+    let mut files = relief_dir::encode_relief(&relief, "source", inputs.clone(), options_json.clone())?;
+    let g = relief.field.grid;
+    let heat_w = heat_map(&g, &relief.field.weight, &relief.field.mask, ColorScale::Sequential, 0.0, 1.0);
+    let heat_l = heat_map(&g, &relief.lambda, &relief.field.mask, ColorScale::Diverging, -1.0, 1.0);
+    files.push(("heat_w.png".into(), encode_rgb8(&heat_w)?));
+    files.push(("heat_lambda.png".into(), encode_rgb8(&heat_l)?));
+    let mesh =
+        grid_to_mesh(&relief.field, &GridMeshOptions::default().with_max_resolution(tuning.mesh_resolution))?;
+    let textured = relief.field.albedo.is_some();
+    let header = "hollowface relief (heights in the source mesh's units; the object faces +Z)";
+    let obj = encode_obj(&mesh, header, textured.then_some(("relief.mtl", "relief")));
+    files.push(("relief.obj".into(), obj.into_bytes()));
+    if textured {
+        files.push(("relief.mtl".into(), encode_mtl("relief", "albedo.png").into_bytes()));
+    }
+    let header = format!(
+        "hollowface motion weights: one per vertex of {}, in vertex order, in [0, 1]\nedit and reuse with: hollowface relief --mesh ... --weights weights.txt",
+        inputs["mesh"].as_str().unwrap_or("the mesh")
+    );
+    files.push(("weights.txt".into(), weights_io::encode_weights(&weights, &header).into_bytes()));
+    let mut names: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
+    names.push("report.json".into());
+    for (name, bytes) in &files {
+        out.write(name, bytes)?;
+    }
+    timings.insert("write".into(), json!(t.elapsed().as_secs_f64()));
+    timings.insert("total".into(), json!(started.elapsed().as_secs_f64()));
+    let report = json!({
+        "hollowface": env!("CARGO_PKG_VERSION"),
+        "command": command,
+        "inputs": inputs,
+        "options": options_json,
+        "mesh": {
+            "vertex_count": animation.rest().vertex_count(),
+            "triangle_count": animation.rest().triangle_count(),
+            "degenerate_count": animation.rest().degenerate_count(),
+            "has_albedo": animation.rest().has_albedo(),
+            "has_texture": animation.rest().has_texture(),
+            "pose_count": animation.poses().len(),
+        },
+        "weights": weights_report,
+        "raster": raster_report,
+        "relief": relief_report,
+        "relief_mesh": { "vertex_count": mesh.vertex_count(), "triangle_count": mesh.triangle_count() },
+        "timings_s": timings,
+        "warnings": all_warnings,
+        "output": out.path().display().to_string(),
+        "files": names,
+    });
+    out.write("report.json", &serde_json::to_vec_pretty(&report)?)?;
+    let dir = out.path().display().to_string();
+    out.commit();
+    stage.done(format!("{dir}: {} files", names.len()));
+    Ok(report)
+}

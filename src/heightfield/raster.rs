@@ -1,0 +1,295 @@
+//! Orthographic rasterization of a mesh into a height field (DESIGN §4.2).
+//!
+//! The mesh is seen from +Z along −Z. Each cell centre takes the front-most (largest z) surface point,
+//! found by a z-buffer over the triangles, with barycentric interpolation of z, the motion weight and the
+//! albedo (texture, vertex colour or material colour).
+
+use super::{Grid, HeightField};
+use crate::error::{Error, ErrorKind, Result, Warning};
+use crate::math::{Mat3, Real, Vec3};
+use crate::mesh::Mesh;
+
+/// Options of [`rasterize`].
+#[non_exhaustive]
+#[derive(Clone, Debug)]
+pub struct RasterOptions {
+    /// Cells along the longer side of the grid, margins included. Default value: [`RasterOptions::DEFAULT_RESOLUTION`].
+    pub resolution: usize,
+    /// Empty cells kept around the object on every side. Default value: [`RasterOptions::DEFAULT_MARGIN`].
+    pub margin: usize,
+    /// Rotation applied to the mesh before it is seen from +Z, for meshes that face elsewhere. Default value: identity.
+    pub view_rotation: Mat3,
+}
+
+impl RasterOptions {
+    /// Default resolution.
+    pub const DEFAULT_RESOLUTION: usize = 1024;
+    /// Default margin, in cells.
+    pub const DEFAULT_MARGIN: usize = 2;
+    /// Largest resolution accepted (a 16384² grid needs several GiB).
+    pub const MAX_RESOLUTION: usize = 16384;
+
+    /// Sets the resolution.
+    pub fn with_resolution(mut self, resolution: usize) -> Self {
+        self.resolution = resolution;
+        self
+    }
+
+    /// Sets the view rotation.
+    pub fn with_view_rotation(mut self, rotation: Mat3) -> Self {
+        self.view_rotation = rotation;
+        self
+    }
+}
+
+impl Default for RasterOptions {
+    fn default() -> Self {
+        RasterOptions {
+            resolution: Self::DEFAULT_RESOLUTION,
+            margin: Self::DEFAULT_MARGIN,
+            view_rotation: Mat3::identity(),
+        }
+    }
+}
+
+/// What [`rasterize`] measured.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RasterReport {
+    /// Grid columns.
+    pub width: usize,
+    /// Grid rows.
+    pub height: usize,
+    /// Cell size, in the mesh's units.
+    pub cell_size: Real,
+    /// Cells covered by the mesh.
+    pub covered_cells: usize,
+    /// Height range of the visible surface, in the mesh's units.
+    pub depth: Real,
+    /// Fraction of the covered cells whose visible triangle faces away from the viewer.
+    pub back_facing_fraction: Real,
+}
+
+/// Rasterizes a mesh with one weight per vertex into a height field.
+///
+/// Heights are `z − z_min` of the visible surface (so the visible surface stands on the plane), 0 outside
+/// the mask. Errors when the resolution is out of range or the mesh has no extent seen from the viewer.
+pub fn rasterize(
+    mesh: &Mesh,
+    weights: &[Real],
+    options: &RasterOptions,
+) -> Result<(HeightField, RasterReport, Vec<Warning>)> {
+    let margin = options.margin;
+    if options.resolution < 2 * margin + 2 || options.resolution > RasterOptions::MAX_RESOLUTION {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!(
+                "resolution {} is out of range: use {} to {}",
+                options.resolution,
+                2 * margin + 2,
+                RasterOptions::MAX_RESOLUTION
+            ),
+        ));
+    }
+    if weights.len() != mesh.vertex_count() {
+        return Err(Error::new(
+            ErrorKind::InvalidWeights,
+            format!("{} weights for {} vertices", weights.len(), mesh.vertex_count()),
+        ));
+    }
+    let p: Vec<Vec3> = mesh.positions().iter().map(|v| options.view_rotation * v).collect();
+    let mut lo = Vec3::repeat(Real::INFINITY);
+    let mut hi = Vec3::repeat(Real::NEG_INFINITY);
+    for t in mesh.triangles() {
+        for &i in t {
+            lo = lo.inf(&p[i as usize]);
+            hi = hi.sup(&p[i as usize]);
+        }
+    }
+    let (lx, ly) = (hi.x - lo.x, hi.y - lo.y);
+    let longest = lx.max(ly);
+    if longest <= 0.0 || !longest.is_finite() {
+        return Err(Error::new(
+            ErrorKind::InvalidMesh,
+            "the mesh has no extent seen from the viewer (+Z): it is a point or a line in x and y",
+        ));
+    }
+    let inner = (options.resolution - 2 * margin) as Real;
+    let s = longest / inner;
+    let cells = |l: Real| ((l / s - 1e-9).ceil().max(1.0) as usize).min(options.resolution - 2 * margin);
+    let grid = Grid {
+        width: cells(lx) + 2 * margin,
+        height: cells(ly) + 2 * margin,
+        cell_size: s,
+        origin_x: 0.0,
+        origin_y: 0.0,
+    };
+    let grid = Grid {
+        origin_x: lo.x - (grid.width as Real * s - lx) / 2.0,
+        origin_y: hi.y + (grid.height as Real * s - ly) / 2.0,
+        ..grid
+    };
+    let n = grid.cell_count();
+    let mut depth = vec![Real::NEG_INFINITY; n];
+    let mut owner = vec![u32::MAX; n];
+    let mut bary = vec![[0.0f32; 2]; n];
+    for (t, tri) in mesh.triangles().iter().enumerate() {
+        let [a, b, c] = tri.map(|i| p[i as usize]);
+        let to = |v: &Vec3| grid.to_cell(v.x, v.y); // (row, col)
+        let (ra, ca) = to(&a);
+        let (rb, cb) = to(&b);
+        let (rc, cc) = to(&c);
+        let area = (cb - ca) * (rc - ra) - (rb - ra) * (cc - ca);
+        if area.abs() < 1e-14 {
+            continue;
+        }
+        let r0 = ra.min(rb).min(rc).ceil().max(0.0) as usize;
+        let r1 = (ra.max(rb).max(rc).floor() as i64).min(grid.height as i64 - 1);
+        let c0 = ca.min(cb).min(cc).ceil().max(0.0) as usize;
+        let c1 = (ca.max(cb).max(cc).floor() as i64).min(grid.width as i64 - 1);
+        if r1 < r0 as i64 || c1 < c0 as i64 {
+            continue;
+        }
+        let inv = 1.0 / area;
+        for row in r0..=r1 as usize {
+            let y = row as Real;
+            for col in c0..=c1 as usize {
+                let x = col as Real;
+                // Barycentric coordinates of the cell centre (signed areas, either orientation).
+                let w0 = ((cb - x) * (rc - y) - (rb - y) * (cc - x)) * inv;
+                let w1 = ((cc - x) * (ra - y) - (rc - y) * (ca - x)) * inv;
+                let w2 = 1.0 - w0 - w1;
+                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                    continue;
+                }
+                let z = w0 * a.z + w1 * b.z + w2 * c.z;
+                let k = grid.index(row, col);
+                if z > depth[k] {
+                    depth[k] = z;
+                    owner[k] = t as u32;
+                    bary[k] = [w0 as f32, w1 as f32];
+                }
+            }
+        }
+    }
+    let zmin = depth.iter().copied().filter(|z| z.is_finite()).fold(Real::INFINITY, Real::min);
+    let mut field = HeightField::empty(grid);
+    let mut albedo = mesh.has_albedo().then(|| vec![[0.0f32; 3]; n]);
+    let mut covered = 0usize;
+    let mut back = 0usize;
+    let mut zmax = zmin;
+    for k in 0..n {
+        if owner[k] == u32::MAX {
+            continue;
+        }
+        covered += 1;
+        let t = owner[k] as usize;
+        let tri = mesh.triangles()[t];
+        let b = [bary[k][0], bary[k][1], 1.0 - bary[k][0] - bary[k][1]];
+        field.mask[k] = true;
+        field.height[k] = depth[k] - zmin;
+        zmax = zmax.max(depth[k]);
+        field.weight[k] =
+            (0..3).map(|c| b[c] as Real * weights[tri[c] as usize]).sum::<Real>().clamp(0.0, 1.0);
+        if let Some(albedo) = albedo.as_mut() {
+            albedo[k] = mesh.albedo_at(t, b).unwrap_or([0.8; 3]);
+        }
+        let [a, bb, c] = tri.map(|i| p[i as usize]);
+        if (bb - a).cross(&(c - a)).z < 0.0 {
+            back += 1;
+        }
+    }
+    field.albedo = albedo;
+    if covered == 0 {
+        return Err(Error::new(
+            ErrorKind::InvalidMesh,
+            "the mesh covers no cell seen from the viewer (+Z): it is seen edge-on",
+        ));
+    }
+    let mut warnings = Vec::new();
+    let back_facing_fraction = if covered > 0 { back as Real / covered as Real } else { 0.0 };
+    if back_facing_fraction > 0.5 {
+        warnings.push(Warning::new(
+            "raster",
+            format!(
+                "{:.0} % of the visible surface faces away from the viewer: the mesh may face -Z (rotate it so it faces +Z) or have inverted triangles",
+                100.0 * back_facing_fraction
+            ),
+        ));
+    }
+    let report = RasterReport {
+        width: grid.width,
+        height: grid.height,
+        cell_size: grid.cell_size,
+        covered_cells: covered,
+        depth: if covered > 0 { zmax - zmin } else { 0.0 },
+        back_facing_fraction,
+    };
+    Ok((field, report, warnings))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::MeshParts;
+
+    // A square tilted in z: h = x, weight = y, on [0, 1]².
+    fn ramp() -> Mesh {
+        let positions = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(1.0, 1.0, 1.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
+        Mesh::new(MeshParts { positions, triangles: vec![[0, 1, 2], [0, 2, 3]], ..Default::default() })
+            .unwrap()
+    }
+
+    #[test]
+    fn ramp_is_interpolated() {
+        let options = RasterOptions::default().with_resolution(36);
+        let (field, report, warnings) = rasterize(&ramp(), &[0.0, 0.0, 1.0, 1.0], &options).unwrap();
+        assert!(warnings.is_empty());
+        assert_eq!((report.width, report.height), (36, 36));
+        assert_eq!(report.covered_cells, 32 * 32);
+        let g = field.grid;
+        for i in 0..g.height {
+            for j in 0..g.width {
+                let k = g.index(i, j);
+                if field.mask[k] {
+                    let (x, y) = g.center(i, j);
+                    assert!((field.height[k] - x).abs() < 1e-9 && (field.weight[k] - y).abs() < 1e-9);
+                } else {
+                    assert_eq!(field.height[k], 0.0);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn front_most_surface_wins() {
+        // Two parallel squares, z = 0 and z = 2: the upper one is seen.
+        let mut positions: Vec<Vec3> = ramp().positions().iter().map(|p| Vec3::new(p.x, p.y, 0.0)).collect();
+        positions.extend(positions.clone().iter().map(|p| Vec3::new(p.x, p.y, 2.0)));
+        let triangles = vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]];
+        let mesh = Mesh::new(MeshParts { positions, triangles, ..Default::default() }).unwrap();
+        let w = [0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0];
+        let (field, _, _) = rasterize(&mesh, &w, &RasterOptions::default().with_resolution(20)).unwrap();
+        assert!(field.weight.iter().zip(&field.mask).all(|(&w, &m)| !m || w == 1.0));
+    }
+
+    #[test]
+    fn bad_options_and_meshes() {
+        let err = rasterize(&ramp(), &[0.0; 4], &RasterOptions::default().with_resolution(3)).unwrap_err();
+        assert_eq!(err.kind(), ErrorKind::InvalidOptions);
+        // A triangle in the y–z plane is seen edge-on and covers no cell.
+        let positions = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 2.0)];
+        let flat = Mesh::new(MeshParts {
+            positions: vec![positions[0], Vec3::new(0.0, 1.0, 0.0), positions[1]],
+            triangles: vec![[0, 1, 2]],
+            ..Default::default()
+        })
+        .unwrap();
+        let err = rasterize(&flat, &[0.0; 3], &RasterOptions::default()).unwrap_err();
+        assert_eq!(err.kind(), ErrorKind::InvalidMesh);
+    }
+}

@@ -1,0 +1,7 @@
+//! Input and output at the edges: codecs (bytes in, bytes out) and thin file helpers.
+
+pub mod fs;
+pub mod image;
+pub mod obj;
+pub mod relief_dir;
+pub mod weights;

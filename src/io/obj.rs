@@ -1,0 +1,472 @@
+//! Wavefront OBJ input: bytes in, a validated [`Mesh`] out.
+//!
+//! Positions, faces and vertex colours (`v x y z r g b`) are read in the file's own vertex order, so that
+//! vertex `k` of the mesh is the `k`-th `v` line of the file: poses, weight files and other tools agree on
+//! the numbering. `tobj` reads the texture coordinates and the materials (`mtllib`, `usemtl`, `Kd`,
+//! `map_Kd`); its triangles are matched corner by corner with ours. Polygons are split into fans from their
+//! first vertex, like `tobj` does; points and lines are ignored. Several objects and groups are merged.
+
+use crate::error::{Error, ErrorKind, Result, Warning};
+use crate::io::image::decode_texture;
+use crate::math::Vec3;
+use crate::mesh::{Material, Mesh, MeshParts};
+
+/// Reads an auxiliary file (MTL, texture) named by an OBJ, relative to the OBJ's folder.
+pub type ResourceReader<'a> = &'a dyn Fn(&str) -> std::io::Result<Vec<u8>>;
+
+/// What the scan of the `v` and `f` lines found.
+struct Scan {
+    positions: Vec<Vec3>,
+    colors: Vec<[f32; 3]>,
+    colors_complete: bool,
+    triangles: Vec<[u32; 3]>,
+}
+
+fn parse_error(name: &str, line: usize, message: impl std::fmt::Display) -> Error {
+    Error::new(ErrorKind::Parse, format!("{name}: line {line}: {message}"))
+}
+
+fn scan(text: &str, name: &str) -> Result<Scan> {
+    let mut s =
+        Scan { positions: Vec::new(), colors: Vec::new(), colors_complete: true, triangles: Vec::new() };
+    let mut corners: Vec<u32> = Vec::new();
+    let mut pending: Vec<(usize, i64)> = Vec::new(); // (line, 0-based index) to check once all vertices are known
+    for (number, line) in text.lines().enumerate() {
+        let number = number + 1;
+        let mut tokens = line.split_whitespace();
+        match tokens.next() {
+            Some("v") => {
+                let mut values = [0.0f64; 6];
+                let mut count = 0;
+                for token in tokens.by_ref().take(6) {
+                    values[count] = token.parse::<f64>().map_err(|_| {
+                        parse_error(name, number, format!("`{token}` is not a number in a vertex"))
+                    })?;
+                    count += 1;
+                }
+                if count < 3 {
+                    return Err(parse_error(name, number, "a vertex needs three coordinates"));
+                }
+                if !values[..3].iter().all(|v| v.is_finite()) {
+                    return Err(parse_error(
+                        name,
+                        number,
+                        format!(
+                            "vertex {} has a non-finite coordinate (NaN or infinity); repair or re-export the mesh",
+                            s.positions.len() + 1
+                        ),
+                    ));
+                }
+                s.positions.push(Vec3::new(values[0], values[1], values[2]));
+                if count == 6 && values[3..].iter().all(|v| v.is_finite()) {
+                    s.colors.push([values[3] as f32, values[4] as f32, values[5] as f32]);
+                } else {
+                    s.colors_complete = false;
+                }
+            }
+            Some("f") => {
+                corners.clear();
+                for token in tokens {
+                    let first = token.split('/').next().unwrap_or("");
+                    let index: i64 = first.parse().map_err(|_| {
+                        parse_error(name, number, format!("`{token}` is not a vertex reference in a face"))
+                    })?;
+                    let resolved = match index {
+                        0 => {
+                            return Err(parse_error(
+                                name,
+                                number,
+                                "a face refers to vertex 0 (OBJ counts from 1)",
+                            ));
+                        }
+                        i if i > 0 => i - 1,
+                        i => s.positions.len() as i64 + i,
+                    };
+                    if resolved < 0 || resolved > u32::MAX as i64 {
+                        return Err(parse_error(
+                            name,
+                            number,
+                            format!("a face refers to vertex {index}, which does not exist"),
+                        ));
+                    }
+                    pending.push((number, resolved));
+                    corners.push(resolved as u32);
+                }
+                if corners.len() < 3 {
+                    return Err(parse_error(name, number, "a face needs at least three vertices"));
+                }
+                for k in 1..corners.len() - 1 {
+                    s.triangles.push([corners[0], corners[k], corners[k + 1]]);
+                }
+            }
+            _ => {}
+        }
+    }
+    let count = s.positions.len();
+    if let Some(&(line, index)) = pending.iter().find(|(_, i)| *i as usize >= count) {
+        return Err(parse_error(
+            name,
+            line,
+            format!("a face refers to vertex {} but the file has only {count} vertices", index + 1),
+        ));
+    }
+    Ok(s)
+}
+
+fn as_text<'a>(bytes: &'a [u8], name: &str) -> Result<&'a str> {
+    let head = &bytes[..bytes.len().min(4096)];
+    let text = std::str::from_utf8(bytes).ok().filter(|_| !head.contains(&0));
+    text.ok_or_else(|| {
+        Error::new(ErrorKind::Parse, format!("{name}: not a Wavefront OBJ file (it holds binary data)"))
+    })
+}
+
+/// Reads only the vertex positions of an OBJ (for poses), in file order.
+pub fn decode_obj_positions(bytes: &[u8], name: &str) -> Result<Vec<Vec3>> {
+    let s = scan(as_text(bytes, name)?, name)?;
+    if s.positions.is_empty() {
+        return Err(Error::new(ErrorKind::Parse, format!("{name}: not a Wavefront OBJ file (no `v` lines)")));
+    }
+    Ok(s.positions)
+}
+
+/// Decodes an OBJ file into a validated mesh.
+///
+/// `name` names the file in messages. `read_resource` loads the MTL files and textures it refers to; a
+/// resource that cannot be read gives a [`Warning`], not an error (the mesh is then uncoloured).
+pub fn decode_obj(bytes: &[u8], name: &str, read_resource: ResourceReader) -> Result<(Mesh, Vec<Warning>)> {
+    let text = as_text(bytes, name)?;
+    let s = scan(text, name)?;
+    if s.positions.is_empty() && s.triangles.is_empty() {
+        return Err(Error::new(
+            ErrorKind::InvalidMesh,
+            format!("{name}: the file has no vertices and no faces (is it a Wavefront OBJ mesh?)"),
+        ));
+    }
+    let mut warnings = Vec::new();
+    let mut parts = MeshParts {
+        vertex_colors: if s.colors_complete { s.colors } else { Vec::new() },
+        positions: s.positions,
+        triangles: s.triangles,
+        ..Default::default()
+    };
+    if !parts.triangles.is_empty() {
+        attributes_from_tobj(text, name, read_resource, &mut parts, &mut warnings);
+    }
+    let mesh =
+        Mesh::new(parts).map_err(|e| Error::with_source(ErrorKind::InvalidMesh, name.to_string(), e))?;
+    if mesh.degenerate_count() > 0 {
+        warnings.push(Warning::new(
+            "obj",
+            format!(
+                "{name}: {} of {} triangles have zero area",
+                mesh.degenerate_count(),
+                mesh.triangle_count()
+            ),
+        ));
+    }
+    Ok((mesh, warnings))
+}
+
+/// Fills texture coordinates and materials from `tobj`, matched with the scanned triangles.
+fn attributes_from_tobj(
+    text: &str,
+    name: &str,
+    read_resource: ResourceReader,
+    parts: &mut MeshParts,
+    warnings: &mut Vec<Warning>,
+) {
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: false,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    let mut reader = std::io::BufReader::new(text.as_bytes());
+    let loaded = tobj::load_obj_buf(&mut reader, &options, |path| {
+        let bytes = read_resource(&path.to_string_lossy()).map_err(|_| tobj::LoadError::OpenFileFailed)?;
+        tobj::load_mtl_buf(&mut std::io::BufReader::new(&bytes[..]))
+    });
+    let (models, materials) = match loaded {
+        Ok(x) => x,
+        Err(e) => {
+            warnings.push(Warning::new(
+                "obj",
+                format!("{name}: texture coordinates and materials ignored ({e})"),
+            ));
+            return;
+        }
+    };
+    let materials = match materials {
+        Ok(m) => m,
+        Err(e) => {
+            if text.lines().any(|l| l.trim_start().starts_with("mtllib")) {
+                warnings.push(Warning::new(
+                    "obj",
+                    format!("{name}: material library not read ({e}); no colours"),
+                ));
+            }
+            Vec::new()
+        }
+    };
+    let total: usize = models.iter().map(|m| m.mesh.indices.len() / 3).sum();
+    if total != parts.triangles.len() {
+        warnings.push(Warning::new(
+            "obj",
+            format!(
+                "{name}: texture coordinates and materials ignored (tobj found {total} triangles, hollowface {})",
+                parts.triangles.len()
+            ),
+        ));
+        return;
+    }
+    let any_uv = models.iter().any(|m| !m.mesh.texcoord_indices.is_empty());
+    let any_material = models.iter().any(|m| m.mesh.material_id.is_some_and(|id| id < materials.len()));
+    let mut corner_uv = Vec::with_capacity(if any_uv { 3 * total } else { 0 });
+    let mut triangle_materials = Vec::with_capacity(if any_material { total } else { 0 });
+    let mut triangle = 0usize;
+    for model in &models {
+        let mesh = &model.mesh;
+        let material = mesh.material_id.filter(|&id| id < materials.len());
+        for (k, &local) in mesh.indices.iter().enumerate() {
+            // The corner must be the same vertex position in both readings.
+            let ours = parts.positions[parts.triangles[triangle + k / 3][k % 3] as usize];
+            let p = &mesh.positions[3 * local as usize..3 * local as usize + 3];
+            let same = (0..3).all(|c| (p[c] as f64 - ours[c]).abs() <= 1e-5 * (1.0 + ours[c].abs()));
+            if !same {
+                warnings.push(Warning::new(
+                    "obj",
+                    format!("{name}: texture coordinates and materials ignored (face order not understood)"),
+                ));
+                return;
+            }
+            if any_uv {
+                let uv = mesh
+                    .texcoord_indices
+                    .get(k)
+                    .and_then(|&t| mesh.texcoords.get(2 * t as usize..2 * t as usize + 2))
+                    .map_or([0.0, 0.0], |t| [t[0], t[1]]);
+                corner_uv.push(uv);
+            }
+        }
+        let count = mesh.indices.len() / 3;
+        if any_material {
+            // Triangles without a material get the last, default one.
+            triangle_materials.extend(std::iter::repeat_n(material.unwrap_or(materials.len()) as u32, count));
+        }
+        triangle += count;
+    }
+    parts.corner_uv = corner_uv;
+    if any_material {
+        parts.triangle_materials = triangle_materials;
+        parts.materials = materials
+            .iter()
+            .map(|m| Material {
+                name: m.name.clone(),
+                diffuse: m.diffuse.unwrap_or([0.8, 0.8, 0.8]),
+                texture: m
+                    .diffuse_texture
+                    .as_ref()
+                    .and_then(|t| load_texture(t, name, read_resource, warnings)),
+            })
+            .collect();
+        parts.materials.push(Material { name: "default".into(), diffuse: [0.8, 0.8, 0.8], texture: None });
+    }
+}
+
+fn load_texture(
+    reference: &str,
+    obj: &str,
+    read_resource: ResourceReader,
+    warnings: &mut Vec<Warning>,
+) -> Option<crate::mesh::Texture> {
+    // `map_Kd` may carry options before the file name (`-bm 1 skin.png`): try the whole text, then its last word.
+    let mut candidates = vec![reference.trim().to_string()];
+    if let Some(last) = reference.split_whitespace().last() {
+        candidates.push(last.to_string());
+    }
+    let mut reason = String::from("not found");
+    for candidate in candidates {
+        match read_resource(&candidate) {
+            Ok(bytes) => match decode_texture(&bytes) {
+                Ok(t) => return Some(t),
+                Err(e) => reason = e.to_string(),
+            },
+            Err(e) => reason = e.to_string(),
+        }
+    }
+    warnings.push(Warning::new("obj", format!("{obj}: texture `{reference}` not used ({reason})")));
+    None
+}
+
+/// Reads an OBJ file and the MTL files and textures it names (relative to its folder).
+pub fn load_obj(path: &std::path::Path) -> Result<(Mesh, Vec<Warning>)> {
+    let name = path.display().to_string();
+    let bytes = crate::io::fs::read(path)?;
+    let dir = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
+    let reader = move |rel: &str| std::fs::read(dir.join(rel.replace('\\', "/")));
+    decode_obj(&bytes, &name, &reader)
+}
+
+/// Reads the vertex positions of an OBJ file (a pose).
+pub fn load_obj_positions(path: &std::path::Path) -> Result<Vec<Vec3>> {
+    decode_obj_positions(&crate::io::fs::read(path)?, &path.display().to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn no_resources(_: &str) -> std::io::Result<Vec<u8>> {
+        Err(std::io::Error::from(std::io::ErrorKind::NotFound))
+    }
+
+    fn check(text: &str, expected: std::result::Result<(usize, usize), &str>) {
+        match (decode_obj(text.as_bytes(), "t.obj", &no_resources), expected) {
+            (Ok((mesh, _)), Ok(counts)) => assert_eq!((mesh.vertex_count(), mesh.triangle_count()), counts),
+            (Err(e), Err(needle)) => assert!(e.to_string().contains(needle), "{e} lacks {needle}"),
+            (got, want) => panic!("got {:?}, want {want:?}", got.map(|(m, _)| m.triangle_count())),
+        }
+    }
+
+    #[test]
+    fn decodes_and_rejects() {
+        // A quad split into two triangles, with an unused vertex kept in file order.
+        check("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 9 9 9\nf 1 2 3 4\n", Ok((5, 2)));
+        // Negative (relative) indices and slashes.
+        check("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf -3/1 -2/1 -1/1\n", Ok((3, 1)));
+        check("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", Err("line 2: vertex 2 has a non-finite"));
+        check(
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n",
+            Err("line 4: a face refers to vertex 7 but the file has only 3"),
+        );
+        check("v 0 0 0\nv 1 0 0\nf 1 2\n", Err("at least three"));
+        check("", Err("no vertices and no faces"));
+        check("v 0 0 0\nv 1 0 0\nv 0 1 0\n", Err("no triangles"));
+        check("v 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 3\n", Err("zero area"));
+        check("v 0 0 x\n", Err("`x` is not a number"));
+    }
+
+    #[test]
+    fn binary_is_not_obj() {
+        let err = decode_obj(b"\x89PNG\r\n\x1a\n\0\0\0", "x.png", &no_resources).unwrap_err();
+        assert!(err.to_string().contains("x.png: not a Wavefront OBJ"), "{err}");
+    }
+
+    #[test]
+    fn vertex_colours_and_textures() {
+        let obj = "mtllib m.mtl\nv 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 0 1 0 0 0 1\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl skin\nf 1/1 2/2 3/3\n";
+        let mtl = b"newmtl skin\nKd 0.5 0.5 0.5\nmap_Kd skin.png\n".to_vec();
+        let png = crate::io::image::encode_rgb8(&crate::io::image::RgbImage {
+            width: 1,
+            height: 1,
+            pixels: vec![[10, 20, 30]],
+        })
+        .unwrap();
+        let reader = move |p: &str| match p {
+            "m.mtl" => Ok(mtl.clone()),
+            "skin.png" => Ok(png.clone()),
+            _ => Err(std::io::Error::from(std::io::ErrorKind::NotFound)),
+        };
+        let (mesh, warnings) = decode_obj(obj.as_bytes(), "t.obj", &reader).unwrap();
+        assert!(warnings.is_empty(), "{warnings:?}");
+        assert!(mesh.vertex_colors().is_some() && mesh.has_texture());
+        assert_eq!(mesh.corner_uv().unwrap()[1], [1.0, 0.0]);
+        let c = mesh.albedo_at(0, [1.0, 0.0, 0.0]).unwrap();
+        assert!((c[2] - 30.0 / 255.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn missing_texture_is_a_warning() {
+        let obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n";
+        let (mesh, warnings) = decode_obj(obj.as_bytes(), "t.obj", &no_resources).unwrap();
+        assert_eq!(mesh.triangle_count(), 1);
+        assert!(warnings.iter().any(|w| w.message.contains("material library")), "{warnings:?}");
+    }
+}
+
+/// Encodes a mesh as OBJ text.
+///
+/// With `material = Some((mtl_file, material_name))` the file refers to that MTL library and material and
+/// writes the mesh's texture coordinates (one `vt` per vertex when every corner of a vertex agrees, else one
+/// per corner). Coordinates are written with 6 decimals.
+pub fn encode_obj(mesh: &Mesh, header: &str, material: Option<(&str, &str)>) -> String {
+    use std::fmt::Write;
+    let mut s = String::with_capacity(mesh.vertex_count() * 40 + mesh.triangle_count() * 30);
+    for line in header.lines() {
+        let _ = writeln!(s, "# {line}");
+    }
+    let uv = material.and(mesh.corner_uv());
+    if let Some((mtl, name)) = material {
+        let _ = writeln!(s, "mtllib {mtl}");
+        let _ = writeln!(s, "usemtl {name}");
+    }
+    for p in mesh.positions() {
+        let _ = writeln!(s, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
+    }
+    // One texture coordinate per vertex when the corners agree.
+    let per_vertex = uv.and_then(|uv| {
+        let mut per: Vec<Option<[f32; 2]>> = vec![None; mesh.vertex_count()];
+        for (t, tri) in mesh.triangles().iter().enumerate() {
+            for c in 0..3 {
+                let slot = &mut per[tri[c] as usize];
+                match slot {
+                    Some(existing) if *existing != uv[3 * t + c] => return None,
+                    _ => *slot = Some(uv[3 * t + c]),
+                }
+            }
+        }
+        Some(per)
+    });
+    match (uv, per_vertex) {
+        (Some(_), Some(per)) => {
+            for t in &per {
+                let t = t.unwrap_or([0.0, 0.0]);
+                let _ = writeln!(s, "vt {:.6} {:.6}", t[0], t[1]);
+            }
+            for tri in mesh.triangles() {
+                let [a, b, c] = tri.map(|i| i + 1);
+                let _ = writeln!(s, "f {a}/{a} {b}/{b} {c}/{c}");
+            }
+        }
+        (Some(uv), None) => {
+            for t in uv {
+                let _ = writeln!(s, "vt {:.6} {:.6}", t[0], t[1]);
+            }
+            for (k, tri) in mesh.triangles().iter().enumerate() {
+                let [a, b, c] = tri.map(|i| i + 1);
+                let _ = writeln!(s, "f {a}/{} {b}/{} {c}/{}", 3 * k + 1, 3 * k + 2, 3 * k + 3);
+            }
+        }
+        _ => {
+            for tri in mesh.triangles() {
+                let [a, b, c] = tri.map(|i| i + 1);
+                let _ = writeln!(s, "f {a} {b} {c}");
+            }
+        }
+    }
+    s
+}
+
+/// An MTL library with one material whose diffuse texture is `texture`.
+pub fn encode_mtl(material_name: &str, texture: &str) -> String {
+    format!("newmtl {material_name}\nKa 0 0 0\nKd 1 1 1\nKs 0 0 0\nillum 1\nmap_Kd {texture}\n")
+}
+
+#[cfg(test)]
+mod encode_tests {
+    use super::*;
+
+    #[test]
+    fn encode_then_decode() {
+        let text = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+        let (mesh, _) =
+            decode_obj(text.as_bytes(), "t.obj", &|_| Err(std::io::ErrorKind::NotFound.into())).unwrap();
+        let again = encode_obj(&mesh, "test", None);
+        let (back, _) =
+            decode_obj(again.as_bytes(), "u.obj", &|_| Err(std::io::ErrorKind::NotFound.into())).unwrap();
+        assert_eq!(back.triangles(), mesh.triangles());
+        assert_eq!(back.positions(), mesh.positions());
+    }
+}

@@ -1,0 +1,44 @@
+//! The `hollowface` command. Glue only: parse flags, run the library's stages, write files, report.
+//! Exit codes: 0 success, 1 bad input (a file, an option), 2 internal error.
+
+mod cli;
+
+use clap::Parser;
+use cli::args::{Cli, Command};
+use std::io::Write;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 1 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let ui = cli::ui::Ui { quiet: cli.quiet };
+    let result = match &cli.command {
+        Command::Relief(args) => cli::relief::run_relief(args, &ui),
+        Command::Demo(args) => cli::relief::run_demo(args, &ui),
+    };
+    match result {
+        Ok(report) => {
+            if cli.json {
+                let mut stdout = std::io::stdout().lock();
+                let text = serde_json::to_string_pretty(&report).unwrap_or_default();
+                // A closed pipe (`| head`) is not an error.
+                let _ = writeln!(stdout, "{text}");
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            let bad_input = match e.downcast_ref::<hollowface::Error>() {
+                Some(err) => err.is_bad_input(),
+                None => e.downcast_ref::<std::io::Error>().is_some(),
+            };
+            ExitCode::from(if bad_input { 1 } else { 2 })
+        }
+    }
+}
