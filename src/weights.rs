@@ -28,7 +28,7 @@ impl WeightsOptions {
     /// Default maximum number of rounds.
     pub const DEFAULT_MAX_ITERATIONS: usize = 200;
     /// Default relative improvement at which to stop.
-    pub const DEFAULT_TOLERANCE: Real = 1e-9;
+    pub const DEFAULT_TOLERANCE: Real = 1e-12;
 
     /// Sets the maximum number of rounds.
     pub fn with_max_iterations(mut self, n: usize) -> Self {
@@ -68,7 +68,7 @@ pub struct PoseMotion {
 /// What [`solve_weights`] measured.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct WeightsReport {
-    /// Alternation rounds done.
+    /// Alternation rounds plus joint refinement iterations done.
     pub iterations: usize,
     /// Relative RMS of the displacement the model does not explain: `‖d − w(Tv − v)‖ / ‖d‖` over all poses.
     pub relative_residual: Real,
@@ -168,11 +168,15 @@ pub fn solve_weights(animation: &Animation, options: &WeightsOptions) -> Result<
             w[i] = if den > 0.0 { (num / den).clamp(0.0, 1.0) } else { 0.0 };
         }
         residual = relative_residual(rest, &displacement, &motions, &w, total);
-        if previous - residual <= options.tolerance * previous.min(1.0) {
+        if previous - residual <= options.tolerance * previous.min(1.0) || round + 1 >= ALTERNATION_ROUNDS {
             break;
         }
         previous = residual;
     }
+    // The alternation converges slowly along the coupled directions; finish with a joint, bounded
+    // Levenberg–Marquardt solve over all weights and motions.
+    iterations += refine_jointly(rest, &displacement, &mut w, &mut motions, options);
+    residual = relative_residual(rest, &displacement, &motions, &w, total);
     // Normalise: the most-moving vertices have w = 1.
     let max = w.iter().copied().fold(0.0, Real::max);
     if max > 0.0 && max < 1.0 {
@@ -201,6 +205,130 @@ pub fn solve_weights(animation: &Animation, options: &WeightsOptions) -> Result<
         mean_weight: w.iter().sum::<Real>() / n as Real,
     };
     Ok(Weights { values: w, report })
+}
+
+/// Alternation rounds before the joint refinement.
+const ALTERNATION_ROUNDS: usize = 30;
+
+fn skew(a: &Vec3) -> Mat3 {
+    Mat3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}
+
+/// Bounded Levenberg–Marquardt on `E = Σ_ik |d_ik − w_i (R_k v_i + t_k − v_i)|²` over `w ∈ [0, 1]ⁿ` and the
+/// motions (rotations updated as `exp(ω) R`). The weights are eliminated per vertex (their block is
+/// diagonal), leaving a dense `6K × 6K` system for the motions; weights at a bound that the gradient pushes
+/// outward are held. Returns the number of iterations.
+fn refine_jointly(
+    rest: &[Vec3],
+    displacement: &[Vec<Vec3>],
+    w: &mut [Real],
+    motions: &mut [(Mat3, Vec3)],
+    options: &WeightsOptions,
+) -> usize {
+    use nalgebra::{DMatrix, DVector, Vector6};
+    let n = rest.len();
+    let k_count = motions.len();
+    let m = 6 * k_count;
+    let energy = |w: &[Real], motions: &[(Mat3, Vec3)]| -> Real {
+        let mut e = 0.0;
+        for (d, (r, t)) in displacement.iter().zip(motions) {
+            for i in 0..n {
+                e += (d[i] - (r * rest[i] + t - rest[i]) * w[i]).norm_squared();
+            }
+        }
+        e
+    };
+    let mut e = energy(w, motions);
+    let mut mu = 1e-6;
+    let mut iterations = 0;
+    let mut gw = vec![0.0; n];
+    let mut dw = vec![0.0; n];
+    let mut b_rows = vec![DVector::<Real>::zeros(m); n];
+    for _ in 0..options.max_iterations {
+        iterations += 1;
+        let mut c = DMatrix::<Real>::zeros(m, m);
+        let mut g_theta = DVector::<Real>::zeros(m);
+        for i in 0..n {
+            gw[i] = 0.0;
+            dw[i] = 0.0;
+            b_rows[i].fill(0.0);
+        }
+        for (k, (r, t)) in motions.iter().enumerate() {
+            let mut ck = nalgebra::Matrix6::<Real>::zeros();
+            let mut gk = Vector6::<Real>::zeros();
+            for i in 0..n {
+                let a = r * rest[i];
+                let u = a + t - rest[i];
+                let res = displacement[k][i] - u * w[i];
+                dw[i] += u.norm_squared();
+                gw[i] -= u.dot(&res);
+                // J_θ = [w [a]×, −w I] for the residual's three components.
+                let mut j = nalgebra::Matrix3x6::<Real>::zeros();
+                j.fixed_view_mut::<3, 3>(0, 0).copy_from(&(skew(&a) * w[i]));
+                j.fixed_view_mut::<3, 3>(0, 3).copy_from(&(Mat3::identity() * -w[i]));
+                ck += j.transpose() * j;
+                gk += j.transpose() * res;
+                let b = j.transpose() * (-u);
+                b_rows[i].fixed_rows_mut::<6>(6 * k).copy_from(&b);
+            }
+            c.fixed_view_mut::<6, 6>(6 * k, 6 * k).copy_from(&ck);
+            g_theta.fixed_rows_mut::<6>(6 * k).copy_from(&gk);
+        }
+        let mut improved = false;
+        while mu < 1e12 {
+            let mut s = c.clone();
+            let mut rhs = -g_theta.clone();
+            for i in 0..m {
+                s[(i, i)] += mu * (1.0 + c[(i, i)]);
+            }
+            let free = |i: usize| !((w[i] <= 0.0 && gw[i] > 0.0) || (w[i] >= 1.0 && gw[i] < 0.0));
+            for i in 0..n {
+                if free(i) {
+                    let d = dw[i] * (1.0 + mu) + 1e-300;
+                    s -= &b_rows[i] * b_rows[i].transpose() / d;
+                    rhs += &b_rows[i] * (gw[i] / d);
+                }
+            }
+            let Some(delta) = s.clone().cholesky().map(|ch| ch.solve(&rhs)) else {
+                mu *= 10.0;
+                continue;
+            };
+            let new_w: Vec<Real> = (0..n)
+                .map(|i| {
+                    if free(i) && dw[i] > 0.0 {
+                        let d = dw[i] * (1.0 + mu);
+                        (w[i] - (gw[i] + b_rows[i].dot(&delta)) / d).clamp(0.0, 1.0)
+                    } else {
+                        w[i]
+                    }
+                })
+                .collect();
+            let new_motions: Vec<(Mat3, Vec3)> = motions
+                .iter()
+                .enumerate()
+                .map(|(k, (r, t))| {
+                    let omega = Vec3::new(delta[6 * k], delta[6 * k + 1], delta[6 * k + 2]);
+                    let step = nalgebra::Rotation3::new(omega);
+                    (step.matrix() * r, t + Vec3::new(delta[6 * k + 3], delta[6 * k + 4], delta[6 * k + 5]))
+                })
+                .collect();
+            let new_e = energy(&new_w, &new_motions);
+            if new_e < e {
+                let gain = (e - new_e) / e.max(Real::MIN_POSITIVE);
+                w.copy_from_slice(&new_w);
+                motions.copy_from_slice(&new_motions);
+                e = new_e;
+                mu = (mu / 3.0).max(1e-12);
+                improved = gain > options.tolerance;
+                break;
+            }
+            mu *= 4.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    iterations
 }
 
 /// Fits each pose's rigid motion with the weights fixed: Kabsch from `v_i` to `(v_ik − (1 − w_i) v_i) / w_i`
@@ -308,7 +436,9 @@ mod tests {
             .sqrt();
         assert!(rms < 1e-3, "weights rms {rms}");
         for (m, &a) in weights.report.poses.iter().zip(angles) {
-            assert!((m.angle_degrees - a).abs() < 0.05, "angle {} vs {a}", m.angle_degrees);
+            // The reported angle is in [0, 180] with the axis carrying the sign.
+            let signed = m.angle_degrees * m.axis[1].signum();
+            assert!((signed - a).abs() < 0.05, "angle {signed} vs {a}");
         }
         assert!(weights.report.relative_residual < 1e-3, "{}", weights.report.relative_residual);
     }

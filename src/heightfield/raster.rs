@@ -257,7 +257,9 @@ mod tests {
                 let k = g.index(i, j);
                 if field.mask[k] {
                     let (x, y) = g.center(i, j);
-                    assert!((field.height[k] - x).abs() < 1e-9 && (field.weight[k] - y).abs() < 1e-9);
+                    // Heights start at the lowest visible point, the first covered column.
+                    let x0 = g.center(0, 2).0;
+                    assert!((field.height[k] - (x - x0)).abs() < 1e-9 && (field.weight[k] - y).abs() < 1e-9);
                 } else {
                     assert_eq!(field.height[k], 0.0);
                 }

@@ -29,18 +29,23 @@ impl Texture {
         &self.rgb
     }
 
-    /// Bilinear lookup at texture coordinates (OBJ convention: v = 0 at the bottom), wrapping (repeat) outside [0, 1].
+    /// Bilinear lookup at texture coordinates (OBJ convention: v = 0 at the bottom).
+    ///
+    /// Coordinates outside [0, 1] repeat (tiling); the filter does not blend across the image's edges, so
+    /// texture atlases do not bleed.
     ///
     /// Returns RGB in [0, 1]. Non-finite coordinates give the colour of the first pixel.
     pub fn sample(&self, u: f32, v: f32) -> [f32; 3] {
         let (u, v) = if u.is_finite() && v.is_finite() { (u, v) } else { (0.0, 1.0) };
-        let x = (u - u.floor()) * self.width as f32 - 0.5;
-        let y = (1.0 - (v - v.floor())) * self.height as f32 - 0.5;
+        // Repeat outside [0, 1], keeping 1.0 itself at the right or top edge.
+        let repeat = |t: f32| if (0.0..=1.0).contains(&t) { t } else { t - t.floor() };
+        let x = repeat(u) * self.width as f32 - 0.5;
+        let y = (1.0 - repeat(v)) * self.height as f32 - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
-        let wrap = |i: f32, n: usize| (i as i64).rem_euclid(n as i64) as usize;
-        let (xa, xb) = (wrap(x0, self.width), wrap(x0 + 1.0, self.width));
-        let (ya, yb) = (wrap(y0, self.height), wrap(y0 + 1.0, self.height));
+        let clamp = |i: f32, n: usize| (i.max(0.0) as usize).min(n - 1);
+        let (xa, xb) = (clamp(x0, self.width), clamp(x0 + 1.0, self.width));
+        let (ya, yb) = (clamp(y0, self.height), clamp(y0 + 1.0, self.height));
         let px = |x: usize, y: usize| self.rgb[y * self.width + x];
         let mut out = [0.0f32; 3];
         for (ch, o) in out.iter_mut().enumerate() {
@@ -64,5 +69,8 @@ mod tests {
         assert_eq!(tex.sample(0.75, 0.75), [0.0, 1.0, 0.0]);
         assert_eq!(tex.sample(0.25, 0.25), [0.0, 0.0, 1.0]);
         assert_eq!(tex.sample(1.25, 1.75), [1.0, 0.0, 0.0]);
+        // The corners do not blend across the edges.
+        assert_eq!(tex.sample(0.0, 0.0), [0.0, 0.0, 1.0]);
+        assert_eq!(tex.sample(1.0, 1.0), [0.0, 1.0, 0.0]);
     }
 }
