@@ -1,1 +1,146 @@
-fn main() {}
+//! One benchmark per stage on fixed inputs, plus the whole command (`cargo bench`).
+//!
+//! A plain harness on stable: each case runs a few times and the best and median wall times are printed.
+//! Figures quoted in the README come from here, with the machine they were measured on.
+
+use hollowface::heightfield::{RasterOptions, rasterize};
+use hollowface::relief::{ReliefOptions, make_relief};
+use hollowface::solver::{PoissonOptions, PoissonSolver, apply_operator};
+use hollowface::weights::{WeightsOptions, solve_weights};
+use std::time::{Duration, Instant};
+
+/// Runs `f` `runs` times and prints the best and median times.
+fn bench<T>(name: &str, runs: usize, mut f: impl FnMut() -> T) -> Duration {
+    let mut times = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        let t = Instant::now();
+        std::hint::black_box(f());
+        times.push(t.elapsed());
+    }
+    times.sort();
+    let best = times[0];
+    println!(
+        "{name:<48} best {:>9.4} s   median {:>9.4} s   ({runs} runs)",
+        best.as_secs_f64(),
+        times[runs / 2].as_secs_f64()
+    );
+    best
+}
+
+/// The masked Poisson benchmark grid: a filled ellipse covering about 60 % of an `n × n` square, and the
+/// right-hand side `b = A h` of a smooth height field `h` that vanishes outside it.
+fn ellipse_problem(n: usize) -> (Vec<bool>, Vec<f64>) {
+    let mut mask = vec![false; n * n];
+    let mut h = vec![0.0; n * n];
+    let a = 0.874 * 0.5 * n as f64; // π a² = 0.6 n²
+    for i in 0..n {
+        for j in 0..n {
+            let (x, y) =
+                ((j as f64 + 0.5 - 0.5 * n as f64) / a, (i as f64 + 0.5 - 0.5 * n as f64) / (0.95 * a));
+            let r2 = x * x + y * y;
+            if r2 < 1.0 {
+                mask[i * n + j] = true;
+                h[i * n + j] = (1.0 - r2).powi(2) * (1.0 + 0.3 * (5.0 * x).sin() * (3.0 * y).cos());
+            }
+        }
+    }
+    let mut b = vec![0.0; n * n];
+    apply_operator(n, n, &mask, None, &h, &mut b);
+    (mask, b)
+}
+
+fn poisson() {
+    println!("== masked Poisson solve (ellipse, ~60 % of the square), relative residual 1e-8, zero start");
+    let mut solver = PoissonSolver::new();
+    let options = PoissonOptions::default();
+    let mut previous = None;
+    for n in [256, 512, 1024, 2048] {
+        let (mask, b) = ellipse_problem(n);
+        let mut x = vec![0.0; n * n];
+        let report = solver.solve(n, n, &mask, None, &b, &mut x, &options).expect("solve");
+        let runs = if n >= 2048 { 3 } else { 5 };
+        let best = bench(
+            &format!("poisson {n}² ({} unknowns, {} iterations)", report.unknown_count, report.iterations),
+            runs,
+            || {
+                x.iter_mut().for_each(|v| *v = 0.0);
+                solver.solve(n, n, &mask, None, &b, &mut x, &options).expect("solve")
+            },
+        );
+        if let Some(p) = previous {
+            println!(
+                "{:<48} {:.2}× the previous size's time",
+                "",
+                best.as_secs_f64() / f64::max(1e-9, Duration::as_secs_f64(&p))
+            );
+        }
+        previous = Some(best);
+    }
+}
+
+fn stages() {
+    println!("== stages on the built-in bunny (1839 vertices, 3 poses)");
+    let animation = hollowface::demo::bunny_animation().expect("bunny");
+    bench("weights (eq. 2, alternation + joint LM)", 5, || {
+        solve_weights(&animation, &WeightsOptions::default()).expect("weights")
+    });
+    let w = solve_weights(&animation, &WeightsOptions::default()).expect("weights").values;
+    let options = RasterOptions::default();
+    bench("rasterize 1024", 5, || rasterize(animation.rest(), &w, &options).expect("raster"));
+    let (field, _, _) = rasterize(animation.rest(), &w, &options).expect("raster");
+    let mut solver = PoissonSolver::new();
+    bench("relief 1024 (gradients, λ, Poisson)", 5, || {
+        make_relief(&field, &ReliefOptions::default(), &mut solver).expect("relief")
+    });
+}
+
+fn whole_command() {
+    println!("== the whole command (the built binary, writing every output)");
+    let dir = std::env::temp_dir().join(format!("hollowface-bench-{}", std::process::id()));
+    let exe = env!("CARGO_BIN_EXE_hollowface");
+    let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/bunny");
+    if shared.join("bunny.obj").is_file() {
+        let arg = |n: &str| shared.join(n).display().to_string();
+        let args = [
+            "relief".to_string(),
+            "--mesh".into(),
+            arg("bunny.obj"),
+            "--pose".into(),
+            arg("head_turn_1.obj"),
+            "--pose".into(),
+            arg("head_turn_2.obj"),
+            "--pose".into(),
+            arg("head_turn_3.obj"),
+            "-q".into(),
+            "-o".into(),
+            dir.join("fixture").display().to_string(),
+        ];
+        bench("relief command, bunny fixture, 1024", 5, || {
+            let status = std::process::Command::new(exe).args(&args).status().expect("run");
+            assert!(status.success());
+        });
+    } else {
+        println!("(the shared bunny fixture is absent: timing the built-in demo instead)");
+    }
+    let out = dir.join("demo").display().to_string();
+    bench("demo command (built-in bunny), 1024", 5, || {
+        let status = std::process::Command::new(exe).args(["demo", "-q", "-o", &out]).status().expect("run");
+        assert!(status.success());
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn main() {
+    // `cargo bench -- poisson` runs one group; no argument runs all.
+    let filter: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    let wanted = |name: &str| filter.is_empty() || filter.iter().any(|f| name.contains(f.as_str()));
+    if wanted("poisson") {
+        poisson();
+    }
+    if wanted("stages") {
+        stages();
+    }
+    if wanted("command") {
+        whole_command();
+    }
+}

@@ -151,10 +151,9 @@ pub fn solve_weights(animation: &Animation, options: &WeightsOptions) -> Result<
     let mut motions = vec![(Mat3::identity(), Vec3::zeros()); poses.len()];
     let mut previous = Real::INFINITY;
     let mut iterations = 0;
-    let mut residual = Real::INFINITY;
     let mut targets = vec![Vec3::zeros(); n];
     let mut omega = vec![0.0; n];
-    for round in 0..options.max_iterations.max(1) {
+    for round in 0..ALTERNATION_ROUNDS.min(options.max_iterations).max(1) {
         iterations = round + 1;
         fit_motions(rest, poses, &w, &mut motions, &mut targets, &mut omega);
         // Weights: clamped 1-D least squares over the poses.
@@ -167,8 +166,8 @@ pub fn solve_weights(animation: &Animation, options: &WeightsOptions) -> Result<
             }
             w[i] = if den > 0.0 { (num / den).clamp(0.0, 1.0) } else { 0.0 };
         }
-        residual = relative_residual(rest, &displacement, &motions, &w, total);
-        if previous - residual <= options.tolerance * previous.min(1.0) || round + 1 >= ALTERNATION_ROUNDS {
+        let residual = relative_residual(rest, &displacement, &motions, &w, total);
+        if previous - residual <= options.tolerance * previous.min(1.0) {
             break;
         }
         previous = residual;
@@ -176,7 +175,7 @@ pub fn solve_weights(animation: &Animation, options: &WeightsOptions) -> Result<
     // The alternation converges slowly along the coupled directions; finish with a joint, bounded
     // Levenberg–Marquardt solve over all weights and motions.
     iterations += refine_jointly(rest, &displacement, &mut w, &mut motions, options);
-    residual = relative_residual(rest, &displacement, &motions, &w, total);
+    let mut residual = relative_residual(rest, &displacement, &motions, &w, total);
     // Normalise: the most-moving vertices have w = 1.
     let max = w.iter().copied().fold(0.0, Real::max);
     if max > 0.0 && max < 1.0 {

@@ -147,14 +147,14 @@ fn build(
         ModeArg::Object => ReliefMode::Object,
         ModeArg::Flat => ReliefMode::Flat,
     };
-    if !(tuning.tolerance > 0.0 && tuning.tolerance < 1.0) {
+    if !(tuning.tolerance.is_finite() && tuning.tolerance > 0.0 && tuning.tolerance < 1.0) {
         return Err(Error::new(
             ErrorKind::InvalidOptions,
             format!("--tolerance {} must be in (0, 1)", tuning.tolerance),
         )
         .into());
     }
-    if !(tuning.discontinuity_slope > 0.0) {
+    if !tuning.discontinuity_slope.is_finite() || tuning.discontinuity_slope <= 0.0 {
         return Err(Error::new(ErrorKind::InvalidOptions, "--discontinuity-slope must be positive").into());
     }
     let mut options = ReliefOptions::default().with_mode(mode).with_tolerance(tuning.tolerance);

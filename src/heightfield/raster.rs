@@ -284,7 +284,7 @@ mod tests {
         let err = rasterize(&ramp(), &[0.0; 4], &RasterOptions::default().with_resolution(3)).unwrap_err();
         assert_eq!(err.kind(), ErrorKind::InvalidOptions);
         // A triangle in the y–z plane is seen edge-on and covers no cell.
-        let positions = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 2.0)];
+        let positions = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 2.0)];
         let flat = Mesh::new(MeshParts {
             positions: vec![positions[0], Vec3::new(0.0, 1.0, 0.0), positions[1]],
             triangles: vec![[0, 1, 2]],

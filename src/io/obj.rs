@@ -176,6 +176,8 @@ fn attributes_from_tobj(
     parts: &mut MeshParts,
     warnings: &mut Vec<Warning>,
 ) {
+    // `..Default::default()` keeps this compiling when a tobj feature adds fields (see CRATES.md).
+    #[allow(clippy::needless_update)]
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: false,

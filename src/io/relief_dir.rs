@@ -126,7 +126,12 @@ pub fn decode_relief(read: &dyn Fn(&str) -> Result<Vec<u8>>) -> Result<(Relief, 
         ));
     }
     let g = sidecar.grid;
-    if g.width == 0 || g.height == 0 || !(g.cell_size > 0.0) || g.cell_count() > 1 << 28 {
+    if g.width == 0
+        || g.height == 0
+        || !g.cell_size.is_finite()
+        || g.cell_size <= 0.0
+        || g.cell_count() > 1 << 28
+    {
         return Err(Error::new(ErrorKind::Parse, format!("{SIDECAR_NAME}: impossible grid {g:?}")));
     }
     let grey = |name: &str| -> Result<Vec<u16>> {
