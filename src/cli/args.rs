@@ -55,6 +55,12 @@ pub struct ReliefTuning {
     /// Slopes steeper than this (unitless) count as occlusion jumps and are flattened.
     #[arg(long, default_value_t = hollowface::gradient::GradientOptions::DEFAULT_DISCONTINUITY_SLOPE)]
     pub discontinuity_slope: f64,
+    /// Turn the mesh about the vertical (Y) axis before viewing it from +Z, in degrees (for meshes that face elsewhere).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub yaw: f64,
+    /// Then tilt it about the horizontal (X) axis, in degrees (positive tips the top towards the viewer).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub pitch: f64,
     /// Samples along the longer side of the relief mesh written as OBJ (0 = every cell).
     #[arg(long, default_value_t = hollowface::heightfield::GridMeshOptions::DEFAULT_MAX_RESOLUTION)]
     pub mesh_resolution: usize,

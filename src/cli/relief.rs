@@ -9,6 +9,7 @@ use hollowface::io::fs::OutputDir;
 use hollowface::io::image::encode_rgb8;
 use hollowface::io::obj::{encode_mtl, encode_obj, load_obj, load_obj_positions};
 use hollowface::io::{relief_dir, weights as weights_io};
+use hollowface::math::{Vec3, rotation};
 use hollowface::mesh::{Animation, Pose};
 use hollowface::relief::{ReliefMode, ReliefOptions, make_relief};
 use hollowface::solver::PoissonSolver;
@@ -72,7 +73,8 @@ pub fn run_relief(args: &ReliefArgs, ui: &Ui) -> Result<Value> {
         "poses": args.poses.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         "weights": args.weights.as_ref().map(|p| p.display().to_string()),
     });
-    build(&animation, source, &args.tuning, inputs, out, ui, started, "relief")
+    let run = Run { inputs, out, started, command: "relief", warnings };
+    build(&animation, source, &args.tuning, run, ui)
 }
 
 pub fn run_demo(args: &DemoArgs, ui: &Ui) -> Result<Value> {
@@ -86,23 +88,29 @@ pub fn run_demo(args: &DemoArgs, ui: &Ui) -> Result<Value> {
     ));
     let out = OutputDir::create(&args.output)?;
     let inputs = json!({ "mesh": "bunny.obj (built in)", "poses": ["head turn 10°", "head turn 20°", "head turn 30°"], "weights": null });
-    build(&animation, WeightSource::Solve, &args.tuning, inputs, out, ui, started, "demo")
+    let run = Run { inputs, out, started, command: "demo", warnings: Vec::new() };
+    build(&animation, WeightSource::Solve, &args.tuning, run, ui)
 }
 
-#[allow(clippy::too_many_arguments)]
+/// What a run carries from loading to writing.
+struct Run {
+    inputs: Value,
+    out: OutputDir,
+    started: Instant,
+    command: &'static str,
+    warnings: Vec<hollowface::Warning>,
+}
+
 fn build(
     animation: &Animation,
     source: WeightSource,
     tuning: &ReliefTuning,
-    inputs: Value,
-    mut out: OutputDir,
+    run: Run,
     ui: &Ui,
-    started: Instant,
-    command: &str,
 ) -> Result<Value> {
+    let Run { inputs, mut out, started, command, warnings: mut all_warnings } = run;
     let mut timings = serde_json::Map::new();
     timings.insert("load".into(), json!(started.elapsed().as_secs_f64()));
-    let mut all_warnings = Vec::new();
 
     let t = Instant::now();
     let stage = ui.stage("weights", "solving motion weights");
@@ -131,7 +139,15 @@ fn build(
 
     let t = Instant::now();
     let stage = ui.stage("raster", "rasterizing the height field");
-    let raster_options = RasterOptions::default().with_resolution(tuning.resolution);
+    if !tuning.yaw.is_finite() || !tuning.pitch.is_finite() {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            "--yaw and --pitch must be finite angles in degrees",
+        )
+        .into());
+    }
+    let view = rotation(Vec3::x(), tuning.pitch.to_radians()) * rotation(Vec3::y(), tuning.yaw.to_radians());
+    let raster_options = RasterOptions::default().with_resolution(tuning.resolution).with_view_rotation(view);
     let (field, raster_report, warnings) = rasterize(animation.rest(), &weights, &raster_options)?;
     stage.done(format!(
         "{}×{} cells of {:.4}, {} covered",
@@ -181,6 +197,8 @@ fn build(
         "tolerance": tuning.tolerance,
         "discontinuity_slope": tuning.discontinuity_slope,
         "mesh_resolution": tuning.mesh_resolution,
+        "yaw_degrees": tuning.yaw,
+        "pitch_degrees": tuning.pitch,
     });
     let mut files = relief_dir::encode_relief(&relief, "source", inputs.clone(), options_json.clone())?;
     let g = relief.field.grid;

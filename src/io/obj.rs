@@ -472,3 +472,42 @@ mod encode_tests {
         assert_eq!(back.positions(), mesh.positions());
     }
 }
+
+#[cfg(test)]
+mod fuzz_tests {
+    use super::*;
+
+    /// Mutations of a valid textured OBJ (bytes flipped, lines cut, tokens repeated) never panic: each gives
+    /// a mesh or an error.
+    #[test]
+    fn mutated_files_never_panic() {
+        let base: &[u8] = b"mtllib m.mtl\no a\nv 0 0 0 1 0 0\nv 1 0 0\nv 1 1 0.5\nv 0 1 0.5\nvt 0 0\nvt 1 0\nvt 1 1\nvn 0 0 1\nusemtl x\nf 1/1/1 2/2/1 3/3/1 4/1/1\ng b\nf -1 -2 -3\nl 1 2\np 3\n";
+        let alphabet = b" \n/-0123456789.evftn#";
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let reader =
+            |_: &str| -> std::io::Result<Vec<u8>> { Ok(b"newmtl x\nKd 1 0 0\nmap_Kd t.png\n".to_vec()) };
+        for _ in 0..3000 {
+            let mut bytes = base.to_vec();
+            for _ in 0..(next() % 6 + 1) {
+                let at = (next() as usize) % bytes.len();
+                match next() % 4 {
+                    0 => bytes[at] = alphabet[(next() as usize) % alphabet.len()],
+                    1 => bytes.truncate(at.max(1)),
+                    2 => {
+                        let piece = bytes[at..(at + 8).min(bytes.len())].to_vec();
+                        bytes.splice(at..at, piece);
+                    }
+                    _ => bytes[at] = (next() % 256) as u8,
+                }
+            }
+            let _ = decode_obj(&bytes, "fuzz.obj", &reader);
+            let _ = decode_obj_positions(&bytes, "fuzz.obj");
+        }
+    }
+}
