@@ -58,7 +58,9 @@ pub mod heightfield;
 pub mod io;
 pub mod math;
 pub mod mesh;
+pub mod preview;
 pub mod relief;
+pub mod render;
 pub mod solver;
 pub mod weights;
 

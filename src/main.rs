@@ -20,6 +20,7 @@ fn main() -> ExitCode {
     let ui = cli::ui::Ui { quiet: cli.quiet };
     let result = match &cli.command {
         Command::Relief(args) => cli::relief::run_relief(args, &ui),
+        Command::Preview(args) => cli::preview::run_preview(args, &ui),
         Command::Demo(args) => cli::relief::run_demo(args, &ui),
     };
     match result {

@@ -26,6 +26,11 @@ pub enum Command {
         after_help = "Example:\n  hollowface relief --mesh bunny.obj --pose turn1.obj --pose turn2.obj -o bunny-relief\n  hollowface relief --mesh face.obj --weights face_weights.txt --mode flat -o face-relief"
     )]
     Relief(ReliefArgs),
+    /// Render a relief folder (or any OBJ mesh) from a sweep of viewing angles: PNG frames, a contact sheet and a GIF.
+    #[command(
+        after_help = "Example:\n  hollowface preview bunny-relief --angles -30:30:5 -o bunny-preview\n  hollowface preview model.obj --angles -45,0,45 -o model-preview"
+    )]
+    Preview(PreviewArgs),
     /// Run the built-in example: the Stanford bunny turning its head (no input files needed).
     #[command(after_help = "Example:\n  hollowface demo -o hollowface-demo")]
     Demo(DemoArgs),
@@ -86,6 +91,40 @@ pub struct ReliefArgs {
     pub tuning: ReliefTuning,
 }
 
+/// Options of the preview renders.
+#[derive(Debug, Args)]
+pub struct PreviewTuning {
+    /// Viewing angles about the vertical axis, in degrees: FROM:TO:STEP or a comma-separated list.
+    #[arg(long, default_value = "-30:30:5", allow_hyphen_values = true)]
+    pub angles: String,
+    /// Elevation of the viewer, in degrees.
+    #[arg(long = "view-pitch", default_value_t = 0.0, allow_negative_numbers = true)]
+    pub view_pitch: f64,
+    /// Frame width and height, in pixels.
+    #[arg(long, default_value_t = 512)]
+    pub size: usize,
+    /// Use a perspective camera with this vertical field of view, in degrees (default: orthographic).
+    #[arg(long, value_name = "FOV")]
+    pub perspective: Option<f64>,
+    /// Milliseconds per GIF frame.
+    #[arg(long, default_value_t = 120)]
+    pub frame_ms: u32,
+}
+
+/// `hollowface preview`.
+#[derive(Debug, Args)]
+pub struct PreviewArgs {
+    /// A relief folder written by `hollowface relief`, or an OBJ mesh.
+    #[arg(value_name = "RELIEF_DIR|MESH")]
+    pub input: PathBuf,
+    /// The output folder.
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    /// Preview options.
+    #[command(flatten)]
+    pub tuning: PreviewTuning,
+}
+
 /// `hollowface demo`.
 #[derive(Debug, Args)]
 pub struct DemoArgs {
@@ -95,4 +134,7 @@ pub struct DemoArgs {
     /// Relief options.
     #[command(flatten)]
     pub tuning: ReliefTuning,
+    /// Preview options.
+    #[command(flatten)]
+    pub preview: PreviewTuning,
 }

@@ -1,5 +1,6 @@
 //! The command line: flag parsing, the commands, terminal feedback.
 
 pub mod args;
+pub mod preview;
 pub mod relief;
 pub mod ui;

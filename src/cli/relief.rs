@@ -17,6 +17,7 @@ use hollowface::weights::{WeightsOptions, check_weights, solve_weights};
 use hollowface::{Error, ErrorKind};
 use serde_json::{Value, json};
 
+use std::path::Path;
 use std::time::Instant;
 
 /// Where the animation and weights come from.
@@ -68,13 +69,17 @@ pub fn run_relief(args: &ReliefArgs, ui: &Ui) -> Result<Value> {
         animation.poses().len()
     ));
     let out = OutputDir::create(&args.output)?;
+    // Absolute paths, so that later commands run from elsewhere find the sources again.
+    let absolute = |p: &std::path::Path| {
+        std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()).display().to_string()
+    };
     let inputs = json!({
-        "mesh": args.mesh.display().to_string(),
-        "poses": args.poses.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
-        "weights": args.weights.as_ref().map(|p| p.display().to_string()),
+        "mesh": absolute(&args.mesh),
+        "poses": args.poses.iter().map(|p| absolute(p)).collect::<Vec<_>>(),
+        "weights": args.weights.as_ref().map(|p| absolute(p)),
     });
     let run = Run { inputs, out, started, command: "relief", warnings };
-    build(&animation, source, &args.tuning, run, ui)
+    build(&animation, source, &args.tuning, run, ui, None)
 }
 
 pub fn run_demo(args: &DemoArgs, ui: &Ui) -> Result<Value> {
@@ -87,9 +92,10 @@ pub fn run_demo(args: &DemoArgs, ui: &Ui) -> Result<Value> {
         animation.rest().triangle_count()
     ));
     let out = OutputDir::create(&args.output)?;
-    let inputs = json!({ "mesh": "bunny.obj (built in)", "poses": ["head turn 10°", "head turn 20°", "head turn 30°"], "weights": null });
+    let inputs = json!({ "builtin": "bunny", "mesh": "bunny.obj (built in)", "poses": ["head turn 10°", "head turn 20°", "head turn 30°"], "weights": null });
+    let preview = super::preview::options(&args.preview)?;
     let run = Run { inputs, out, started, command: "demo", warnings: Vec::new() };
-    build(&animation, WeightSource::Solve, &args.tuning, run, ui)
+    build(&animation, WeightSource::Solve, &args.tuning, run, ui, Some((&preview, args.preview.frame_ms)))
 }
 
 /// What a run carries from loading to writing.
@@ -107,6 +113,7 @@ fn build(
     tuning: &ReliefTuning,
     run: Run,
     ui: &Ui,
+    preview: Option<(&hollowface::preview::PreviewOptions, u32)>,
 ) -> Result<Value> {
     let Run { inputs, mut out, started, command, warnings: mut all_warnings } = run;
     let mut timings = serde_json::Map::new();
@@ -220,6 +227,15 @@ fn build(
         inputs["mesh"].as_str().unwrap_or("the mesh")
     );
     files.push(("weights.txt".into(), weights_io::encode_weights(&weights, &header).into_bytes()));
+    let mut preview_report = Value::Null;
+    if let Some((options, frame_ms)) = preview {
+        let stage = ui.stage("preview", "rendering the preview");
+        let (more, report) =
+            super::preview::relief_preview_files(&relief, Some(animation), options, frame_ms, "preview/")?;
+        stage.done(format!("{} files in preview/", more.len()));
+        files.extend(more);
+        preview_report = report;
+    }
     let mut names: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
     names.push("report.json".into());
     for (name, bytes) in &files {
@@ -244,6 +260,7 @@ fn build(
         "raster": raster_report,
         "relief": relief_report,
         "relief_mesh": { "vertex_count": mesh.vertex_count(), "triangle_count": mesh.triangle_count() },
+        "preview": preview_report,
         "timings_s": timings,
         "warnings": all_warnings,
         "output": out.path().display().to_string(),
@@ -254,4 +271,34 @@ fn build(
     out.commit();
     stage.done(format!("{dir}: {} files", names.len()));
     Ok(report)
+}
+
+/// The animation a relief was made from, read back from its sidecar's `source`, or a note saying why not.
+pub fn source_animation(source: &Value) -> (Option<Animation>, Option<String>) {
+    if source["builtin"] == "bunny" {
+        return (hollowface::demo::bunny_animation().ok(), None);
+    }
+    let Some(mesh) = source["mesh"].as_str() else {
+        return (
+            None,
+            Some("the relief does not name its source mesh; the contact sheet shows the relief only".into()),
+        );
+    };
+    let load = || -> hollowface::Result<Animation> {
+        let (rest, _) = load_obj(Path::new(mesh))?;
+        let mut poses = Vec::new();
+        for p in source["poses"].as_array().into_iter().flatten().filter_map(Value::as_str) {
+            poses.push(Pose { name: p.to_string(), positions: load_obj_positions(Path::new(p))? });
+        }
+        Animation::new(rest, poses).map_err(|e| Error::new(ErrorKind::PoseMismatch, e.to_string()))
+    };
+    match load() {
+        Ok(a) => (Some(a), None),
+        Err(e) => (
+            None,
+            Some(format!(
+                "the source animation could not be read again ({e}); the contact sheet shows the relief only"
+            )),
+        ),
+    }
 }

@@ -66,9 +66,18 @@ impl OutputDir {
         &self.root
     }
 
-    /// Writes one file (a name inside the folder) atomically.
+    /// Writes one file (a name inside the folder, possibly in a subfolder) atomically.
     pub fn write(&mut self, name: &str, bytes: &[u8]) -> Result<PathBuf> {
         let path = self.root.join(name);
+        if let Some(parent) = path.parent().filter(|p| !p.exists()) {
+            let missing: Vec<PathBuf> =
+                parent.ancestors().take_while(|a| !a.exists()).map(Path::to_path_buf).collect();
+            std::fs::create_dir_all(parent).map_err(|e| {
+                Error::new(ErrorKind::Io, format!("cannot create the folder {}: {e}", parent.display()))
+            })?;
+            // Innermost first, ahead of the folders created before.
+            self.created.splice(0..0, missing);
+        }
         write_atomic(&path, bytes)?;
         self.written.push(path.clone());
         Ok(path)

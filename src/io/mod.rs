@@ -1,6 +1,7 @@
 //! Input and output at the edges: codecs (bytes in, bytes out) and thin file helpers.
 
 pub mod fs;
+pub mod gif;
 pub mod image;
 pub mod obj;
 pub mod relief_dir;

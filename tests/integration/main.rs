@@ -1,7 +1,19 @@
 //! One integration test binary, one module per stage (see tests/README.md).
 
 mod cli;
+mod golden;
 mod obj;
+mod preview;
 mod relief;
 mod util;
 mod weights;
+
+/// The path of a file in `tests/data`, as a string for command lines.
+pub fn obj_path(name: &str) -> String {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests")
+        .join("data")
+        .join(name)
+        .display()
+        .to_string()
+}
