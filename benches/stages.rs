@@ -4,7 +4,10 @@
 //! Figures quoted in the README come from here, with the machine they were measured on.
 
 use hollowface::heightfield::{RasterOptions, rasterize};
+use hollowface::io::gif::encode_gif;
+use hollowface::preview::{PreviewOptions, preview_relief};
 use hollowface::relief::{ReliefOptions, make_relief};
+use hollowface::render::{Camera, RenderMesh, RenderOptions, render};
 use hollowface::solver::{PoissonOptions, PoissonSolver, apply_operator};
 use hollowface::weights::{WeightsOptions, solve_weights};
 use std::time::{Duration, Instant};
@@ -91,6 +94,28 @@ fn stages() {
     let mut solver = PoissonSolver::new();
     bench("relief 1024 (gradients, λ, Poisson)", 5, || {
         make_relief(&field, &ReliefOptions::default(), &mut solver).expect("relief")
+    });
+    let (relief, _) = make_relief(&field, &ReliefOptions::default(), &mut solver).expect("relief");
+    let mesh = RenderMesh::from_height_field(&relief.field);
+    println!("== preview of the 1024 relief ({} triangles)", mesh.triangles.len());
+    let (lo, hi) = mesh.bounds();
+    let camera =
+        Camera::orthographic((lo + hi) * 0.5, 0.54 * (hi.x - lo.x).max(hi.y - lo.y)).with_angles(20.0, 0.0);
+    bench("render mesh from the height field", 5, || RenderMesh::from_height_field(&relief.field));
+    bench("render one 512² frame (2×2 supersampling)", 5, || {
+        render(&mesh, &camera, &RenderOptions::default())
+    });
+    let options = PreviewOptions::default();
+    bench("default sweep (13 frames of 512²) + GIF", 3, || {
+        let frames: Vec<_> = options
+            .angles
+            .iter()
+            .map(|&a| render(&mesh, &camera.with_angles(a, 0.0), &RenderOptions::default()).image)
+            .collect();
+        encode_gif(&frames, 120, true).expect("gif")
+    });
+    bench("whole preview (sweep, contact sheet, poses)", 3, || {
+        preview_relief(&relief, Some(&animation), &options).expect("preview")
     });
 }
 
