@@ -44,6 +44,20 @@ pub fn check_png(stage: &str, case: &str, actual: &RgbImage, max_fraction: f64) 
         let strip = diff_strip(&expected, actual);
         let out = diffs.join(format!("{stage}-{case}.png"));
         std::fs::write(&out, encode_rgb8(&strip).unwrap()).unwrap();
+        // The three parts also on their own, for image viewers that compare files.
+        let third = |k: usize| RgbImage {
+            width: strip.width / 3,
+            height: strip.height,
+            pixels: (0..strip.height)
+                .flat_map(|y| {
+                    strip.pixels[y * strip.width + k * strip.width / 3..][..strip.width / 3].to_vec()
+                })
+                .collect(),
+        };
+        for (k, part) in ["expected", "diff", "actual"].iter().enumerate() {
+            std::fs::write(diffs.join(format!("{stage}-{case}.{part}.png")), encode_rgb8(&third(k)).unwrap())
+                .unwrap();
+        }
         panic!(
             "{stage}/{case}: {} pixels differ (at most {allowed} allowed); expected | difference | actual written to {}",
             if same_size { differing.to_string() } else { "all (size differs)".into() },
