@@ -59,6 +59,7 @@ pub mod io;
 pub mod math;
 pub mod mesh;
 pub mod preview;
+pub mod profile;
 pub mod relief;
 pub mod render;
 pub mod solver;

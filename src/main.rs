@@ -22,6 +22,7 @@ fn main() -> ExitCode {
         Command::Relief(args) => cli::relief::run_relief(args, &ui),
         Command::Preview(args) => cli::preview::run_preview(args, &ui),
         Command::Demo(args) => cli::relief::run_demo(args, &ui),
+        Command::Profiles(args) => cli::profiles::run_profiles(args, &ui),
     };
     match result {
         Ok(report) => {

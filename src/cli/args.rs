@@ -31,6 +31,9 @@ pub enum Command {
         after_help = "Example:\n  hollowface preview bunny-relief --angles -30:30:5 -o bunny-preview\n  hollowface preview model.obj --angles -45,0,45 -o model-preview"
     )]
     Preview(PreviewArgs),
+    /// List the shipped printer and surface profiles (or check a profile file of your own).
+    #[command(after_help = "Example:\n  hollowface profiles\n  hollowface profiles --check my-printer.toml")]
+    Profiles(ProfilesArgs),
     /// Run the built-in example: the Stanford bunny turning its head (no input files needed).
     #[command(after_help = "Example:\n  hollowface demo -o hollowface-demo")]
     Demo(DemoArgs),
@@ -123,6 +126,14 @@ pub struct PreviewArgs {
     /// Preview options.
     #[command(flatten)]
     pub tuning: PreviewTuning,
+}
+
+/// `hollowface profiles`.
+#[derive(Debug, Args)]
+pub struct ProfilesArgs {
+    /// Validate this profile file instead of listing the shipped ones.
+    #[arg(long, value_name = "FILE.toml")]
+    pub check: Option<PathBuf>,
 }
 
 /// `hollowface demo`.

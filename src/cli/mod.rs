@@ -2,5 +2,6 @@
 
 pub mod args;
 pub mod preview;
+pub mod profiles;
 pub mod relief;
 pub mod ui;

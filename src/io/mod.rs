@@ -4,5 +4,6 @@ pub mod fs;
 pub mod gif;
 pub mod image;
 pub mod obj;
+pub mod profile;
 pub mod relief_dir;
 pub mod weights;
