@@ -50,6 +50,7 @@
 //! are in the mesh's own units until a relief is fitted to a printer profile, then in millimetres.
 #![deny(missing_docs)]
 
+pub mod compress;
 pub mod demo;
 mod error;
 pub mod gradient;
@@ -62,6 +63,7 @@ pub mod preview;
 pub mod profile;
 pub mod relief;
 pub mod render;
+pub mod solid;
 pub mod solver;
 pub mod weights;
 

@@ -6,4 +6,5 @@ pub mod image;
 pub mod obj;
 pub mod profile;
 pub mod relief_dir;
+pub mod stl;
 pub mod weights;

@@ -1,0 +1,207 @@
+//! Thickness compression to a target depth (DESIGN §4.5; the paper's §4.4, eq. 8).
+//!
+//! `Compress(d) = log(1 + β d) / β` on the gradient magnitude `d` (the gradient keeps its direction): small
+//! slopes are kept, steep ones flattened, as in the gradient-domain bas-relief of Weyrich et al. (2007).
+//! The gradients of the solved relief are compressed and integrated again (eq. 5); β is found by bisection
+//! on `log β` so that the relief's depth (max − min height) lands on the target within a tolerance.
+
+use crate::error::{Error, ErrorKind, Result};
+use crate::gradient::{EdgeField, divergence};
+use crate::math::Real;
+use crate::relief::Relief;
+use crate::solver::{PoissonOptions, PoissonSolver};
+
+/// Options of [`compress_to_depth`].
+#[non_exhaustive]
+#[derive(Clone, Debug)]
+pub struct CompressOptions {
+    /// The depth to reach (max − min height), in the relief's units (mm once fitted to a profile).
+    pub target_depth: Real,
+    /// Relative tolerance on the depth. Default value: [`CompressOptions::DEFAULT_TOLERANCE`] (1 %, inside the
+    /// 2 % the print command promises).
+    pub tolerance: Real,
+    /// Most bisection steps. Default value: 60.
+    pub max_steps: usize,
+    /// Options of the Poisson solves.
+    pub solver: PoissonOptions,
+}
+
+impl CompressOptions {
+    /// Default relative tolerance on the depth.
+    pub const DEFAULT_TOLERANCE: Real = 0.01;
+
+    /// Options reaching a target depth with the defaults.
+    pub fn new(target_depth: Real) -> CompressOptions {
+        CompressOptions {
+            target_depth,
+            tolerance: Self::DEFAULT_TOLERANCE,
+            max_steps: 60,
+            solver: PoissonOptions::default(),
+        }
+    }
+}
+
+/// What [`compress_to_depth`] measured.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct CompressReport {
+    /// The compression factor β (unitless; 0 means none).
+    pub beta: Real,
+    /// The depth asked for.
+    pub target_depth: Real,
+    /// The depth reached.
+    pub depth: Real,
+    /// The depth before compression.
+    pub uncompressed_depth: Real,
+    /// Largest slope between neighbouring masked cells after compression.
+    pub max_slope: Real,
+    /// Poisson solves done.
+    pub solves: usize,
+}
+
+/// The edge gradients of a relief inside its mask (0 on edges that leave it).
+fn relief_gradients(relief: &Relief) -> EdgeField {
+    let f = &relief.field;
+    let g = &f.grid;
+    let n = g.cell_count();
+    let mut out = EdgeField { gx: vec![0.0; n], gy: vec![0.0; n] };
+    for i in 0..g.height {
+        for j in 0..g.width {
+            let a = g.index(i, j);
+            if !f.mask[a] {
+                continue;
+            }
+            if j + 1 < g.width && f.mask[a + 1] {
+                out.gx[a] = (f.height[a + 1] - f.height[a]) / g.cell_size;
+            }
+            if i + 1 < g.height && f.mask[a + g.width] {
+                out.gy[a] = (f.height[a + g.width] - f.height[a]) / g.cell_size;
+            }
+        }
+    }
+    out
+}
+
+/// Applies eq. 8 to every edge: the magnitude `d` is the edge's own slope combined with the mean of the
+/// four perpendicular edges around it.
+pub fn compress_gradients(width: usize, height: usize, g: &EdgeField, beta: Real) -> EdgeField {
+    if beta <= 0.0 {
+        return g.clone();
+    }
+    let factor = |d: Real| if d > 1e-12 { (1.0 + beta * d).ln() / (beta * d) } else { 1.0 };
+    let mut out = g.clone();
+    for i in 0..height {
+        for j in 0..width {
+            let a = i * width + j;
+            if j + 1 < width && g.gx[a] != 0.0 {
+                let mut perp = g.gy[a] + g.gy[a + 1];
+                if i > 0 {
+                    perp += g.gy[a - width] + g.gy[a + 1 - width];
+                }
+                let d = (g.gx[a].powi(2) + (perp / 4.0).powi(2)).sqrt();
+                out.gx[a] = g.gx[a] * factor(d);
+            }
+            if i + 1 < height && g.gy[a] != 0.0 {
+                let mut perp = g.gx[a] + g.gx[a + width];
+                if j > 0 {
+                    perp += g.gx[a - 1] + g.gx[a + width - 1];
+                }
+                let d = (g.gy[a].powi(2) + (perp / 4.0).powi(2)).sqrt();
+                out.gy[a] = g.gy[a] * factor(d);
+            }
+        }
+    }
+    out
+}
+
+/// Compresses a relief to a target depth. A relief already within the tolerance of the target, or shallower,
+/// is returned unchanged with β = 0 (compression cannot deepen a relief).
+pub fn compress_to_depth(
+    relief: &Relief,
+    options: &CompressOptions,
+    solver: &mut PoissonSolver,
+) -> Result<(Relief, CompressReport)> {
+    let target = options.target_depth;
+    if !(target.is_finite() && target > 0.0) {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!("the target depth {target} must be positive"),
+        ));
+    }
+    let field = &relief.field;
+    let g = field.grid;
+    let (lo, hi) = field.height_range();
+    let uncompressed = hi - lo;
+    let gradients = relief_gradients(relief);
+    let mut solves = 0usize;
+    let mut h = field.height.clone();
+    let mut solve_with = |beta: Real, h: &mut Vec<Real>| -> Result<Real> {
+        let c = compress_gradients(g.width, g.height, &gradients, beta);
+        let b = divergence(&g, &field.mask, &c);
+        solver.solve(g.width, g.height, &field.mask, None, &b, h, &options.solver).map_err(|e| {
+            Error::with_source(ErrorKind::Solver, "the Poisson integration failed during compression", e)
+        })?;
+        solves += 1;
+        let (mut lo, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
+        for (v, &m) in h.iter_mut().zip(&field.mask) {
+            if m {
+                lo = lo.min(*v);
+                hi = hi.max(*v);
+            } else {
+                *v = 0.0;
+            }
+        }
+        Ok(if lo <= hi { hi - lo } else { 0.0 })
+    };
+    let (beta, depth) = if uncompressed <= target * (1.0 + options.tolerance) {
+        (0.0, uncompressed)
+    } else {
+        // Scale-free start: β = 1 / (typical slope).
+        let mut lo_beta = 0.0f64;
+        let mut hi_beta = 1.0f64;
+        let mut depth = solve_with(hi_beta, &mut h)?;
+        let mut steps = 0;
+        while depth > target && steps < options.max_steps {
+            lo_beta = hi_beta;
+            hi_beta *= 8.0;
+            depth = solve_with(hi_beta, &mut h)?;
+            steps += 1;
+        }
+        let mut beta = hi_beta;
+        while (depth - target).abs() > options.tolerance * target && steps < options.max_steps {
+            beta = if lo_beta > 0.0 { (lo_beta * hi_beta).sqrt() } else { hi_beta / 8.0 };
+            depth = solve_with(beta, &mut h)?;
+            if depth > target {
+                lo_beta = beta;
+            } else {
+                hi_beta = beta;
+            }
+            steps += 1;
+        }
+        if (depth - target).abs() > 2.0 * options.tolerance * target {
+            return Err(Error::new(
+                ErrorKind::Solver,
+                format!(
+                    "compression did not reach the depth {target:.4} (got {depth:.4} with β = {beta:.4e})"
+                ),
+            ));
+        }
+        (beta, depth)
+    };
+    if beta == 0.0 {
+        h.clone_from(&field.height);
+    }
+    let out =
+        Relief { field: crate::heightfield::HeightField { height: h, ..field.clone() }, ..relief.clone() };
+    let max_slope = out.field.max_slope();
+    Ok((
+        out,
+        CompressReport {
+            beta,
+            target_depth: target,
+            depth,
+            uncompressed_depth: uncompressed,
+            max_slope,
+            solves,
+        },
+    ))
+}

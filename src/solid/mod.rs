@@ -1,0 +1,269 @@
+//! The printable solid (DESIGN §4.6): the relief's top meshed adaptively, side walls, a flat back and a
+//! backing plate under the lowest point, checked to be a closed, oriented 2-manifold.
+
+mod check;
+mod tin;
+
+pub use check::{SolidChecks, check_solid};
+pub use tin::{Tin, triangulate};
+
+use crate::error::{Error, ErrorKind, Result};
+use crate::heightfield::HeightField;
+use crate::math::{Real, Vec3};
+
+/// Options of [`build_solid`]. Lengths in the field's units (millimetres for printing).
+#[non_exhaustive]
+#[derive(Clone, Debug)]
+pub struct SolidOptions {
+    /// Largest vertical distance between the top surface and the height field at any cell.
+    pub max_error: Real,
+    /// Thickness of the backing plate under the lowest point of the relief.
+    pub plate_thickness: Real,
+    /// Flat border around the height field's grid (the plate's margin).
+    pub margin: Real,
+    /// Most triangles in the top surface (guards against a tiny error on a huge grid).
+    pub max_triangles: usize,
+}
+
+impl SolidOptions {
+    /// Options with a maximum error and a plate thickness, no margin, and at most 20 million triangles.
+    pub fn new(max_error: Real, plate_thickness: Real) -> SolidOptions {
+        SolidOptions { max_error, plate_thickness, margin: 0.0, max_triangles: 20_000_000 }
+    }
+
+    /// Sets the margin.
+    pub fn with_margin(mut self, margin: Real) -> Self {
+        self.margin = margin;
+        self
+    }
+}
+
+/// A closed triangle solid.
+#[derive(Clone, Debug)]
+pub struct Solid {
+    /// Vertex positions.
+    pub positions: Vec<Vec3>,
+    /// Triangles, counter-clockwise seen from outside.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// What [`build_solid`] measured.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SolidReport {
+    /// Triangles of the adaptive top surface.
+    pub top_triangle_count: usize,
+    /// Triangles of the whole solid.
+    pub triangle_count: usize,
+    /// Largest vertical distance between the top and the height field over all cells.
+    pub max_top_error: Real,
+    /// Size of the solid along x, y and z.
+    pub size: [Real; 3],
+    /// The checks (all hold, or the build fails).
+    pub checks: SolidChecks,
+}
+
+/// Builds the solid of a height field: the top (the field inside its mask, the background plane at 0 around
+/// it, plus the margin), four side walls and a flat back `plate_thickness` below the lowest point, placed
+/// with its lowest corner at the origin.
+pub fn build_solid(field: &HeightField, options: &SolidOptions) -> Result<(Solid, SolidReport)> {
+    let g = &field.grid;
+    if !(options.plate_thickness.is_finite() && options.plate_thickness > 0.0) {
+        return Err(Error::new(ErrorKind::InvalidOptions, "the backing plate must be thicker than 0"));
+    }
+    if !(options.margin.is_finite() && options.margin >= 0.0) {
+        return Err(Error::new(ErrorKind::InvalidOptions, "the margin must not be negative"));
+    }
+    let pad = (options.margin / g.cell_size).round() as usize;
+    let (w, h) = (g.width + 2 * pad, g.height + 2 * pad);
+    let mut z = vec![0.0; w * h];
+    for i in 0..g.height {
+        for j in 0..g.width {
+            let k = g.index(i, j);
+            if field.mask[k] {
+                z[(i + pad) * w + j + pad] = field.height[k];
+            }
+        }
+    }
+    let tin = triangulate(w, h, &z, options.max_error, options.max_triangles)?;
+    let s = g.cell_size;
+    let to_world = |v: &[f64; 3]| Vec3::new((v[0] + 0.5) * s, -(v[1] + 0.5) * s, v[2]);
+    let mut positions: Vec<Vec3> = tin.vertices.iter().map(to_world).collect();
+    // (column, row) is counter-clockwise in the TIN; y = −row flips it, so reverse.
+    let mut triangles: Vec<[u32; 3]> = tin.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect();
+    let top_triangle_count = triangles.len();
+    // The four sides of the top's boundary, each walked counter-clockwise seen from above:
+    // (position along the side, vertex).
+    let (wl, hl) = ((w - 1) as f64, (h - 1) as f64);
+    let mut sides: [Vec<(f64, u32)>; 4] = Default::default();
+    for (i, v) in tin.vertices.iter().enumerate() {
+        let (c, r) = (v[0], v[1]);
+        let i = i as u32;
+        if r == hl {
+            sides[0].push((c, i)); // front edge (min y), towards +x
+        }
+        if c == wl {
+            sides[1].push((hl - r, i)); // right edge, towards +y
+        }
+        if r == 0.0 {
+            sides[2].push((wl - c, i)); // back edge, towards −x
+        }
+        if c == 0.0 {
+            sides[3].push((r, i)); // left edge, towards −y
+        }
+    }
+    let lowest = positions.iter().map(|p| p.z).fold(0.0, Real::min);
+    let base = lowest - options.plate_thickness;
+    // Base corners below the top's corners, in the same counter-clockwise order: front-left, front-right,
+    // back-right, back-left.
+    let (min_x, max_x) = (0.5 * s, (wl + 0.5) * s);
+    let (min_y, max_y) = (-(hl + 0.5) * s, -0.5 * s);
+    let n = positions.len() as u32;
+    for (x, y) in [(min_x, min_y), (max_x, min_y), (max_x, max_y), (min_x, max_y)] {
+        positions.push(Vec3::new(x, y, base));
+    }
+    for (k, side) in sides.iter_mut().enumerate() {
+        side.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let chain: Vec<(f64, f64, u32)> =
+            side.iter().map(|&(u, i)| (u * s, positions[i as usize].z, i)).collect();
+        wall(&chain, n + k as u32, n + ((k + 1) % 4) as u32, &mut triangles);
+    }
+    // The back, facing down.
+    triangles.push([n, n + 2, n + 1]);
+    triangles.push([n, n + 3, n + 2]);
+    // Place the solid on the bed: lowest corner at the origin.
+    let offset = Vec3::new(min_x, min_y, base);
+    for p in &mut positions {
+        *p -= offset;
+    }
+    let size = [max_x - min_x, max_y - min_y, positions.iter().map(|p| p.z).fold(0.0, Real::max)];
+    let scale = s * s;
+    let checks = check_solid(&positions, &triangles, 1e-12 * scale);
+    if !checks.is_valid() {
+        return Err(Error::new(ErrorKind::Internal, format!("the solid failed its checks: {checks:?}")));
+    }
+    let report = SolidReport {
+        top_triangle_count,
+        triangle_count: triangles.len(),
+        max_top_error: tin.max_error,
+        size,
+        checks,
+    };
+    Ok((Solid { positions, triangles }, report))
+}
+
+/// Triangulates one side wall: the region between the top's boundary `chain` (`(u, height, vertex)` in
+/// walking order, both corners included) and the base, with base corners `b0` (below the first) and `b1`
+/// (below the last). Seen from outside, u runs to the right, so counter-clockwise triangles face outwards.
+///
+/// Local peaks of the chain are cut off first (each is an ear above the chord of its neighbours); what is
+/// left only falls then rises, so it is fanned from `b0` down to its lowest vertex and from `b1` beyond it.
+/// A chain of `k` vertices gives `k` triangles, none degenerate.
+fn wall(chain: &[(f64, f64, u32)], b0: u32, b1: u32, out: &mut Vec<[u32; 3]>) {
+    let above = |a: &(f64, f64, u32), m: &(f64, f64, u32), c: &(f64, f64, u32)| {
+        // m strictly above the chord a–c.
+        (c.0 - a.0) * (m.1 - a.1) - (c.1 - a.1) * (m.0 - a.0) > 1e-12 * (c.0 - a.0).abs().max(1e-300)
+    };
+    let mut stack: Vec<(f64, f64, u32)> = Vec::with_capacity(chain.len());
+    for &v in chain {
+        while stack.len() >= 2 && above(&stack[stack.len() - 2], &stack[stack.len() - 1], &v) {
+            let m = stack.pop().unwrap_or(v);
+            let a = stack[stack.len() - 1];
+            out.push([a.2, v.2, m.2]);
+        }
+        stack.push(v);
+    }
+    let low = (0..stack.len()).min_by(|&i, &j| stack[i].1.total_cmp(&stack[j].1)).unwrap_or(0);
+    for i in 0..low {
+        out.push([b0, stack[i + 1].2, stack[i].2]);
+    }
+    out.push([b0, b1, stack[low].2]);
+    for i in low..stack.len().saturating_sub(1) {
+        out.push([b1, stack[i + 1].2, stack[i].2]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::heightfield::Grid;
+
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// A random field: smooth hills (some below the plane), a mask made of blobs with holes, islands and
+    /// one-cell specks, on a random grid.
+    fn random_field(rng: &mut Rng) -> HeightField {
+        let (w, h) = (3 + (rng.next() * 40.0) as usize, 3 + (rng.next() * 40.0) as usize);
+        let s = 0.1 + rng.next();
+        let grid = Grid { width: w, height: h, cell_size: s, origin_x: 0.0, origin_y: 0.0 };
+        let mut f = HeightField::empty(grid);
+        let blobs: Vec<[f64; 4]> = (0..1 + (rng.next() * 4.0) as usize)
+            .map(|_| {
+                [
+                    rng.next() * w as f64,
+                    rng.next() * h as f64,
+                    1.0 + rng.next() * 12.0,
+                    rng.next() * 6.0 - 2.0,
+                ]
+            })
+            .collect();
+        for i in 0..h {
+            for j in 0..w {
+                let k = grid.index(i, j);
+                let mut inside = false;
+                let mut z = 0.0;
+                for b in &blobs {
+                    let d = ((j as f64 - b[0]).powi(2) + (i as f64 - b[1]).powi(2)).sqrt();
+                    if d < b[2] {
+                        inside = !inside || d < 0.3 * b[2]; // overlapping rings make holes
+                        z += b[3] * (1.0 - d / b[2]);
+                    }
+                }
+                if rng.next() < 0.02 {
+                    inside = !inside; // specks and pinholes
+                }
+                f.mask[k] = inside;
+                f.height[k] = if inside { z } else { 0.0 };
+            }
+        }
+        f
+    }
+
+    #[test]
+    fn random_fields_give_valid_solids_within_the_error() {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        for case in 0..300 {
+            let f = random_field(&mut rng);
+            let e = 0.001 + rng.next() * 0.5;
+            let options =
+                SolidOptions::new(e, 0.2 + rng.next() * 3.0).with_margin(rng.next() * 2.0 * f.grid.cell_size);
+            let (solid, report) =
+                build_solid(&f, &options).unwrap_or_else(|err| panic!("case {case}: {err}"));
+            assert!(report.checks.is_valid(), "case {case}: {:?}", report.checks);
+            assert!(report.max_top_error <= e);
+            assert_eq!(report.triangle_count, solid.triangles.len());
+            assert!(
+                solid.positions.iter().all(|p| p.x >= -1e-9 && p.y >= -1e-9 && p.z >= -1e-9),
+                "case {case}: on the bed"
+            );
+        }
+    }
+
+    #[test]
+    fn flat_field_is_a_box() {
+        let grid = Grid { width: 10, height: 6, cell_size: 1.0, origin_x: 0.0, origin_y: 0.0 };
+        let f = HeightField::empty(grid);
+        let (solid, report) = build_solid(&f, &SolidOptions::new(0.01, 2.0)).unwrap();
+        assert_eq!(report.top_triangle_count, 2);
+        assert_eq!(solid.triangles.len(), 2 + 4 * 2 + 2);
+        assert!((report.checks.volume - 9.0 * 5.0 * 2.0).abs() < 1e-9);
+        assert_eq!(report.size, [9.0, 5.0, 2.0]);
+    }
+}

@@ -1,0 +1,265 @@
+//! Adaptive triangulation of a height field by greedy Delaunay insertion (a TIN).
+//!
+//! Garland and Heckbert, *Fast polygonal approximation of terrains and height fields* (1995): start from the
+//! corners, then repeatedly insert the grid sample with the largest vertical error, until no sample is
+//! farther than the tolerance from the surface. The Delaunay triangulation is `spade`'s. Every triangle made
+//! by an insertion has the new point as a corner, so only the triangles around it are rescanned for their
+//! worst sample; a heap keyed by error, with a version per face to skip stale entries, picks the next point.
+
+use crate::error::{Error, ErrorKind, Result};
+use crate::math::Real;
+use rayon::prelude::*;
+use spade::handles::FixedVertexHandle;
+use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+/// A sample of the grid: position in cell coordinates (x = column, y = row) and height.
+#[derive(Clone, Copy, Debug)]
+struct Sample {
+    p: Point2<f64>,
+    z: f64,
+}
+
+impl HasPosition for Sample {
+    type Scalar = f64;
+    fn position(&self) -> Point2<f64> {
+        self.p
+    }
+}
+
+/// A triangulated height field: vertices in cell coordinates with their heights, triangles counter-clockwise
+/// in (column, row) coordinates, and the largest remaining vertical error over all samples.
+#[derive(Clone, Debug)]
+pub struct Tin {
+    /// `(column, row, height)` of each vertex (corners of the grid included).
+    pub vertices: Vec<[f64; 3]>,
+    /// Triangles, counter-clockwise with x = column, y = row.
+    pub triangles: Vec<[u32; 3]>,
+    /// Largest vertical distance between a sample and the surface.
+    pub max_error: Real,
+}
+
+#[derive(PartialEq)]
+struct Candidate {
+    error: f64,
+    face: usize,
+    version: u32,
+    at: (u32, u32),
+    /// A corner of the face: where the point location of the insertion starts.
+    hint: FixedVertexHandle,
+}
+
+impl Eq for Candidate {}
+
+impl PartialOrd for Candidate {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Candidate {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.error.total_cmp(&other.error).then_with(|| other.at.cmp(&self.at))
+    }
+}
+
+/// Twice the area of a triangle, in cells.
+fn area2(t: &[Sample; 3]) -> f64 {
+    ((t[1].p.x - t[0].p.x) * (t[2].p.y - t[0].p.y) - (t[1].p.y - t[0].p.y) * (t[2].p.x - t[0].p.x)).abs()
+}
+
+/// Twice the total area (in cells) above which the triangles around a new point are scanned in parallel.
+const PARALLEL_AREA: f64 = 2.0e5;
+
+/// The worst sample of a triangle: `(error, column, row)`.
+fn scan(tri: [Sample; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64, u32, u32)> {
+    let [a, b, c] = tri;
+    // Plane z = p x + q y + r through the three corners.
+    let (ux, uy, uz) = (b.p.x - a.p.x, b.p.y - a.p.y, b.z - a.z);
+    let (vx, vy, vz) = (c.p.x - a.p.x, c.p.y - a.p.y, c.z - a.z);
+    let det = ux * vy - uy * vx;
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let p = (uz * vy - uy * vz) / det;
+    let q = (ux * vz - uz * vx) / det;
+    let r = a.z - p * a.p.x - q * a.p.y;
+    let ys = [a.p.y, b.p.y, c.p.y];
+    let y0 = ys.iter().copied().fold(f64::INFINITY, f64::min).ceil().max(0.0) as usize;
+    let y1 = (ys.iter().copied().fold(f64::NEG_INFINITY, f64::max).floor() as usize).min(height - 1);
+    let edges = [(a.p, b.p), (b.p, c.p), (c.p, a.p)];
+    let mut best: Option<(f64, u32, u32)> = None;
+    for y in y0..=y1 {
+        let yf = y as f64;
+        // The triangle's x-span on this row.
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (s, e) in edges {
+            if (s.y <= yf && yf <= e.y) || (e.y <= yf && yf <= s.y) {
+                if s.y == e.y {
+                    lo = lo.min(s.x.min(e.x));
+                    hi = hi.max(s.x.max(e.x));
+                } else {
+                    let x = s.x + (yf - s.y) / (e.y - s.y) * (e.x - s.x);
+                    lo = lo.min(x);
+                    hi = hi.max(x);
+                }
+            }
+        }
+        if lo > hi {
+            continue;
+        }
+        let x0 = (lo - 1e-9).ceil().max(0.0) as usize;
+        let x1 = ((hi + 1e-9).floor() as usize).min(width - 1);
+        if x0 > x1 {
+            continue;
+        }
+        let row = &z[y * width + x0..=y * width + x1];
+        let base = q * yf + r;
+        let (mut row_best, mut row_x) = (-1.0f64, 0usize);
+        for (k, &zv) in row.iter().enumerate() {
+            let e = (zv - (p * (x0 + k) as f64 + base)).abs();
+            if e > row_best {
+                row_best = e;
+                row_x = x0 + k;
+            }
+        }
+        if best.is_none_or(|(b, _, _)| row_best > b) {
+            best = Some((row_best, row_x as u32, y as u32));
+        }
+    }
+    best
+}
+
+/// Triangulates a `width × height` grid of heights (row-major) so that every sample lies within `max_error`
+/// of the surface. `max_triangles` bounds the work (an error names it when reached).
+pub fn triangulate(
+    width: usize,
+    height: usize,
+    z: &[f64],
+    max_error: Real,
+    max_triangles: usize,
+) -> Result<Tin> {
+    if width < 2 || height < 2 || z.len() != width * height {
+        return Err(Error::new(ErrorKind::InvalidOptions, "a height field needs at least 2 × 2 samples"));
+    }
+    if !(max_error.is_finite() && max_error > 0.0) {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!("the maximum error {max_error} must be positive"),
+        ));
+    }
+    let mut dt: DelaunayTriangulation<Sample> = DelaunayTriangulation::new();
+    let sample = |x: usize, y: usize| Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] };
+    let internal =
+        |e: spade::InsertionError| Error::new(ErrorKind::Internal, format!("triangulation failed: {e:?}"));
+    for (x, y) in [(0, 0), (width - 1, 0), (width - 1, height - 1), (0, height - 1)] {
+        dt.insert(sample(x, y)).map_err(internal)?;
+    }
+    let mut versions: Vec<u32> = Vec::new();
+    let mut heap = BinaryHeap::new();
+    let rescan = |dt: &DelaunayTriangulation<Sample>,
+                  v: Option<FixedVertexHandle>,
+                  versions: &mut Vec<u32>,
+                  heap: &mut BinaryHeap<Candidate>| {
+        let faces: Vec<_> = match v {
+            Some(v) => {
+                dt.vertex(v).out_edges().filter_map(|e| e.face().as_inner()).map(|f| f.fix()).collect()
+            }
+            None => dt.fixed_inner_faces().collect(),
+        };
+        let jobs: Vec<(usize, [Sample; 3], FixedVertexHandle)> = faces
+            .into_iter()
+            .map(|f| {
+                let corners = dt.face(f).vertices();
+                (f.index(), corners.map(|v| *v.data()), corners[0].fix())
+            })
+            .collect();
+        // Large triangles (the first insertions) are scanned in parallel.
+        let area: f64 = jobs.iter().map(|(_, t, _)| area2(t)).sum();
+        let results: Vec<Option<(f64, u32, u32)>> = if area > PARALLEL_AREA {
+            jobs.par_iter().map(|(_, t, _)| scan(*t, width, height, z)).collect()
+        } else {
+            jobs.iter().map(|(_, t, _)| scan(*t, width, height, z)).collect()
+        };
+        for ((index, _, hint), result) in jobs.into_iter().zip(results) {
+            if versions.len() <= index {
+                versions.resize(index + 1, 0);
+            }
+            versions[index] = versions[index].wrapping_add(1);
+            if let Some((error, x, y)) = result {
+                heap.push(Candidate { error, face: index, version: versions[index], at: (x, y), hint });
+            }
+        }
+    };
+    rescan(&dt, None, &mut versions, &mut heap);
+    let mut max_error_left = 0.0;
+    while let Some(c) = heap.pop() {
+        if versions.get(c.face) != Some(&c.version) {
+            continue;
+        }
+        if c.error <= max_error {
+            max_error_left = c.error;
+            break;
+        }
+        if dt.num_inner_faces() >= max_triangles {
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!(
+                    "the surface needs more than {max_triangles} triangles at this error; allow a larger maximum error"
+                ),
+            ));
+        }
+        let v = dt.insert_with_hint(sample(c.at.0 as usize, c.at.1 as usize), c.hint).map_err(internal)?;
+        rescan(&dt, Some(v), &mut versions, &mut heap);
+    }
+    let vertices = dt.vertices().map(|v| {
+        let s = v.data();
+        [s.p.x, s.p.y, s.z]
+    });
+    let vertices: Vec<[f64; 3]> = vertices.collect();
+    let triangles = dt.inner_faces().map(|f| f.vertices().map(|v| v.fix().index() as u32)).collect();
+    Ok(Tin { vertices, triangles, max_error: max_error_left })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The surface height at a sample, by locating it in the triangles.
+    fn surface_at(tin: &Tin, x: f64, y: f64) -> f64 {
+        for t in &tin.triangles {
+            let [a, b, c] = t.map(|i| tin.vertices[i as usize]);
+            let det = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+            let l1 = ((x - a[0]) * (c[1] - a[1]) - (y - a[1]) * (c[0] - a[0])) / det;
+            let l2 = ((b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0])) / det;
+            let l0 = 1.0 - l1 - l2;
+            if l0 >= -1e-9 && l1 >= -1e-9 && l2 >= -1e-9 {
+                return l0 * a[2] + l1 * b[2] + l2 * c[2];
+            }
+        }
+        panic!("({x}, {y}) is outside the triangulation");
+    }
+
+    #[test]
+    fn every_sample_within_the_error() {
+        let (w, h) = (60, 45);
+        let z: Vec<f64> = (0..w * h)
+            .map(|k| {
+                let (x, y) = ((k % w) as f64 / 10.0, (k / w) as f64 / 10.0);
+                (x * 1.3).sin() * (y * 0.7).cos() + 0.3 * (x * y).sin()
+            })
+            .collect();
+        for e in [0.2, 0.05, 0.01] {
+            let tin = triangulate(w, h, &z, e, 1 << 20).unwrap();
+            assert!(tin.max_error <= e);
+            for k in 0..w * h {
+                let d = (surface_at(&tin, (k % w) as f64, (k / w) as f64) - z[k]).abs();
+                assert!(d <= e + 1e-9, "sample {k}: {d} > {e}");
+            }
+        }
+        // A plane needs only the corners.
+        let plane: Vec<f64> = (0..w * h).map(|k| 0.1 * (k % w) as f64 - 0.2 * (k / w) as f64).collect();
+        assert_eq!(triangulate(w, h, &plane, 1e-6, 1000).unwrap().triangles.len(), 2);
+    }
+}
