@@ -253,8 +253,8 @@ mod tests {
         for e in [0.2, 0.05, 0.01] {
             let tin = triangulate(w, h, &z, e, 1 << 20).unwrap();
             assert!(tin.max_error <= e);
-            for k in 0..w * h {
-                let d = (surface_at(&tin, (k % w) as f64, (k / w) as f64) - z[k]).abs();
+            for (k, &zk) in z.iter().enumerate() {
+                let d = (surface_at(&tin, (k % w) as f64, (k / w) as f64) - zk).abs();
                 assert!(d <= e + 1e-9, "sample {k}: {d} > {e}");
             }
         }
