@@ -133,8 +133,10 @@ pub fn compress_to_depth(
     let uncompressed = hi - lo;
     let gradients = relief_gradients(relief);
     let mut solves = 0usize;
+    let solved_beta = std::cell::Cell::new(Real::NAN);
     let mut h = field.height.clone();
     let mut solve_with = |beta: Real, h: &mut Vec<Real>| -> Result<Real> {
+        solved_beta.set(beta);
         let c = compress_gradients(g.width, g.height, &gradients, beta);
         let b = divergence(&g, &field.mask, &c);
         solver.solve(g.width, g.height, &field.mask, None, &b, h, &options.solver).map_err(|e| {
@@ -155,27 +157,55 @@ pub fn compress_to_depth(
     let (beta, depth) = if uncompressed <= target * (1.0 + options.tolerance) {
         (0.0, uncompressed)
     } else {
-        // Scale-free start: β = 1 / (typical slope).
-        let mut lo_beta = 0.0f64;
-        let mut hi_beta = 1.0f64;
-        let mut depth = solve_with(hi_beta, &mut h)?;
+        // Regula falsi (Illinois) on f(x) = ln depth(e^x) − ln target, x = ln β, from a bracket found by
+        // steps of 8×: depth falls smoothly and monotonically with β, so few solves are needed.
+        let f = |depth: Real| (depth.max(Real::MIN_POSITIVE) / target).ln();
+        let mut x_hi = 0.0f64;
+        let mut f_hi = f(solve_with(1.0, &mut h)?);
+        let (mut x_lo, mut f_lo) = (Real::NEG_INFINITY, f(uncompressed));
         let mut steps = 0;
-        while depth > target && steps < options.max_steps {
-            lo_beta = hi_beta;
-            hi_beta *= 8.0;
-            depth = solve_with(hi_beta, &mut h)?;
+        while f_hi > 0.0 && steps < options.max_steps {
+            (x_lo, f_lo) = (x_hi, f_hi);
+            x_hi += 8f64.ln();
+            f_hi = f(solve_with(x_hi.exp(), &mut h)?);
             steps += 1;
         }
-        let mut beta = hi_beta;
-        while (depth - target).abs() > options.tolerance * target && steps < options.max_steps {
-            beta = if lo_beta > 0.0 { (lo_beta * hi_beta).sqrt() } else { hi_beta / 8.0 };
-            depth = solve_with(beta, &mut h)?;
-            if depth > target {
-                lo_beta = beta;
-            } else {
-                hi_beta = beta;
-            }
+        while x_lo == Real::NEG_INFINITY && steps < options.max_steps {
+            // β = 1 already compresses too much: step down until the depth exceeds the target.
+            let x = x_hi - 8f64.ln();
+            let fx = f(solve_with(x.exp(), &mut h)?);
             steps += 1;
+            if fx > 0.0 {
+                (x_lo, f_lo) = (x, fx);
+            } else {
+                (x_hi, f_hi) = (x, fx);
+            }
+        }
+        let (mut beta, mut depth) = (x_hi.exp(), target * f_hi.exp());
+        let mut side = 0i32;
+        while (depth - target).abs() > options.tolerance * target && steps < options.max_steps {
+            let x = (x_lo * f_hi - x_hi * f_lo) / (f_hi - f_lo);
+            let x = if x.is_finite() && x > x_lo && x < x_hi { x } else { 0.5 * (x_lo + x_hi) };
+            let fx = f(solve_with(x.exp(), &mut h)?);
+            (beta, depth) = (x.exp(), target * fx.exp());
+            steps += 1;
+            if fx > 0.0 {
+                (x_lo, f_lo) = (x, fx);
+                if side == 1 {
+                    f_hi /= 2.0;
+                }
+                side = 1;
+            } else {
+                (x_hi, f_hi) = (x, fx);
+                if side == -1 {
+                    f_lo /= 2.0;
+                }
+                side = -1;
+            }
+        }
+        if solved_beta.get() != beta {
+            // The last solve was another β of the bracket: solve again for the chosen one.
+            depth = solve_with(beta, &mut h)?;
         }
         if (depth - target).abs() > 2.0 * options.tolerance * target {
             return Err(Error::new(

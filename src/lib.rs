@@ -60,6 +60,7 @@ pub mod io;
 pub mod math;
 pub mod mesh;
 pub mod preview;
+pub mod print;
 pub mod profile;
 pub mod relief;
 pub mod render;

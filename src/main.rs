@@ -23,6 +23,7 @@ fn main() -> ExitCode {
         Command::Preview(args) => cli::preview::run_preview(args, &ui),
         Command::Demo(args) => cli::relief::run_demo(args, &ui),
         Command::Profiles(args) => cli::profiles::run_profiles(args, &ui),
+        Command::Print(args) => cli::print::run_print(args, &ui),
     };
     match result {
         Ok(report) => {

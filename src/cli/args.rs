@@ -31,6 +31,11 @@ pub enum Command {
         after_help = "Example:\n  hollowface preview bunny-relief --angles -30:30:5 -o bunny-preview\n  hollowface preview model.obj --angles -45,0,45 -o model-preview"
     )]
     Preview(PreviewArgs),
+    /// Fit a relief (or a greyscale height map PNG) to a printer: real size, compressed depth, watertight STL.
+    #[command(
+        after_help = "Example:\n  hollowface print bunny-relief --profile prusa-mk4 --height-mm 120 -o bunny.stl\n  hollowface print face-relief --profile canvas-oil --height-mm 200 --depth-mm 5 -o face.stl\n  hollowface print heightmap.png --profile bambu-a1 --width-mm 150 --depth-mm 4 -o lithophane.stl"
+    )]
+    Print(PrintArgs),
     /// List the shipped printer and surface profiles (or check a profile file of your own).
     #[command(after_help = "Example:\n  hollowface profiles\n  hollowface profiles --check my-printer.toml")]
     Profiles(ProfilesArgs),
@@ -126,6 +131,52 @@ pub struct PreviewArgs {
     /// Preview options.
     #[command(flatten)]
     pub tuning: PreviewTuning,
+}
+
+/// Options that fit a relief to a printer.
+#[derive(Debug, Args)]
+pub struct PrintTuning {
+    /// The printer: a shipped profile's id (see `hollowface profiles`) or the path of a .toml profile.
+    #[arg(long, value_name = "NAME|FILE")]
+    pub profile: String,
+    /// The object's height in mm.
+    #[arg(long, value_name = "MM", conflicts_with_all = ["width_mm", "fit_bed"])]
+    pub height_mm: Option<f64>,
+    /// The object's width in mm.
+    #[arg(long, value_name = "MM", conflicts_with = "fit_bed")]
+    pub width_mm: Option<f64>,
+    /// As large as the bed allows (the default when no size is given).
+    #[arg(long)]
+    pub fit_bed: bool,
+    /// The relief's depth (max − min height) in mm.
+    #[arg(long, value_name = "MM", conflicts_with = "depth_ratio")]
+    pub depth_mm: Option<f64>,
+    /// The relief's depth as a fraction of the object's height (default 1/40 = 0.025, the paper's thin face).
+    #[arg(long, value_name = "R")]
+    pub depth_ratio: Option<f64>,
+    /// Largest vertical error of the top surface in mm (default: just below half the profile's layer height).
+    #[arg(long, value_name = "MM")]
+    pub max_error_mm: Option<f64>,
+    /// Backing-plate thickness in mm (default: the profile's).
+    #[arg(long, value_name = "MM")]
+    pub plate_mm: Option<f64>,
+    /// Flat margin of the plate around the object in mm (default 3; 0 for height maps).
+    #[arg(long, value_name = "MM")]
+    pub margin_mm: Option<f64>,
+}
+
+/// `hollowface print`.
+#[derive(Debug, Args)]
+pub struct PrintArgs {
+    /// A relief folder written by `hollowface relief`, or a greyscale height map (8- or 16-bit PNG).
+    #[arg(value_name = "RELIEF_DIR|HEIGHTMAP.png")]
+    pub input: PathBuf,
+    /// The STL to write (a report `.json` and, for colour printers, a textured `.obj` go beside it).
+    #[arg(short, long, value_name = "OUT.stl")]
+    pub output: PathBuf,
+    /// Printer options.
+    #[command(flatten)]
+    pub tuning: PrintTuning,
 }
 
 /// `hollowface profiles`.

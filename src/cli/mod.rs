@@ -2,6 +2,7 @@
 
 pub mod args;
 pub mod preview;
+pub mod print;
 pub mod profiles;
 pub mod relief;
 pub mod ui;

@@ -1,0 +1,227 @@
+//! `hollowface print`: a relief folder or a height map in, a watertight STL (and a colour OBJ) out.
+
+use super::args::{PrintArgs, PrintTuning};
+use super::ui::Ui;
+use anyhow::Result;
+use hollowface::io::fs::OutputDir;
+use hollowface::io::image::{RgbImage, decode_grey, encode_rgb8};
+use hollowface::io::obj::{encode_mtl, encode_obj};
+use hollowface::io::profile::find_profile;
+use hollowface::io::relief_dir::load_relief;
+use hollowface::io::stl::encode_stl;
+use hollowface::mesh::{Mesh, MeshParts};
+use hollowface::print::{Print, PrintDepth, PrintOptions, PrintSize, fit_to_printer, height_map_relief};
+use hollowface::profile::{PrinterProfile, Profile};
+use hollowface::solver::PoissonSolver;
+use hollowface::{Error, ErrorKind};
+use serde_json::{Value, json};
+use std::path::Path;
+use std::time::Instant;
+
+/// The printer of a profile; a surface profile (a canvas) becomes a printer-like target of its size.
+pub fn printer_of(profile: Profile) -> (PrinterProfile, Option<f64>) {
+    match profile {
+        Profile::Printer(p) => (p, None),
+        Profile::Surface(s) => (
+            PrinterProfile {
+                id: s.id,
+                name: s.name,
+                maker: s.maker,
+                source: s.source,
+                technology: hollowface::profile::Technology::Colour,
+                build_volume_mm: [s.size_mm[0], s.size_mm[1], s.max_depth_mm + 10.0],
+                nozzle_mm: None,
+                xy_resolution_mm: s.min_feature_mm,
+                layer_height_mm: hollowface::profile::LayerRange { min: 0.05, default: 0.1, max: 0.5 },
+                min_wall_mm: s.min_feature_mm,
+                plate_thickness_mm: 1.0,
+                colour: true,
+            },
+            Some(s.depth_ratio),
+        ),
+    }
+}
+
+/// The validated print options for a profile.
+pub fn options(tuning: &PrintTuning, depth_ratio: Option<f64>, height_map: bool) -> Result<PrintOptions> {
+    let size = match (tuning.height_mm, tuning.width_mm) {
+        (Some(h), _) => PrintSize::Height(h),
+        (None, Some(w)) => PrintSize::Width(w),
+        (None, None) => PrintSize::FitBed,
+    };
+    let depth = match (tuning.depth_mm, tuning.depth_ratio) {
+        (Some(d), _) => PrintDepth::Millimetres(d),
+        (None, Some(r)) => PrintDepth::Ratio(r),
+        (None, None) => PrintDepth::Ratio(depth_ratio.unwrap_or(PrintOptions::DEFAULT_DEPTH_RATIO)),
+    };
+    let mut options = PrintOptions::new(size, depth);
+    options.max_error_mm = tuning.max_error_mm;
+    options.plate_mm = tuning.plate_mm;
+    options.margin_mm =
+        tuning.margin_mm.unwrap_or(if height_map { 0.0 } else { PrintOptions::DEFAULT_MARGIN_MM });
+    for (name, v) in [
+        ("--max-error-mm", tuning.max_error_mm),
+        ("--plate-mm", tuning.plate_mm),
+        ("--height-mm", tuning.height_mm),
+        ("--width-mm", tuning.width_mm),
+        ("--depth-mm", tuning.depth_mm),
+    ] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::new(
+                    ErrorKind::InvalidOptions,
+                    format!("{name} {v} must be a positive length"),
+                )
+                .into());
+            }
+        }
+    }
+    Ok(options)
+}
+
+/// The solid as a textured mesh for colour printers: texture coordinates from the position over the relief.
+pub fn colour_files(print: &Print, stem: &str) -> Result<Vec<(String, Vec<u8>)>> {
+    let f = &print.relief.field;
+    let g = f.grid;
+    let pixels: Vec<[u8; 3]> = (0..g.cell_count())
+        .map(|k| {
+            let c = match (&f.albedo, f.mask[k]) {
+                (Some(a), true) => a[k],
+                (None, true) => hollowface::render::CLAY,
+                (_, false) => hollowface::render::BOARD,
+            };
+            c.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
+        })
+        .collect();
+    let texture = RgbImage { width: g.width, height: g.height, pixels };
+    let solid = &print.solid;
+    let (lo, hi) = solid.positions.iter().fold(
+        (hollowface::math::Vec3::repeat(f64::INFINITY), hollowface::math::Vec3::repeat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+    );
+    let margin = (hi.x - lo.x - g.width as f64 * g.cell_size).max(0.0) / 2.0;
+    let uv_of = |p: &hollowface::math::Vec3| {
+        let (x, y) = if print.report.rotated { (p.y, hi.x - p.x) } else { (p.x, p.y) };
+        let u = ((x - margin) / (g.width as f64 * g.cell_size)).clamp(0.0, 1.0) as f32;
+        let v = ((y - margin) / (g.height as f64 * g.cell_size)).clamp(0.0, 1.0) as f32;
+        [u, v]
+    };
+    let corner_uv =
+        solid.triangles.iter().flat_map(|t| t.map(|i| uv_of(&solid.positions[i as usize]))).collect();
+    let mesh = Mesh::new(MeshParts {
+        positions: solid.positions.clone(),
+        triangles: solid.triangles.clone(),
+        corner_uv,
+        ..Default::default()
+    })
+    .map_err(|e| Error::new(ErrorKind::Internal, e.to_string()))?;
+    let obj = encode_obj(&mesh, "hollowface colour solid (mm)", Some((&format!("{stem}.mtl"), "relief")));
+    Ok(vec![
+        (format!("{stem}.obj"), obj.into_bytes()),
+        (format!("{stem}.mtl"), encode_mtl("relief", &format!("{stem}.png")).into_bytes()),
+        (format!("{stem}.png"), encode_rgb8(&texture)?),
+    ])
+}
+
+/// The one-line summary of a print.
+pub fn summary(print: &Print) -> String {
+    let r = &print.report;
+    let beta = r.compression.as_ref().map_or(String::new(), |c| format!(", β = {:.3}", c.beta));
+    format!(
+        "{:.1} × {:.1} mm object, depth {:.2} mm{beta}; solid {:.1} × {:.1} × {:.1} mm, {} triangles ({} on top, error ≤ {:.3} mm){}",
+        r.object_mm[0],
+        r.object_mm[1],
+        r.depth_mm,
+        r.solid.size[0],
+        r.solid.size[1],
+        r.solid.size[2],
+        r.solid.triangle_count,
+        r.solid.top_triangle_count,
+        r.solid.max_top_error,
+        if r.rotated { ", turned 90° to fit" } else { "" }
+    )
+}
+
+pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
+    let started = Instant::now();
+    let (printer, depth_ratio) = printer_of(find_profile(&args.tuning.profile)?);
+    let input = &args.input;
+    let stage = ui.stage("load", "reading the input");
+    let height_map = input.is_file();
+    let options = options(&args.tuning, depth_ratio, height_map)?;
+    let relief = if input.is_dir() {
+        load_relief(input)?.0
+    } else if height_map {
+        let bytes = hollowface::io::fs::read(input)?;
+        let image = decode_grey(&bytes).map_err(|e| e.context(input.display()))?;
+        // The pixel size follows from the asked size; the depth from --depth-mm (or the ratio).
+        let (w, h) = (image.width as f64, image.height as f64);
+        // The solid spans the pixel centres, (n − 1) cells.
+        let (w, h) = (w - 1.0, h - 1.0);
+        let cell = match options.size {
+            PrintSize::Height(mm) => mm / h,
+            PrintSize::Width(mm) => mm / w,
+            PrintSize::FitBed => {
+                let [bx, by, _] = printer.build_volume_mm;
+                let m = 2.0 * options.margin_mm;
+                ((bx - m) / w).min((by - m) / h).max(((by - m) / w).min((bx - m) / h)) * (1.0 - 1e-9)
+            }
+        };
+        let depth = match options.depth {
+            PrintDepth::Millimetres(d) => d,
+            PrintDepth::Ratio(r) => r * cell * h,
+            PrintDepth::AsIs => 1.0,
+        };
+        height_map_relief(&image.samples, image.width, image.height, 65535.0, depth, cell)?
+    } else {
+        return Err(Error::new(
+            ErrorKind::Io,
+            format!("cannot read {}: no such relief folder or PNG file (check the path)", input.display()),
+        )
+        .into());
+    };
+    stage.done(format!(
+        "{}: {}×{} cells; printer {}",
+        input.display(),
+        relief.field.grid.width,
+        relief.field.grid.height,
+        printer.name
+    ));
+    let stage = ui.stage("print", "sizing, compressing and meshing");
+    let mut options = options;
+    if height_map {
+        // The height map already has its size and depth.
+        options.size = PrintSize::Width((relief.field.grid.width - 1) as f64 * relief.field.grid.cell_size);
+        options.depth = PrintDepth::AsIs;
+    }
+    let print = fit_to_printer(&relief, &printer, &options, &mut PoissonSolver::new())?;
+    stage.done(summary(&print));
+    let stage = ui.stage("write", "writing the STL");
+    let out_path = &args.output;
+    let stem =
+        out_path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "relief".into());
+    let dir = out_path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let mut out = OutputDir::create(dir)?;
+    let name =
+        out_path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "relief.stl".into());
+    out.write(&name, &encode_stl(&print.solid)?)?;
+    let mut files = vec![name];
+    if printer.colour {
+        for (n, bytes) in colour_files(&print, &stem)? {
+            out.write(&n, &bytes)?;
+            files.push(n);
+        }
+    }
+    let report = json!({
+        "hollowface": env!("CARGO_PKG_VERSION"),
+        "command": "print",
+        "input": input.display().to_string(),
+        "print": print.report,
+        "files": files,
+        "timings_s": { "total": started.elapsed().as_secs_f64() },
+    });
+    out.write(&format!("{stem}.json"), &serde_json::to_vec_pretty(&report)?)?;
+    out.commit();
+    stage.done(format!("{}", out_path.display()));
+    Ok(report)
+}

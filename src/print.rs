@@ -1,0 +1,286 @@
+//! Fitting a relief to a printer: physical size, thickness compression to a target depth, the solid, and
+//! the checks against the build volume (DESIGN §4.5, §4.6).
+
+use crate::compress::{CompressOptions, CompressReport, compress_to_depth};
+use crate::error::{Error, ErrorKind, Result};
+use crate::heightfield::{Grid, HeightField};
+use crate::math::Real;
+use crate::profile::PrinterProfile;
+use crate::relief::Relief;
+use crate::solid::{Solid, SolidOptions, SolidReport, build_solid};
+use crate::solver::PoissonSolver;
+
+/// How big the object is printed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PrintSize {
+    /// The object's height (its extent along y), mm.
+    Height(Real),
+    /// The object's width (its extent along x), mm.
+    Width(Real),
+    /// As large as the bed allows, margins included.
+    FitBed,
+}
+
+/// How deep the relief is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PrintDepth {
+    /// Depth (max − min height) in mm.
+    Millimetres(Real),
+    /// Depth as a fraction of the object's height (the paper's thin face: 1/40).
+    Ratio(Real),
+    /// Keep the heights as they are (a height map whose full range is already the depth).
+    AsIs,
+}
+
+/// Options of [`fit_to_printer`].
+#[non_exhaustive]
+#[derive(Clone, Debug)]
+pub struct PrintOptions {
+    /// The size.
+    pub size: PrintSize,
+    /// The depth.
+    pub depth: PrintDepth,
+    /// Largest vertical error of the top surface, mm. Default value: just below half the profile's default
+    /// layer height.
+    pub max_error_mm: Option<Real>,
+    /// Backing-plate thickness, mm. Default value: the profile's.
+    pub plate_mm: Option<Real>,
+    /// Flat margin of the plate around the object, mm. Default value: [`PrintOptions::DEFAULT_MARGIN_MM`].
+    pub margin_mm: Real,
+}
+
+impl PrintOptions {
+    /// Default plate margin around the object.
+    pub const DEFAULT_MARGIN_MM: Real = 3.0;
+    /// The paper's thin face: a depth of 1/40 of the object's height.
+    pub const DEFAULT_DEPTH_RATIO: Real = 1.0 / 40.0;
+
+    /// Options with a size and a depth, the rest from the profile.
+    pub fn new(size: PrintSize, depth: PrintDepth) -> PrintOptions {
+        PrintOptions { size, depth, max_error_mm: None, plate_mm: None, margin_mm: Self::DEFAULT_MARGIN_MM }
+    }
+}
+
+/// What [`fit_to_printer`] measured.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PrintReport {
+    /// The profile's id.
+    pub profile: String,
+    /// Scale from the relief's units to mm.
+    pub scale: Real,
+    /// The object's width and height in mm (without the margin).
+    pub object_mm: [Real; 2],
+    /// The thickness compression (absent for height maps kept as they are).
+    pub compression: Option<CompressReport>,
+    /// The relief's depth in mm.
+    pub depth_mm: Real,
+    /// The maximum vertical error asked for, mm.
+    pub max_error_mm: Real,
+    /// The plate thickness, mm.
+    pub plate_mm: Real,
+    /// The solid.
+    pub solid: SolidReport,
+    /// True when the solid is turned by 90° about z to fit the bed.
+    pub rotated: bool,
+}
+
+/// A relief fitted to a printer: the relief in mm and its solid.
+#[derive(Clone, Debug)]
+pub struct Print {
+    /// The relief scaled to mm and compressed.
+    pub relief: Relief,
+    /// The solid, on the bed.
+    pub solid: Solid,
+    /// The figures.
+    pub report: PrintReport,
+}
+
+/// The bounding box of the mask in cells: `(row0, row1, col0, col1)` inclusive.
+fn mask_box(field: &HeightField) -> Option<(usize, usize, usize, usize)> {
+    let g = &field.grid;
+    let mut b: Option<(usize, usize, usize, usize)> = None;
+    for i in 0..g.height {
+        for j in 0..g.width {
+            if field.mask[g.index(i, j)] {
+                b = Some(match b {
+                    None => (i, i, j, j),
+                    Some((r0, r1, c0, c1)) => (r0.min(i), r1.max(i), c0.min(j), c1.max(j)),
+                });
+            }
+        }
+    }
+    b
+}
+
+/// Scales a relief to mm, compresses it to the depth, and builds the solid for a printer.
+pub fn fit_to_printer(
+    relief: &Relief,
+    printer: &PrinterProfile,
+    options: &PrintOptions,
+    solver: &mut PoissonSolver,
+) -> Result<Print> {
+    let field = &relief.field;
+    let (r0, r1, c0, c1) = mask_box(field).ok_or_else(|| {
+        Error::new(ErrorKind::InvalidMesh, "the relief is empty (no cell inside the object)")
+    })?;
+    // Crop to the object.
+    let (w, h) = (c1 - c0 + 1, r1 - r0 + 1);
+    let s = field.grid.cell_size;
+    // The solid spans the cell centres: (n − 1) cells along each side.
+    let (width_src, height_src) = ((w.max(2) - 1) as Real * s, (h.max(2) - 1) as Real * s);
+    let margin = options.margin_mm;
+    if !(margin.is_finite() && margin >= 0.0) {
+        return Err(Error::new(ErrorKind::InvalidOptions, "the margin must be 0 mm or more"));
+    }
+    let [bed_x, bed_y, bed_z] = printer.build_volume_mm;
+    // The largest scale that fits the bed, in either orientation.
+    let fit_scale = |rotated: bool| {
+        let (bx, by) = if rotated { (bed_y, bed_x) } else { (bed_x, bed_y) };
+        ((bx - 2.0 * margin) / width_src).min((by - 2.0 * margin) / height_src)
+    };
+    let best_fit = fit_scale(false).max(fit_scale(true));
+    let scale = match options.size {
+        PrintSize::Height(mm) => mm / height_src,
+        PrintSize::Width(mm) => mm / width_src,
+        PrintSize::FitBed => best_fit * (1.0 - 1e-9),
+    };
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(Error::new(ErrorKind::InvalidOptions, "the size must be a positive length in mm"));
+    }
+    if scale > best_fit * (1.0 + 1e-9) {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!(
+                "the object ({:.1} × {:.1} mm with a {margin} mm margin) does not fit the {} bed ({bed_x} × {bed_y} mm); the largest that fits is {:.1} mm high ({:.1} mm wide), or use --fit-bed",
+                width_src * scale,
+                height_src * scale,
+                printer.name,
+                height_src * best_fit,
+                width_src * best_fit
+            ),
+        ));
+    }
+    let object_mm = [width_src * scale, height_src * scale];
+    let mut cropped = HeightField::empty(Grid {
+        width: w,
+        height: h,
+        cell_size: s * scale,
+        origin_x: (field.grid.origin_x + c0 as Real * s) * scale,
+        origin_y: (field.grid.origin_y - r0 as Real * s) * scale,
+    });
+    let mut lambda = vec![0.0; w * h];
+    cropped.albedo = field.albedo.as_ref().map(|_| vec![[0.0; 3]; w * h]);
+    for i in 0..h {
+        for j in 0..w {
+            let (k, src) = (i * w + j, field.grid.index(r0 + i, c0 + j));
+            cropped.mask[k] = field.mask[src];
+            cropped.height[k] = field.height[src] * scale;
+            cropped.weight[k] = field.weight[src];
+            lambda[k] = relief.lambda[src];
+            if let (Some(dst), Some(a)) = (cropped.albedo.as_mut(), field.albedo.as_ref()) {
+                dst[k] = a[src];
+            }
+        }
+    }
+    let scaled = Relief { field: cropped, lambda, mode: relief.mode };
+    let layer = printer.layer_height_mm;
+    let target = match options.depth {
+        PrintDepth::Millimetres(d) => Some(d),
+        PrintDepth::Ratio(r) => {
+            if !(r.is_finite() && r > 0.0 && r < 1.0) {
+                return Err(Error::new(
+                    ErrorKind::InvalidOptions,
+                    format!("the depth ratio {r} must be between 0 and 1"),
+                ));
+            }
+            Some(r * object_mm[1])
+        }
+        PrintDepth::AsIs => None,
+    };
+    if let Some(d) = target {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(Error::new(ErrorKind::InvalidOptions, "the depth must be a positive length in mm"));
+        }
+        if d < layer.min {
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!(
+                    "a depth of {d:.3} mm is below one layer of the {} ({} mm): print larger or deeper",
+                    printer.name, layer.min
+                ),
+            ));
+        }
+    }
+    let (relief_mm, compression) = match target {
+        Some(d) => {
+            let (r, report) = compress_to_depth(&scaled, &CompressOptions::new(d), solver)?;
+            (r, Some(report))
+        }
+        None => (scaled, None),
+    };
+    let (lo, hi) = relief_mm.field.height_range();
+    let depth_mm = hi - lo;
+    let max_error = options.max_error_mm.unwrap_or(0.49 * layer.default);
+    let plate = options.plate_mm.unwrap_or(printer.plate_thickness_mm);
+    if !(plate.is_finite() && plate > 0.0) {
+        return Err(Error::new(ErrorKind::InvalidOptions, "the plate must be thicker than 0 mm"));
+    }
+    let solid_options = SolidOptions::new(max_error, plate).with_margin(margin);
+    let (mut solid, solid_report) = build_solid(&relief_mm.field, &solid_options)?;
+    let [sx, sy, sz] = solid_report.size;
+    let tolerance = 1e-6;
+    let rotated = !(sx <= bed_x + tolerance && sy <= bed_y + tolerance);
+    if rotated {
+        if !(sy <= bed_x + tolerance && sx <= bed_y + tolerance) {
+            return Err(Error::new(ErrorKind::Internal, "the solid does not fit the bed after sizing"));
+        }
+        // Turn by 90° about z and put it back on the origin.
+        for p in &mut solid.positions {
+            *p = crate::math::Vec3::new(sy - p.y, p.x, p.z);
+        }
+    }
+    if sz > bed_z + tolerance {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!(
+                "the solid is {sz:.1} mm tall but the {} builds at most {bed_z} mm: use a thinner plate or depth",
+                printer.name
+            ),
+        ));
+    }
+    let report = PrintReport {
+        profile: printer.id.clone(),
+        scale,
+        object_mm,
+        compression,
+        depth_mm,
+        max_error_mm: max_error,
+        plate_mm: plate,
+        solid: solid_report,
+        rotated,
+    };
+    Ok(Print { relief: relief_mm, solid, report })
+}
+
+/// A plain greyscale height map as a relief: every pixel inside, `v / max` of the sample range times
+/// `depth`, one cell per pixel of side `cell_size` (mm).
+pub fn height_map_relief(
+    samples: &[u16],
+    width: usize,
+    height: usize,
+    max_sample: Real,
+    depth: Real,
+    cell_size: Real,
+) -> Result<Relief> {
+    if width < 2 || height < 2 || samples.len() != width * height {
+        return Err(Error::new(ErrorKind::InvalidOptions, "a height map needs at least 2 × 2 pixels"));
+    }
+    let grid = Grid { width, height, cell_size, origin_x: 0.0, origin_y: height as Real * cell_size };
+    let mut field = HeightField::empty(grid);
+    field.mask.iter_mut().for_each(|m| *m = true);
+    for (h, &v) in field.height.iter_mut().zip(samples) {
+        *h = v as Real / max_sample * depth;
+    }
+    let lambda = vec![1.0; width * height];
+    Ok(Relief { field, lambda, mode: crate::relief::ReliefMode::Object })
+}
