@@ -122,7 +122,7 @@ pub struct PreviewTuning {
 /// `hollowface preview`.
 #[derive(Debug, Args)]
 pub struct PreviewArgs {
-    /// A relief folder written by `hollowface relief`, or an OBJ mesh.
+    /// A relief folder written by `hollowface relief`, or a mesh (OBJ, or STL such as a printed solid).
     #[arg(value_name = "RELIEF_DIR|MESH")]
     pub input: PathBuf,
     /// The output folder.

@@ -101,8 +101,14 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
         stage.done(render_summary(&preview));
         (preview, "relief")
     } else if input.is_file() {
-        let (mesh, warnings) = hollowface::io::obj::load_obj(input)?;
-        ui.warnings(&warnings);
+        let is_stl = input.extension().is_some_and(|e| e.eq_ignore_ascii_case("stl"));
+        let mesh = if is_stl {
+            hollowface::io::stl::decode_stl(&hollowface::io::fs::read(input)?, &input.display().to_string())?
+        } else {
+            let (mesh, warnings) = hollowface::io::obj::load_obj(input)?;
+            ui.warnings(&warnings);
+            mesh
+        };
         stage.done(format!(
             "{}: {} vertices, {} triangles",
             input.display(),

@@ -66,14 +66,12 @@ pub fn options(tuning: &PrintTuning, depth_ratio: Option<f64>, height_map: bool)
         ("--width-mm", tuning.width_mm),
         ("--depth-mm", tuning.depth_mm),
     ] {
-        if let Some(v) = v {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::new(
-                    ErrorKind::InvalidOptions,
-                    format!("{name} {v} must be a positive length"),
-                )
-                .into());
-            }
+        if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!("{name} {v} must be a positive length"),
+            )
+            .into());
         }
     }
     Ok(options)

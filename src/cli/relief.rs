@@ -228,6 +228,7 @@ fn build(
     );
     files.push(("weights.txt".into(), weights_io::encode_weights(&weights, &header).into_bytes()));
     let mut preview_report = Value::Null;
+    let mut print_report = Value::Null;
     if let Some((options, frame_ms)) = preview {
         let stage = ui.stage("preview", "rendering the preview");
         let (more, report) =
@@ -235,6 +236,17 @@ fn build(
         stage.done(format!("{} files in preview/", more.len()));
         files.extend(more);
         preview_report = report;
+        // The demo also prints: 100 mm tall on the Original Prusa MK4, the paper's thin depth (1/40).
+        let stage = ui.stage("print", "fitting the relief to the Prusa MK4");
+        let (printer, _) = super::print::printer_of(hollowface::io::profile::find_profile("prusa-mk4")?);
+        let options = hollowface::print::PrintOptions::new(
+            hollowface::print::PrintSize::Height(100.0),
+            hollowface::print::PrintDepth::Ratio(hollowface::print::PrintOptions::DEFAULT_DEPTH_RATIO),
+        );
+        let print = hollowface::print::fit_to_printer(&relief, &printer, &options, &mut solver)?;
+        stage.done(super::print::summary(&print));
+        files.push(("bunny_prusa-mk4.stl".into(), hollowface::io::stl::encode_stl(&print.solid)?));
+        print_report = serde_json::to_value(&print.report)?;
     }
     let mut names: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
     names.push("report.json".into());
@@ -261,6 +273,7 @@ fn build(
         "relief": relief_report,
         "relief_mesh": { "vertex_count": mesh.vertex_count(), "triangle_count": mesh.triangle_count() },
         "preview": preview_report,
+        "print": print_report,
         "timings_s": timings,
         "warnings": all_warnings,
         "output": out.path().display().to_string(),

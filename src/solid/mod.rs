@@ -19,7 +19,7 @@ pub struct SolidOptions {
     pub max_error: Real,
     /// Thickness of the backing plate under the lowest point of the relief.
     pub plate_thickness: Real,
-    /// Flat border around the height field's grid (the plate's margin).
+    /// Flat border around the height field's grid (the plate's margin), rounded down to whole cells.
     pub margin: Real,
     /// Most triangles in the top surface (guards against a tiny error on a huge grid).
     pub max_triangles: usize,
@@ -73,7 +73,8 @@ pub fn build_solid(field: &HeightField, options: &SolidOptions) -> Result<(Solid
     if !(options.margin.is_finite() && options.margin >= 0.0) {
         return Err(Error::new(ErrorKind::InvalidOptions, "the margin must not be negative"));
     }
-    let pad = (options.margin / g.cell_size).round() as usize;
+    // Whole cells, rounded down, so the solid never outgrows the size it was fitted to.
+    let pad = (options.margin / g.cell_size + 1e-9).floor() as usize;
     let (w, h) = (g.width + 2 * pad, g.height + 2 * pad);
     let mut z = vec![0.0; w * h];
     for i in 0..g.height {

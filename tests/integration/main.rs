@@ -4,6 +4,7 @@ mod cli;
 mod golden;
 mod obj;
 mod preview;
+mod print;
 mod relief;
 mod util;
 mod weights;
