@@ -119,6 +119,46 @@ fn stages() {
     });
 }
 
+fn solid() {
+    println!(
+        "== adaptive solid (TIN top + walls + plate) on the shared height maps, error as a fraction of the depth"
+    );
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/relief");
+    // fogleman/hmm with a base on this machine class (../shared/data/README.md).
+    for (file, fraction, hmm) in [
+        ("hm1024.png", 1e-3, "30,460 tri, 0.13 s"),
+        ("hm2048.png", 1e-3, "41,568 tri, 0.69 s"),
+        ("hm2048.png", 1e-4, "248,886 tri, 1.12 s"),
+    ] {
+        let Ok(bytes) = std::fs::read(dir.join(file)) else {
+            println!("({file} is absent: skipped)");
+            continue;
+        };
+        let image = hollowface::io::image::decode_grey(&bytes).expect("png");
+        let relief = hollowface::print::height_map_relief(
+            &image.samples,
+            image.width,
+            image.height,
+            65535.0,
+            10.0,
+            0.1,
+        )
+        .expect("relief");
+        let (lo, hi) = relief.field.height_range();
+        let options = hollowface::solid::SolidOptions::new(fraction * (hi - lo), 2.0);
+        let (_, report) = hollowface::solid::build_solid(&relief.field, &options).expect("solid");
+        bench(
+            &format!(
+                "{file} at {fraction}: {} triangles, error {:.1e} (hmm: {hmm})",
+                report.triangle_count,
+                report.max_top_error / (hi - lo)
+            ),
+            3,
+            || hollowface::solid::build_solid(&relief.field, &options).expect("solid"),
+        );
+    }
+}
+
 fn whole_command() {
     println!("== the whole command (the built binary, writing every output)");
     let dir = std::env::temp_dir().join(format!("hollowface-bench-{}", std::process::id()));
@@ -148,6 +188,30 @@ fn whole_command() {
         println!("(the shared bunny fixture is absent: timing the built-in demo instead)");
     }
     let out = dir.join("demo").display().to_string();
+    let relief_dir = dir.join("relief-for-print");
+    let status = std::process::Command::new(exe)
+        .args(["demo", "-q", "-o", &relief_dir.display().to_string()])
+        .status()
+        .expect("run");
+    assert!(status.success());
+    let stl = dir.join("bunny.stl").display().to_string();
+    bench("print command, bunny 1024 relief, Prusa MK4, 120 mm", 3, || {
+        let status = std::process::Command::new(exe)
+            .args([
+                "print",
+                &relief_dir.display().to_string(),
+                "--profile",
+                "prusa-mk4",
+                "--height-mm",
+                "120",
+                "-q",
+                "-o",
+                &stl,
+            ])
+            .status()
+            .expect("run");
+        assert!(status.success());
+    });
     bench("demo command (built-in bunny), 1024", 5, || {
         let status = std::process::Command::new(exe).args(["demo", "-q", "-o", &out]).status().expect("run");
         assert!(status.success());
@@ -164,6 +228,9 @@ fn main() {
     }
     if wanted("stages") {
         stages();
+    }
+    if wanted("solid") {
+        solid();
     }
     if wanted("command") {
         whole_command();
