@@ -7,7 +7,7 @@ use crate::heightfield::{Grid, HeightField};
 use crate::math::Real;
 use crate::profile::PrinterProfile;
 use crate::relief::Relief;
-use crate::solid::{Solid, SolidOptions, SolidReport, build_solid};
+use crate::solid::{PlateOutline, Solid, SolidOptions, SolidReport, build_solid};
 use crate::solver::PoissonSolver;
 
 /// How big the object is printed.
@@ -47,6 +47,8 @@ pub struct PrintOptions {
     pub plate_mm: Option<Real>,
     /// Flat margin of the plate around the object, mm. Default value: [`PrintOptions::DEFAULT_MARGIN_MM`].
     pub margin_mm: Real,
+    /// The plate's outline. Default value: [`PlateOutline::Rectangle`].
+    pub outline: PlateOutline,
 }
 
 impl PrintOptions {
@@ -57,7 +59,14 @@ impl PrintOptions {
 
     /// Options with a size and a depth, the rest from the profile.
     pub fn new(size: PrintSize, depth: PrintDepth) -> PrintOptions {
-        PrintOptions { size, depth, max_error_mm: None, plate_mm: None, margin_mm: Self::DEFAULT_MARGIN_MM }
+        PrintOptions {
+            size,
+            depth,
+            max_error_mm: None,
+            plate_mm: None,
+            margin_mm: Self::DEFAULT_MARGIN_MM,
+            outline: PlateOutline::Rectangle,
+        }
     }
 }
 
@@ -225,7 +234,7 @@ pub fn fit_to_printer(
     if !(plate.is_finite() && plate > 0.0) {
         return Err(Error::new(ErrorKind::InvalidOptions, "the plate must be thicker than 0 mm"));
     }
-    let solid_options = SolidOptions::new(max_error, plate).with_margin(margin);
+    let solid_options = SolidOptions::new(max_error, plate).with_margin(margin).with_outline(options.outline);
     let (mut solid, solid_report) = build_solid(&relief_mm.field, &solid_options)?;
     let [sx, sy, sz] = solid_report.size;
     let tolerance = 1e-6;

@@ -163,6 +163,18 @@ pub struct PrintTuning {
     /// Flat margin of the plate around the object in mm (default 3; 0 for height maps).
     #[arg(long, value_name = "MM")]
     pub margin_mm: Option<f64>,
+    /// The plate's outline: the grid's rectangle, or the object's silhouette grown by the margin.
+    #[arg(long, value_enum, default_value = "rectangle")]
+    pub outline: OutlineArg,
+}
+
+/// The plate's outline.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum OutlineArg {
+    /// A rectangle with the margin.
+    Rectangle,
+    /// The silhouette with the margin (holes filled).
+    Silhouette,
 }
 
 /// `hollowface print`.

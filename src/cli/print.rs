@@ -57,6 +57,10 @@ pub fn options(tuning: &PrintTuning, depth_ratio: Option<f64>, height_map: bool)
     let mut options = PrintOptions::new(size, depth);
     options.max_error_mm = tuning.max_error_mm;
     options.plate_mm = tuning.plate_mm;
+    options.outline = match tuning.outline {
+        super::args::OutlineArg::Rectangle => hollowface::solid::PlateOutline::Rectangle,
+        super::args::OutlineArg::Silhouette => hollowface::solid::PlateOutline::Silhouette,
+    };
     options.margin_mm =
         tuning.margin_mm.unwrap_or(if height_map { 0.0 } else { PrintOptions::DEFAULT_MARGIN_MM });
     for (name, v) in [

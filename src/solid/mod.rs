@@ -2,10 +2,12 @@
 //! backing plate under the lowest point, checked to be a closed, oriented 2-manifold.
 
 mod check;
+mod outline;
 mod tin;
 
 pub use check::{SolidChecks, check_solid};
-pub use tin::{Tin, triangulate};
+pub use outline::{inside_cells, is_simple, plate_region, simplify, trace};
+pub use tin::{Tin, triangulate, triangulate_polygon};
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::heightfield::HeightField;
@@ -23,12 +25,36 @@ pub struct SolidOptions {
     pub margin: Real,
     /// Most triangles in the top surface (guards against a tiny error on a huge grid).
     pub max_triangles: usize,
+    /// The plate's outline. Default value: [`PlateOutline::Rectangle`].
+    pub outline: PlateOutline,
+}
+
+/// The shape of the backing plate seen from above.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlateOutline {
+    /// The grid's rectangle grown by the margin.
+    Rectangle,
+    /// The object's silhouette grown by the margin (at least one cell), holes filled.
+    Silhouette,
 }
 
 impl SolidOptions {
     /// Options with a maximum error and a plate thickness, no margin, and at most 20 million triangles.
     pub fn new(max_error: Real, plate_thickness: Real) -> SolidOptions {
-        SolidOptions { max_error, plate_thickness, margin: 0.0, max_triangles: 20_000_000 }
+        SolidOptions {
+            max_error,
+            plate_thickness,
+            margin: 0.0,
+            max_triangles: 20_000_000,
+            outline: PlateOutline::Rectangle,
+        }
+    }
+
+    /// Sets the outline.
+    pub fn with_outline(mut self, outline: PlateOutline) -> Self {
+        self.outline = outline;
+        self
     }
 
     /// Sets the margin.
@@ -74,7 +100,11 @@ pub fn build_solid(field: &HeightField, options: &SolidOptions) -> Result<(Solid
         return Err(Error::new(ErrorKind::InvalidOptions, "the margin must not be negative"));
     }
     // Whole cells, rounded down, so the solid never outgrows the size it was fitted to.
-    let pad = (options.margin / g.cell_size + 1e-9).floor() as usize;
+    let margin_cells = (options.margin / g.cell_size + 1e-9).floor() as usize;
+    if options.outline == PlateOutline::Silhouette {
+        return build_silhouette_solid(field, options, margin_cells.max(1));
+    }
+    let pad = margin_cells;
     let (w, h) = (g.width + 2 * pad, g.height + 2 * pad);
     let mut z = vec![0.0; w * h];
     for i in 0..g.height {
@@ -258,6 +288,30 @@ mod tests {
     }
 
     #[test]
+    fn silhouette_plates_are_valid_solids() {
+        let mut rng = Rng(0x1234_5678_9abc_def1);
+        let mut built = 0;
+        for case in 0..120 {
+            let f = random_field(&mut rng);
+            let e = 0.001 + rng.next() * 0.5;
+            let margin = f.grid.cell_size * (1.0 + rng.next() * 6.0);
+            let options = SolidOptions::new(e, 0.5 + rng.next() * 2.0)
+                .with_margin(margin)
+                .with_outline(PlateOutline::Silhouette);
+            match build_solid(&f, &options) {
+                Ok((_, report)) => {
+                    built += 1;
+                    assert!(report.checks.is_valid(), "case {case}: {:?}", report.checks);
+                    assert!(report.max_top_error <= e);
+                }
+                // Far-apart islands make separate plates; an empty mask has no silhouette. Both are errors.
+                Err(err) => assert!(err.is_bad_input(), "case {case}: {err}"),
+            }
+        }
+        assert!(built > 60, "only {built} of 120 silhouettes built");
+    }
+
+    #[test]
     fn flat_field_is_a_box() {
         let grid = Grid { width: 10, height: 6, cell_size: 1.0, origin_x: 0.0, origin_y: 0.0 };
         let f = HeightField::empty(grid);
@@ -267,4 +321,101 @@ mod tests {
         assert!((report.checks.volume - 9.0 * 5.0 * 2.0).abs() < 1e-9);
         assert_eq!(report.size, [9.0, 5.0, 2.0]);
     }
+}
+
+/// The solid with a silhouette-shaped plate: the top inside the outline polygon, walls along it, the back.
+fn build_silhouette_solid(
+    field: &HeightField,
+    options: &SolidOptions,
+    radius: usize,
+) -> Result<(Solid, SolidReport)> {
+    let g = &field.grid;
+    let pad = radius + 1;
+    let (w, h) = (g.width + 2 * pad, g.height + 2 * pad);
+    let mut z = vec![0.0; w * h];
+    let mut mask = vec![false; w * h];
+    for i in 0..g.height {
+        for j in 0..g.width {
+            let k = g.index(i, j);
+            if field.mask[k] {
+                z[(i + pad) * w + j + pad] = field.height[k];
+                mask[(i + pad) * w + j + pad] = true;
+            }
+        }
+    }
+    if !mask.iter().any(|&m| m) {
+        return Err(Error::new(
+            ErrorKind::InvalidMesh,
+            "the relief is empty: there is no silhouette to follow",
+        ));
+    }
+    let region = outline::plate_region(&mask, w, h, radius)?;
+    // The outline lies `radius` cells from the object: simplifying it by a tenth of that keeps it clear and smooth.
+    let polygon = outline::simplify(&outline::trace(&region, w, h), (0.1 * radius as f64).max(0.45));
+    let eligible = outline::inside_cells(&polygon, w, h);
+    let (tin, back) =
+        triangulate_polygon(w, h, &z, &polygon, &eligible, options.max_error, options.max_triangles)?;
+    let s = g.cell_size;
+    let to_world = |v: &[f64; 3]| Vec3::new((v[0] + 0.5) * s, -(v[1] + 0.5) * s, v[2]);
+    let mut positions: Vec<Vec3> = tin.vertices.iter().map(to_world).collect();
+    let up = |t: &[u32; 3], p: &[Vec3]| {
+        let [a, b, c] = t.map(|i| p[i as usize]);
+        (b - a).cross(&(c - a)).z
+    };
+    let mut triangles: Vec<[u32; 3]> = tin
+        .triangles
+        .iter()
+        .map(|t| if up(t, &positions) >= 0.0 { *t } else { [t[0], t[2], t[1]] })
+        .collect();
+    let top_triangle_count = triangles.len();
+    // The outline, counter-clockwise seen from above.
+    let n = polygon.len();
+    let mut ring: Vec<u32> = (0..n as u32).collect();
+    let area: f64 = (0..n)
+        .map(|k| {
+            let (a, b) = (positions[k], positions[(k + 1) % n]);
+            a.x * b.y - b.x * a.y
+        })
+        .sum();
+    if area < 0.0 {
+        ring.reverse();
+    }
+    let lowest = positions.iter().map(|p| p.z).fold(0.0, Real::min);
+    let base = lowest - options.plate_thickness;
+    let first_base = positions.len() as u32;
+    for k in 0..n {
+        let p = positions[k];
+        positions.push(Vec3::new(p.x, p.y, base));
+    }
+    for k in 0..n {
+        let (a, b) = (ring[k], ring[(k + 1) % n]);
+        let (a2, b2) = (first_base + a, first_base + b);
+        triangles.push([b, a, a2]);
+        triangles.push([b, a2, b2]);
+    }
+    for t in &back {
+        let t2 = t.map(|i| first_base + i);
+        triangles.push(if up(&t2, &positions) <= 0.0 { t2 } else { [t2[0], t2[2], t2[1]] });
+    }
+    let (lo, hi) = positions
+        .iter()
+        .fold((Vec3::repeat(Real::INFINITY), Vec3::repeat(Real::NEG_INFINITY)), |(lo, hi), p| {
+            (lo.inf(p), hi.sup(p))
+        });
+    for p in &mut positions {
+        *p -= lo;
+    }
+    let size = [hi.x - lo.x, hi.y - lo.y, hi.z - lo.z];
+    let checks = check_solid(&positions, &triangles, 1e-12 * s * s);
+    if !checks.is_valid() {
+        return Err(Error::new(ErrorKind::Internal, format!("the solid failed its checks: {checks:?}")));
+    }
+    let report = SolidReport {
+        top_triangle_count,
+        triangle_count: triangles.len(),
+        max_top_error: tin.max_error,
+        size,
+        checks,
+    };
+    Ok((Solid { positions, triangles }, report))
 }

@@ -263,3 +263,136 @@ mod tests {
         assert_eq!(triangulate(w, h, &plane, 1e-6, 1000).unwrap().triangles.len(), 2);
     }
 }
+
+/// A TIN restricted to a simple polygon (cell coordinates, either orientation) whose vertices all have
+/// height 0 (the flat plate around an object): the polygon's edges are constraints, samples are taken only
+/// from `eligible` cells (strictly inside it), and the triangles outside are dropped.
+///
+/// Returns the TIN (its first `polygon.len()` vertices are the polygon's, in order) and a triangulation of
+/// the polygon alone (indices into the polygon), for the back of the solid.
+pub fn triangulate_polygon(
+    width: usize,
+    height: usize,
+    z: &[f64],
+    polygon: &[[f64; 2]],
+    eligible: &[bool],
+    max_error: Real,
+    max_triangles: usize,
+) -> Result<(Tin, Vec<[u32; 3]>)> {
+    use spade::ConstrainedDelaunayTriangulation;
+    if z.len() != width * height || eligible.len() != z.len() || polygon.len() < 3 {
+        return Err(Error::new(ErrorKind::Internal, "bad polygon triangulation input"));
+    }
+    if !(max_error.is_finite() && max_error > 0.0) {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!("the maximum error {max_error} must be positive"),
+        ));
+    }
+    type Cdt = ConstrainedDelaunayTriangulation<Sample, (), (), bool>;
+    let internal =
+        |e: spade::InsertionError| Error::new(ErrorKind::Internal, format!("triangulation failed: {e:?}"));
+    let mut cdt = Cdt::new();
+    let handles: Vec<FixedVertexHandle> = polygon
+        .iter()
+        .map(|p| cdt.insert(Sample { p: Point2::new(p[0], p[1]), z: 0.0 }))
+        .collect::<std::result::Result<_, _>>()
+        .map_err(internal)?;
+    for k in 0..handles.len() {
+        let (a, b) = (handles[k], handles[(k + 1) % handles.len()]);
+        if !cdt.can_add_constraint(a, b) {
+            return Err(Error::new(ErrorKind::Internal, "the plate outline is not a simple polygon"));
+        }
+        cdt.add_constraint(a, b);
+    }
+    // Faces outside the polygon: reached from the outer face without crossing a constraint. Flag them.
+    let mut outside: Vec<spade::handles::FixedFaceHandle<spade::handles::PossiblyOuterTag>> = Vec::new();
+    let mut stack = vec![cdt.outer_face().fix()];
+    let mut seen = std::collections::HashSet::new();
+    while let Some(f) = stack.pop() {
+        if !seen.insert(f) {
+            continue;
+        }
+        outside.push(f);
+        let face = cdt.face(f);
+        let edges: Vec<_> = match face.as_inner() {
+            Some(inner) => inner.adjacent_edges().to_vec(),
+            // The outer face's edges: the hull, with the outer face on their left.
+            None => cdt.convex_hull().collect(),
+        };
+        for e in edges {
+            if !cdt.is_constraint_edge(e.as_undirected().fix()) {
+                stack.push(e.rev().face().fix());
+            }
+        }
+    }
+    for f in &outside {
+        *cdt.face_data_mut(*f) = true;
+    }
+    let index_of = |v: FixedVertexHandle| v.index() as u32;
+    let back: Vec<[u32; 3]> =
+        cdt.inner_faces().filter(|f| !*f.data()).map(|f| f.vertices().map(|v| index_of(v.fix()))).collect();
+    let mut versions: Vec<u32> = Vec::new();
+    let mut heap = BinaryHeap::new();
+    let masked: Vec<f64> = z.iter().zip(eligible).map(|(&v, &e)| if e { v } else { f64::NAN }).collect();
+    let rescan = |cdt: &Cdt,
+                  v: Option<FixedVertexHandle>,
+                  versions: &mut Vec<u32>,
+                  heap: &mut BinaryHeap<Candidate>| {
+        let faces: Vec<_> = match v {
+            Some(v) => cdt
+                .vertex(v)
+                .out_edges()
+                .filter_map(|e| e.face().as_inner())
+                .filter(|f| !*f.data())
+                .map(|f| f.fix())
+                .collect(),
+            None => cdt.inner_faces().filter(|f| !*f.data()).map(|f| f.fix()).collect(),
+        };
+        for f in faces {
+            let index = f.index();
+            if versions.len() <= index {
+                versions.resize(index + 1, 0);
+            }
+            versions[index] = versions[index].wrapping_add(1);
+            let corners = cdt.face(f).vertices();
+            if let Some((error, x, y)) = scan(corners.map(|v| *v.data()), width, height, &masked) {
+                heap.push(Candidate {
+                    error,
+                    face: index,
+                    version: versions[index],
+                    at: (x, y),
+                    hint: corners[0].fix(),
+                });
+            }
+        }
+    };
+    rescan(&cdt, None, &mut versions, &mut heap);
+    let mut max_error_left = 0.0;
+    while let Some(c) = heap.pop() {
+        if versions.get(c.face) != Some(&c.version) {
+            continue;
+        }
+        if c.error <= max_error {
+            max_error_left = c.error;
+            break;
+        }
+        if cdt.num_inner_faces() >= max_triangles {
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!(
+                    "the surface needs more than {max_triangles} triangles at this error; allow a larger maximum error"
+                ),
+            ));
+        }
+        let (x, y) = (c.at.0 as usize, c.at.1 as usize);
+        let v = cdt
+            .insert_with_hint(Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] }, c.hint)
+            .map_err(internal)?;
+        rescan(&cdt, Some(v), &mut versions, &mut heap);
+    }
+    let vertices: Vec<[f64; 3]> = cdt.vertices().map(|v| [v.data().p.x, v.data().p.y, v.data().z]).collect();
+    let triangles =
+        cdt.inner_faces().filter(|f| !*f.data()).map(|f| f.vertices().map(|v| index_of(v.fix()))).collect();
+    Ok((Tin { vertices, triangles, max_error: max_error_left }, back))
+}

@@ -115,6 +115,27 @@ fn printed_stls_pass_admesh() {
     );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     check_admesh(&tmp.join("resin").join("bunny.stl"));
+    // The plate following the silhouette.
+    let out = hollowface(
+        tmp.path(),
+        &[
+            "print",
+            "d",
+            "--profile",
+            "prusa-mk4",
+            "--height-mm",
+            "90",
+            "--outline",
+            "silhouette",
+            "--margin-mm",
+            "4",
+            "-o",
+            "silhouette.stl",
+            "-q",
+        ],
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    check_admesh(&tmp.join("silhouette.stl"));
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(tmp.join("resin").join("bunny.json")).unwrap()).unwrap();
     assert!((report["print"]["object_mm"][1].as_f64().unwrap() - 60.0).abs() < 1e-6);
