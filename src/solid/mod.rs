@@ -213,6 +213,103 @@ fn wall(chain: &[(f64, f64, u32)], b0: u32, b1: u32, out: &mut Vec<[u32; 3]>) {
     }
 }
 
+/// The solid with a silhouette-shaped plate: the top inside the outline polygon, walls along it, the back.
+fn build_silhouette_solid(
+    field: &HeightField,
+    options: &SolidOptions,
+    radius: usize,
+) -> Result<(Solid, SolidReport)> {
+    let g = &field.grid;
+    let pad = radius + 1;
+    let (w, h) = (g.width + 2 * pad, g.height + 2 * pad);
+    let mut z = vec![0.0; w * h];
+    let mut mask = vec![false; w * h];
+    for i in 0..g.height {
+        for j in 0..g.width {
+            let k = g.index(i, j);
+            if field.mask[k] {
+                z[(i + pad) * w + j + pad] = field.height[k];
+                mask[(i + pad) * w + j + pad] = true;
+            }
+        }
+    }
+    if !mask.iter().any(|&m| m) {
+        return Err(Error::new(
+            ErrorKind::InvalidMesh,
+            "the relief is empty: there is no silhouette to follow",
+        ));
+    }
+    let region = outline::plate_region(&mask, w, h, radius)?;
+    // The outline lies `radius` cells from the object: simplifying it by a tenth of that keeps it clear and smooth.
+    let polygon = outline::simplify(&outline::trace(&region, w, h), (0.1 * radius as f64).max(0.45));
+    let eligible = outline::inside_cells(&polygon, w, h);
+    let (tin, back) =
+        triangulate_polygon(w, h, &z, &polygon, &eligible, options.max_error, options.max_triangles)?;
+    let s = g.cell_size;
+    let to_world = |v: &[f64; 3]| Vec3::new((v[0] + 0.5) * s, -(v[1] + 0.5) * s, v[2]);
+    let mut positions: Vec<Vec3> = tin.vertices.iter().map(to_world).collect();
+    let up = |t: &[u32; 3], p: &[Vec3]| {
+        let [a, b, c] = t.map(|i| p[i as usize]);
+        (b - a).cross(&(c - a)).z
+    };
+    let mut triangles: Vec<[u32; 3]> = tin
+        .triangles
+        .iter()
+        .map(|t| if up(t, &positions) >= 0.0 { *t } else { [t[0], t[2], t[1]] })
+        .collect();
+    let top_triangle_count = triangles.len();
+    // The outline, counter-clockwise seen from above.
+    let n = polygon.len();
+    let mut ring: Vec<u32> = (0..n as u32).collect();
+    let area: f64 = (0..n)
+        .map(|k| {
+            let (a, b) = (positions[k], positions[(k + 1) % n]);
+            a.x * b.y - b.x * a.y
+        })
+        .sum();
+    if area < 0.0 {
+        ring.reverse();
+    }
+    let lowest = positions.iter().map(|p| p.z).fold(0.0, Real::min);
+    let base = lowest - options.plate_thickness;
+    let first_base = positions.len() as u32;
+    for k in 0..n {
+        let p = positions[k];
+        positions.push(Vec3::new(p.x, p.y, base));
+    }
+    for k in 0..n {
+        let (a, b) = (ring[k], ring[(k + 1) % n]);
+        let (a2, b2) = (first_base + a, first_base + b);
+        triangles.push([b, a, a2]);
+        triangles.push([b, a2, b2]);
+    }
+    for t in &back {
+        let t2 = t.map(|i| first_base + i);
+        triangles.push(if up(&t2, &positions) <= 0.0 { t2 } else { [t2[0], t2[2], t2[1]] });
+    }
+    let (lo, hi) = positions
+        .iter()
+        .fold((Vec3::repeat(Real::INFINITY), Vec3::repeat(Real::NEG_INFINITY)), |(lo, hi), p| {
+            (lo.inf(p), hi.sup(p))
+        });
+    for p in &mut positions {
+        *p -= lo;
+    }
+    let size = [hi.x - lo.x, hi.y - lo.y, hi.z - lo.z];
+    let checks = check_solid(&positions, &triangles, 1e-12 * s * s);
+    if !checks.is_valid() {
+        return Err(Error::new(ErrorKind::Internal, format!("the solid failed its checks: {checks:?}")));
+    }
+    let report = SolidReport {
+        top_triangle_count,
+        triangle_count: triangles.len(),
+        max_top_error: tin.max_error,
+        size,
+        checks,
+    };
+    Ok((Solid { positions, triangles }, report))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -321,101 +418,4 @@ mod tests {
         assert!((report.checks.volume - 9.0 * 5.0 * 2.0).abs() < 1e-9);
         assert_eq!(report.size, [9.0, 5.0, 2.0]);
     }
-}
-
-/// The solid with a silhouette-shaped plate: the top inside the outline polygon, walls along it, the back.
-fn build_silhouette_solid(
-    field: &HeightField,
-    options: &SolidOptions,
-    radius: usize,
-) -> Result<(Solid, SolidReport)> {
-    let g = &field.grid;
-    let pad = radius + 1;
-    let (w, h) = (g.width + 2 * pad, g.height + 2 * pad);
-    let mut z = vec![0.0; w * h];
-    let mut mask = vec![false; w * h];
-    for i in 0..g.height {
-        for j in 0..g.width {
-            let k = g.index(i, j);
-            if field.mask[k] {
-                z[(i + pad) * w + j + pad] = field.height[k];
-                mask[(i + pad) * w + j + pad] = true;
-            }
-        }
-    }
-    if !mask.iter().any(|&m| m) {
-        return Err(Error::new(
-            ErrorKind::InvalidMesh,
-            "the relief is empty: there is no silhouette to follow",
-        ));
-    }
-    let region = outline::plate_region(&mask, w, h, radius)?;
-    // The outline lies `radius` cells from the object: simplifying it by a tenth of that keeps it clear and smooth.
-    let polygon = outline::simplify(&outline::trace(&region, w, h), (0.1 * radius as f64).max(0.45));
-    let eligible = outline::inside_cells(&polygon, w, h);
-    let (tin, back) =
-        triangulate_polygon(w, h, &z, &polygon, &eligible, options.max_error, options.max_triangles)?;
-    let s = g.cell_size;
-    let to_world = |v: &[f64; 3]| Vec3::new((v[0] + 0.5) * s, -(v[1] + 0.5) * s, v[2]);
-    let mut positions: Vec<Vec3> = tin.vertices.iter().map(to_world).collect();
-    let up = |t: &[u32; 3], p: &[Vec3]| {
-        let [a, b, c] = t.map(|i| p[i as usize]);
-        (b - a).cross(&(c - a)).z
-    };
-    let mut triangles: Vec<[u32; 3]> = tin
-        .triangles
-        .iter()
-        .map(|t| if up(t, &positions) >= 0.0 { *t } else { [t[0], t[2], t[1]] })
-        .collect();
-    let top_triangle_count = triangles.len();
-    // The outline, counter-clockwise seen from above.
-    let n = polygon.len();
-    let mut ring: Vec<u32> = (0..n as u32).collect();
-    let area: f64 = (0..n)
-        .map(|k| {
-            let (a, b) = (positions[k], positions[(k + 1) % n]);
-            a.x * b.y - b.x * a.y
-        })
-        .sum();
-    if area < 0.0 {
-        ring.reverse();
-    }
-    let lowest = positions.iter().map(|p| p.z).fold(0.0, Real::min);
-    let base = lowest - options.plate_thickness;
-    let first_base = positions.len() as u32;
-    for k in 0..n {
-        let p = positions[k];
-        positions.push(Vec3::new(p.x, p.y, base));
-    }
-    for k in 0..n {
-        let (a, b) = (ring[k], ring[(k + 1) % n]);
-        let (a2, b2) = (first_base + a, first_base + b);
-        triangles.push([b, a, a2]);
-        triangles.push([b, a2, b2]);
-    }
-    for t in &back {
-        let t2 = t.map(|i| first_base + i);
-        triangles.push(if up(&t2, &positions) <= 0.0 { t2 } else { [t2[0], t2[2], t2[1]] });
-    }
-    let (lo, hi) = positions
-        .iter()
-        .fold((Vec3::repeat(Real::INFINITY), Vec3::repeat(Real::NEG_INFINITY)), |(lo, hi), p| {
-            (lo.inf(p), hi.sup(p))
-        });
-    for p in &mut positions {
-        *p -= lo;
-    }
-    let size = [hi.x - lo.x, hi.y - lo.y, hi.z - lo.z];
-    let checks = check_solid(&positions, &triangles, 1e-12 * s * s);
-    if !checks.is_valid() {
-        return Err(Error::new(ErrorKind::Internal, format!("the solid failed its checks: {checks:?}")));
-    }
-    let report = SolidReport {
-        top_triangle_count,
-        triangle_count: triangles.len(),
-        max_top_error: tin.max_error,
-        size,
-        checks,
-    };
-    Ok((Solid { positions, triangles }, report))
 }

@@ -222,48 +222,6 @@ pub fn triangulate(
     Ok(Tin { vertices, triangles, max_error: max_error_left })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The surface height at a sample, by locating it in the triangles.
-    fn surface_at(tin: &Tin, x: f64, y: f64) -> f64 {
-        for t in &tin.triangles {
-            let [a, b, c] = t.map(|i| tin.vertices[i as usize]);
-            let det = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-            let l1 = ((x - a[0]) * (c[1] - a[1]) - (y - a[1]) * (c[0] - a[0])) / det;
-            let l2 = ((b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0])) / det;
-            let l0 = 1.0 - l1 - l2;
-            if l0 >= -1e-9 && l1 >= -1e-9 && l2 >= -1e-9 {
-                return l0 * a[2] + l1 * b[2] + l2 * c[2];
-            }
-        }
-        panic!("({x}, {y}) is outside the triangulation");
-    }
-
-    #[test]
-    fn every_sample_within_the_error() {
-        let (w, h) = (60, 45);
-        let z: Vec<f64> = (0..w * h)
-            .map(|k| {
-                let (x, y) = ((k % w) as f64 / 10.0, (k / w) as f64 / 10.0);
-                (x * 1.3).sin() * (y * 0.7).cos() + 0.3 * (x * y).sin()
-            })
-            .collect();
-        for e in [0.2, 0.05, 0.01] {
-            let tin = triangulate(w, h, &z, e, 1 << 20).unwrap();
-            assert!(tin.max_error <= e);
-            for (k, &zk) in z.iter().enumerate() {
-                let d = (surface_at(&tin, (k % w) as f64, (k / w) as f64) - zk).abs();
-                assert!(d <= e + 1e-9, "sample {k}: {d} > {e}");
-            }
-        }
-        // A plane needs only the corners.
-        let plane: Vec<f64> = (0..w * h).map(|k| 0.1 * (k % w) as f64 - 0.2 * (k / w) as f64).collect();
-        assert_eq!(triangulate(w, h, &plane, 1e-6, 1000).unwrap().triangles.len(), 2);
-    }
-}
-
 /// A TIN restricted to a simple polygon (cell coordinates, either orientation) whose vertices all have
 /// height 0 (the flat plate around an object): the polygon's edges are constraints, samples are taken only
 /// from `eligible` cells (strictly inside it), and the triangles outside are dropped.
@@ -395,4 +353,46 @@ pub fn triangulate_polygon(
     let triangles =
         cdt.inner_faces().filter(|f| !*f.data()).map(|f| f.vertices().map(|v| index_of(v.fix()))).collect();
     Ok((Tin { vertices, triangles, max_error: max_error_left }, back))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The surface height at a sample, by locating it in the triangles.
+    fn surface_at(tin: &Tin, x: f64, y: f64) -> f64 {
+        for t in &tin.triangles {
+            let [a, b, c] = t.map(|i| tin.vertices[i as usize]);
+            let det = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+            let l1 = ((x - a[0]) * (c[1] - a[1]) - (y - a[1]) * (c[0] - a[0])) / det;
+            let l2 = ((b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0])) / det;
+            let l0 = 1.0 - l1 - l2;
+            if l0 >= -1e-9 && l1 >= -1e-9 && l2 >= -1e-9 {
+                return l0 * a[2] + l1 * b[2] + l2 * c[2];
+            }
+        }
+        panic!("({x}, {y}) is outside the triangulation");
+    }
+
+    #[test]
+    fn every_sample_within_the_error() {
+        let (w, h) = (60, 45);
+        let z: Vec<f64> = (0..w * h)
+            .map(|k| {
+                let (x, y) = ((k % w) as f64 / 10.0, (k / w) as f64 / 10.0);
+                (x * 1.3).sin() * (y * 0.7).cos() + 0.3 * (x * y).sin()
+            })
+            .collect();
+        for e in [0.2, 0.05, 0.01] {
+            let tin = triangulate(w, h, &z, e, 1 << 20).unwrap();
+            assert!(tin.max_error <= e);
+            for (k, &zk) in z.iter().enumerate() {
+                let d = (surface_at(&tin, (k % w) as f64, (k / w) as f64) - zk).abs();
+                assert!(d <= e + 1e-9, "sample {k}: {d} > {e}");
+            }
+        }
+        // A plane needs only the corners.
+        let plane: Vec<f64> = (0..w * h).map(|k| 0.1 * (k % w) as f64 - 0.2 * (k / w) as f64).collect();
+        assert_eq!(triangulate(w, h, &plane, 1e-6, 1000).unwrap().triangles.len(), 2);
+    }
 }
