@@ -64,6 +64,56 @@ impl Ord for Candidate {
     }
 }
 
+/// `ceil(v)` as an index, 0 for negative values.
+fn ceil_index(v: f64) -> usize {
+    if v <= 0.0 {
+        return 0;
+    }
+    let t = v as usize;
+    if (t as f64) < v { t + 1 } else { t }
+}
+
+/// `floor(v)` as a signed index.
+fn floor_index(v: f64) -> i64 {
+    let t = v as i64;
+    if (t as f64) > v { t - 1 } else { t }
+}
+
+/// The largest `|z[k] − (start + slope k)|` of a row and its index, in four independent lanes.
+fn row_max_error(row: &[f64], start: f64, slope: f64) -> (f64, usize) {
+    let mut m = [f64::NEG_INFINITY; 4];
+    let mut at = [0usize; 4];
+    let mut plane = [start, start + slope, start + 2.0 * slope, start + 3.0 * slope];
+    let step = 4.0 * slope;
+    let mut chunks = row.chunks_exact(4);
+    let mut base = 0;
+    for c in &mut chunks {
+        for l in 0..4 {
+            let e = (c[l] - plane[l]).abs();
+            if e > m[l] {
+                m[l] = e;
+                at[l] = base + l;
+            }
+            plane[l] += step;
+        }
+        base += 4;
+    }
+    for (l, &zv) in chunks.remainder().iter().enumerate() {
+        let e = (zv - plane[l]).abs();
+        if e > m[l] {
+            m[l] = e;
+            at[l] = base + l;
+        }
+    }
+    let mut best = (m[0], at[0]);
+    for l in 1..4 {
+        if m[l] > best.0 || (m[l] == best.0 && at[l] < best.1) {
+            best = (m[l], at[l]);
+        }
+    }
+    best
+}
+
 /// Twice the area of a triangle, in cells.
 fn area2(t: &[Sample; 3]) -> f64 {
     ((t[1].p.x - t[0].p.x) * (t[2].p.y - t[0].p.y) - (t[1].p.y - t[0].p.y) * (t[2].p.x - t[0].p.x)).abs()
@@ -85,47 +135,45 @@ fn scan(tri: [Sample; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64
     let p = (uz * vy - uy * vz) / det;
     let q = (ux * vz - uz * vx) / det;
     let r = a.z - p * a.p.x - q * a.p.y;
-    let ys = [a.p.y, b.p.y, c.p.y];
-    let y0 = ys.iter().copied().fold(f64::INFINITY, f64::min).ceil().max(0.0) as usize;
-    let y1 = (ys.iter().copied().fold(f64::NEG_INFINITY, f64::max).floor() as usize).min(height - 1);
-    let edges = [(a.p, b.p), (b.p, c.p), (c.p, a.p)];
+    // Walk the rows between the long edge (top to bottom vertex) and the two short ones.
+    let mut v = [a.p, b.p, c.p];
+    v.sort_by(|m, n| m.y.total_cmp(&n.y));
+    let [v0, v1, v2] = v;
+    if v2.y <= v0.y {
+        return None;
+    }
+    let inv_long = (v2.x - v0.x) / (v2.y - v0.y);
+    let inv_01 = if v1.y > v0.y { (v1.x - v0.x) / (v1.y - v0.y) } else { 0.0 };
+    let inv_12 = if v2.y > v1.y { (v2.x - v1.x) / (v2.y - v1.y) } else { 0.0 };
+    let y0 = ceil_index(v0.y);
+    let y1 = (floor_index(v2.y).max(0) as usize).min(height - 1);
     let mut best: Option<(f64, u32, u32)> = None;
     for y in y0..=y1 {
         let yf = y as f64;
-        // The triangle's x-span on this row.
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for (s, e) in edges {
-            if (s.y <= yf && yf <= e.y) || (e.y <= yf && yf <= s.y) {
-                if s.y == e.y {
-                    lo = lo.min(s.x.min(e.x));
-                    hi = hi.max(s.x.max(e.x));
-                } else {
-                    let x = s.x + (yf - s.y) / (e.y - s.y) * (e.x - s.x);
-                    lo = lo.min(x);
-                    hi = hi.max(x);
-                }
-            }
+        if yf > v2.y {
+            break;
         }
-        if lo > hi {
+        let xl = v0.x + (yf - v0.y) * inv_long;
+        let xs = if yf < v1.y { v0.x + (yf - v0.y) * inv_01 } else { v1.x + (yf - v1.y) * inv_12 };
+        let (lo, hi) = if xl < xs { (xl, xs) } else { (xs, xl) };
+        // Integer bounds without calling `floor`/`ceil` (library calls on baseline x86-64).
+        let x0 = ceil_index(lo - 1e-9);
+        let x1 = floor_index(hi + 1e-9);
+        if x1 < 0 {
             continue;
         }
-        let x0 = (lo - 1e-9).ceil().max(0.0) as usize;
-        let x1 = ((hi + 1e-9).floor() as usize).min(width - 1);
+        let x1 = (x1 as usize).min(width - 1);
         if x0 > x1 {
             continue;
         }
         let row = &z[y * width + x0..=y * width + x1];
         let base = q * yf + r;
-        let (mut row_best, mut row_x) = (-1.0f64, 0usize);
-        for (k, &zv) in row.iter().enumerate() {
-            let e = (zv - (p * (x0 + k) as f64 + base)).abs();
-            if e > row_best {
-                row_best = e;
-                row_x = x0 + k;
-            }
-        }
+        // First the row's largest error (a branch-free reduction the compiler vectorises), then, only
+        // when it beats the best so far, where it is.
+        let start = p * x0 as f64 + base;
+        let (row_best, at) = row_max_error(row, start, p);
         if best.is_none_or(|(b, _, _)| row_best > b) {
-            best = Some((row_best, row_x as u32, y as u32));
+            best = Some((row_best, (x0 + at) as u32, y as u32));
         }
     }
     best
