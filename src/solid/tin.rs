@@ -242,6 +242,7 @@ pub fn triangulate(
     };
     rescan(&dt, None, &mut versions, &mut heap);
     let mut max_error_left = 0.0;
+    let mut skipped_error: f64 = 0.0;
     while let Some(c) = heap.pop() {
         if versions.get(c.face) != Some(&c.version) {
             continue;
@@ -258,7 +259,13 @@ pub fn triangulate(
                 ),
             ));
         }
+        let before = dt.num_vertices();
         let v = dt.insert_with_hint(sample(c.at.0 as usize, c.at.1 as usize), c.hint).map_err(internal)?;
+        if dt.num_vertices() == before {
+            // Already a vertex (cannot happen with exact arithmetic): keep its error, never loop on it.
+            skipped_error = skipped_error.max(c.error);
+            continue;
+        }
         rescan(&dt, Some(v), &mut versions, &mut heap);
     }
     let vertices = dt.vertices().map(|v| {
@@ -267,7 +274,7 @@ pub fn triangulate(
     });
     let vertices: Vec<[f64; 3]> = vertices.collect();
     let triangles = dt.inner_faces().map(|f| f.vertices().map(|v| v.fix().index() as u32)).collect();
-    Ok(Tin { vertices, triangles, max_error: max_error_left })
+    Ok(Tin { vertices, triangles, max_error: max_error_left.max(skipped_error) })
 }
 
 /// A TIN restricted to a simple polygon (cell coordinates, either orientation) whose vertices all have
@@ -375,6 +382,7 @@ pub fn triangulate_polygon(
     };
     rescan(&cdt, None, &mut versions, &mut heap);
     let mut max_error_left = 0.0;
+    let mut skipped_error: f64 = 0.0;
     while let Some(c) = heap.pop() {
         if versions.get(c.face) != Some(&c.version) {
             continue;
@@ -392,15 +400,20 @@ pub fn triangulate_polygon(
             ));
         }
         let (x, y) = (c.at.0 as usize, c.at.1 as usize);
+        let before = cdt.num_vertices();
         let v = cdt
             .insert_with_hint(Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] }, c.hint)
             .map_err(internal)?;
+        if cdt.num_vertices() == before {
+            skipped_error = skipped_error.max(c.error);
+            continue;
+        }
         rescan(&cdt, Some(v), &mut versions, &mut heap);
     }
     let vertices: Vec<[f64; 3]> = cdt.vertices().map(|v| [v.data().p.x, v.data().p.y, v.data().z]).collect();
     let triangles =
         cdt.inner_faces().filter(|f| !*f.data()).map(|f| f.vertices().map(|v| index_of(v.fix()))).collect();
-    Ok((Tin { vertices, triangles, max_error: max_error_left }, back))
+    Ok((Tin { vertices, triangles, max_error: max_error_left.max(skipped_error) }, back))
 }
 
 #[cfg(test)]
