@@ -162,23 +162,33 @@ pub fn build_solid(field: &HeightField, options: &SolidOptions) -> Result<(Solid
     triangles.push([n, n + 2, n + 1]);
     triangles.push([n, n + 3, n + 2]);
     // Place the solid on the bed: lowest corner at the origin.
-    let offset = Vec3::new(min_x, min_y, base);
+    finish(positions, triangles, top_triangle_count, tin.max_error, s)
+}
+
+/// Puts a solid on the bed (its lowest corner at the origin), checks it and reports it. A solid that fails
+/// a check is a bug.
+fn finish(
+    mut positions: Vec<Vec3>,
+    triangles: Vec<[u32; 3]>,
+    top_triangle_count: usize,
+    max_top_error: Real,
+    cell_size: Real,
+) -> Result<(Solid, SolidReport)> {
+    let (lo, hi) = positions
+        .iter()
+        .fold((Vec3::repeat(Real::INFINITY), Vec3::repeat(Real::NEG_INFINITY)), |(lo, hi), p| {
+            (lo.inf(p), hi.sup(p))
+        });
     for p in &mut positions {
-        *p -= offset;
+        *p -= lo;
     }
-    let size = [max_x - min_x, max_y - min_y, positions.iter().map(|p| p.z).fold(0.0, Real::max)];
-    let scale = s * s;
-    let checks = check_solid(&positions, &triangles, 1e-12 * scale);
+    let size = [hi.x - lo.x, hi.y - lo.y, hi.z - lo.z];
+    let checks = check_solid(&positions, &triangles, 1e-12 * cell_size * cell_size);
     if !checks.is_valid() {
         return Err(Error::new(ErrorKind::Internal, format!("the solid failed its checks: {checks:?}")));
     }
-    let report = SolidReport {
-        top_triangle_count,
-        triangle_count: triangles.len(),
-        max_top_error: tin.max_error,
-        size,
-        checks,
-    };
+    let report =
+        SolidReport { top_triangle_count, triangle_count: triangles.len(), max_top_error, size, checks };
     Ok((Solid { positions, triangles }, report))
 }
 
@@ -287,27 +297,7 @@ fn build_silhouette_solid(
         let t2 = t.map(|i| first_base + i);
         triangles.push(if up(&t2, &positions) <= 0.0 { t2 } else { [t2[0], t2[2], t2[1]] });
     }
-    let (lo, hi) = positions
-        .iter()
-        .fold((Vec3::repeat(Real::INFINITY), Vec3::repeat(Real::NEG_INFINITY)), |(lo, hi), p| {
-            (lo.inf(p), hi.sup(p))
-        });
-    for p in &mut positions {
-        *p -= lo;
-    }
-    let size = [hi.x - lo.x, hi.y - lo.y, hi.z - lo.z];
-    let checks = check_solid(&positions, &triangles, 1e-12 * s * s);
-    if !checks.is_valid() {
-        return Err(Error::new(ErrorKind::Internal, format!("the solid failed its checks: {checks:?}")));
-    }
-    let report = SolidReport {
-        top_triangle_count,
-        triangle_count: triangles.len(),
-        max_top_error: tin.max_error,
-        size,
-        checks,
-    };
-    Ok((Solid { positions, triangles }, report))
+    finish(positions, triangles, top_triangle_count, tin.max_error, s)
 }
 
 #[cfg(test)]

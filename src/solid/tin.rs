@@ -179,6 +179,95 @@ fn scan(tri: [Sample; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64
     best
 }
 
+/// The greedy refinement shared by both triangulations: insert the worst sample until every sample of the
+/// kept faces is within `max_error`. `scan_z` holds the samples to measure (NaN: not a sample), `z` the
+/// heights given to inserted vertices. Returns the largest error left.
+#[allow(clippy::too_many_arguments)]
+fn refine<T>(
+    t: &mut T,
+    width: usize,
+    height: usize,
+    scan_z: &[f64],
+    z: &[f64],
+    max_error: Real,
+    max_triangles: usize,
+    keep: impl Fn(&T::Face) -> bool,
+) -> Result<Real>
+where
+    T: Triangulation<Vertex = Sample>,
+{
+    let internal =
+        |e: spade::InsertionError| Error::new(ErrorKind::Internal, format!("triangulation failed: {e:?}"));
+    let mut versions: Vec<u32> = Vec::new();
+    let mut heap = BinaryHeap::new();
+    let rescan =
+        |t: &T, v: Option<FixedVertexHandle>, versions: &mut Vec<u32>, heap: &mut BinaryHeap<Candidate>| {
+            let faces: Vec<_> = match v {
+                Some(v) => t
+                    .vertex(v)
+                    .out_edges()
+                    .filter_map(|e| e.face().as_inner())
+                    .filter(|f| keep(f.data()))
+                    .map(|f| f.fix())
+                    .collect(),
+                None => t.inner_faces().filter(|f| keep(f.data())).map(|f| f.fix()).collect(),
+            };
+            let jobs: Vec<(usize, [Sample; 3], FixedVertexHandle)> = faces
+                .into_iter()
+                .map(|f| {
+                    let corners = t.face(f).vertices();
+                    (f.index(), corners.map(|v| *v.data()), corners[0].fix())
+                })
+                .collect();
+            // Large triangles (the first insertions) are scanned in parallel.
+            let area: f64 = jobs.iter().map(|(_, tri, _)| area2(tri)).sum();
+            let results: Vec<Option<(f64, u32, u32)>> = if area > PARALLEL_AREA {
+                jobs.par_iter().map(|(_, tri, _)| scan(*tri, width, height, scan_z)).collect()
+            } else {
+                jobs.iter().map(|(_, tri, _)| scan(*tri, width, height, scan_z)).collect()
+            };
+            for ((index, _, hint), result) in jobs.into_iter().zip(results) {
+                if versions.len() <= index {
+                    versions.resize(index + 1, 0);
+                }
+                versions[index] = versions[index].wrapping_add(1);
+                if let Some((error, x, y)) = result {
+                    heap.push(Candidate { error, face: index, version: versions[index], at: (x, y), hint });
+                }
+            }
+        };
+    rescan(t, None, &mut versions, &mut heap);
+    let mut skipped_error: f64 = 0.0;
+    while let Some(c) = heap.pop() {
+        if versions.get(c.face) != Some(&c.version) {
+            continue;
+        }
+        if c.error <= max_error {
+            return Ok(c.error.max(skipped_error));
+        }
+        if t.num_inner_faces() >= max_triangles {
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!(
+                    "the surface needs more than {max_triangles} triangles at this error; allow a larger maximum error"
+                ),
+            ));
+        }
+        let (x, y) = (c.at.0 as usize, c.at.1 as usize);
+        let before = t.num_vertices();
+        let v = t
+            .insert_with_hint(Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] }, c.hint)
+            .map_err(internal)?;
+        if t.num_vertices() == before {
+            // Already a vertex (cannot happen with exact arithmetic): keep its error, never loop on it.
+            skipped_error = skipped_error.max(c.error);
+            continue;
+        }
+        rescan(t, Some(v), &mut versions, &mut heap);
+    }
+    Ok(skipped_error)
+}
+
 /// Triangulates a `width × height` grid of heights (row-major) so that every sample lies within `max_error`
 /// of the surface. `max_triangles` bounds the work (an error names it when reached).
 pub fn triangulate(
@@ -204,77 +293,14 @@ pub fn triangulate(
     for (x, y) in [(0, 0), (width - 1, 0), (width - 1, height - 1), (0, height - 1)] {
         dt.insert(sample(x, y)).map_err(internal)?;
     }
-    let mut versions: Vec<u32> = Vec::new();
-    let mut heap = BinaryHeap::new();
-    let rescan = |dt: &DelaunayTriangulation<Sample>,
-                  v: Option<FixedVertexHandle>,
-                  versions: &mut Vec<u32>,
-                  heap: &mut BinaryHeap<Candidate>| {
-        let faces: Vec<_> = match v {
-            Some(v) => {
-                dt.vertex(v).out_edges().filter_map(|e| e.face().as_inner()).map(|f| f.fix()).collect()
-            }
-            None => dt.fixed_inner_faces().collect(),
-        };
-        let jobs: Vec<(usize, [Sample; 3], FixedVertexHandle)> = faces
-            .into_iter()
-            .map(|f| {
-                let corners = dt.face(f).vertices();
-                (f.index(), corners.map(|v| *v.data()), corners[0].fix())
-            })
-            .collect();
-        // Large triangles (the first insertions) are scanned in parallel.
-        let area: f64 = jobs.iter().map(|(_, t, _)| area2(t)).sum();
-        let results: Vec<Option<(f64, u32, u32)>> = if area > PARALLEL_AREA {
-            jobs.par_iter().map(|(_, t, _)| scan(*t, width, height, z)).collect()
-        } else {
-            jobs.iter().map(|(_, t, _)| scan(*t, width, height, z)).collect()
-        };
-        for ((index, _, hint), result) in jobs.into_iter().zip(results) {
-            if versions.len() <= index {
-                versions.resize(index + 1, 0);
-            }
-            versions[index] = versions[index].wrapping_add(1);
-            if let Some((error, x, y)) = result {
-                heap.push(Candidate { error, face: index, version: versions[index], at: (x, y), hint });
-            }
-        }
-    };
-    rescan(&dt, None, &mut versions, &mut heap);
-    let mut max_error_left = 0.0;
-    let mut skipped_error: f64 = 0.0;
-    while let Some(c) = heap.pop() {
-        if versions.get(c.face) != Some(&c.version) {
-            continue;
-        }
-        if c.error <= max_error {
-            max_error_left = c.error;
-            break;
-        }
-        if dt.num_inner_faces() >= max_triangles {
-            return Err(Error::new(
-                ErrorKind::InvalidOptions,
-                format!(
-                    "the surface needs more than {max_triangles} triangles at this error; allow a larger maximum error"
-                ),
-            ));
-        }
-        let before = dt.num_vertices();
-        let v = dt.insert_with_hint(sample(c.at.0 as usize, c.at.1 as usize), c.hint).map_err(internal)?;
-        if dt.num_vertices() == before {
-            // Already a vertex (cannot happen with exact arithmetic): keep its error, never loop on it.
-            skipped_error = skipped_error.max(c.error);
-            continue;
-        }
-        rescan(&dt, Some(v), &mut versions, &mut heap);
-    }
+    let max_error_left = refine(&mut dt, width, height, z, z, max_error, max_triangles, |_| true)?;
     let vertices = dt.vertices().map(|v| {
         let s = v.data();
         [s.p.x, s.p.y, s.z]
     });
     let vertices: Vec<[f64; 3]> = vertices.collect();
     let triangles = dt.inner_faces().map(|f| f.vertices().map(|v| v.fix().index() as u32)).collect();
-    Ok(Tin { vertices, triangles, max_error: max_error_left.max(skipped_error) })
+    Ok(Tin { vertices, triangles, max_error: max_error_left })
 }
 
 /// A TIN restricted to a simple polygon (cell coordinates, either orientation) whose vertices all have
@@ -345,75 +371,13 @@ pub fn triangulate_polygon(
     let index_of = |v: FixedVertexHandle| v.index() as u32;
     let back: Vec<[u32; 3]> =
         cdt.inner_faces().filter(|f| !*f.data()).map(|f| f.vertices().map(|v| index_of(v.fix()))).collect();
-    let mut versions: Vec<u32> = Vec::new();
-    let mut heap = BinaryHeap::new();
     let masked: Vec<f64> = z.iter().zip(eligible).map(|(&v, &e)| if e { v } else { f64::NAN }).collect();
-    let rescan = |cdt: &Cdt,
-                  v: Option<FixedVertexHandle>,
-                  versions: &mut Vec<u32>,
-                  heap: &mut BinaryHeap<Candidate>| {
-        let faces: Vec<_> = match v {
-            Some(v) => cdt
-                .vertex(v)
-                .out_edges()
-                .filter_map(|e| e.face().as_inner())
-                .filter(|f| !*f.data())
-                .map(|f| f.fix())
-                .collect(),
-            None => cdt.inner_faces().filter(|f| !*f.data()).map(|f| f.fix()).collect(),
-        };
-        for f in faces {
-            let index = f.index();
-            if versions.len() <= index {
-                versions.resize(index + 1, 0);
-            }
-            versions[index] = versions[index].wrapping_add(1);
-            let corners = cdt.face(f).vertices();
-            if let Some((error, x, y)) = scan(corners.map(|v| *v.data()), width, height, &masked) {
-                heap.push(Candidate {
-                    error,
-                    face: index,
-                    version: versions[index],
-                    at: (x, y),
-                    hint: corners[0].fix(),
-                });
-            }
-        }
-    };
-    rescan(&cdt, None, &mut versions, &mut heap);
-    let mut max_error_left = 0.0;
-    let mut skipped_error: f64 = 0.0;
-    while let Some(c) = heap.pop() {
-        if versions.get(c.face) != Some(&c.version) {
-            continue;
-        }
-        if c.error <= max_error {
-            max_error_left = c.error;
-            break;
-        }
-        if cdt.num_inner_faces() >= max_triangles {
-            return Err(Error::new(
-                ErrorKind::InvalidOptions,
-                format!(
-                    "the surface needs more than {max_triangles} triangles at this error; allow a larger maximum error"
-                ),
-            ));
-        }
-        let (x, y) = (c.at.0 as usize, c.at.1 as usize);
-        let before = cdt.num_vertices();
-        let v = cdt
-            .insert_with_hint(Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] }, c.hint)
-            .map_err(internal)?;
-        if cdt.num_vertices() == before {
-            skipped_error = skipped_error.max(c.error);
-            continue;
-        }
-        rescan(&cdt, Some(v), &mut versions, &mut heap);
-    }
+    let max_error_left =
+        refine(&mut cdt, width, height, &masked, z, max_error, max_triangles, |outside| !*outside)?;
     let vertices: Vec<[f64; 3]> = cdt.vertices().map(|v| [v.data().p.x, v.data().p.y, v.data().z]).collect();
     let triangles =
         cdt.inner_faces().filter(|f| !*f.data()).map(|f| f.vertices().map(|v| index_of(v.fix()))).collect();
-    Ok((Tin { vertices, triangles, max_error: max_error_left.max(skipped_error) }, back))
+    Ok((Tin { vertices, triangles, max_error: max_error_left }, back))
 }
 
 #[cfg(test)]
