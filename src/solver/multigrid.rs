@@ -223,17 +223,20 @@ pub(crate) struct Hierarchy {
 pub(crate) struct FineBuffers<'a> {
     /// Right-hand side of the next V-cycle; must be zero on cells that are not unknowns.
     pub(crate) rhs: &'a mut [f32],
-    /// Solution; before a V-cycle it must hold the first red half-sweep from zero
-    /// (`rhs × inv_diag` on red cells, zero on black cells), see [`Hierarchy::vcycle`].
-    pub(crate) sol: &'a mut [f32],
-    /// Reciprocal of the diagonal, zero on cells that are not unknowns.
-    pub(crate) inv_diag: &'a [f32],
 }
 
-/// Clears `v` and refills it with `len` zeros, reusing its allocation.
-fn reset(v: &mut Vec<f32>, len: usize) {
-    v.clear();
-    v.resize(len, 0.0);
+/// Sets `v` to `len` zeros, reusing its allocation; large vectors are zeroed by several
+/// threads.
+pub(crate) fn reset<T: Copy + Default + Send + Sync>(v: &mut Vec<T>, len: usize) {
+    v.truncate(len);
+    if len < PARALLEL_MIN_CELLS {
+        v.fill(T::default());
+        v.resize(len, T::default());
+        return;
+    }
+    v.par_chunks_mut(TASK_MIN_CELLS).for_each(|c| c.fill(T::default()));
+    let extra = len - v.len();
+    v.par_extend(rayon::iter::repeat_n(T::default(), extra));
 }
 
 /// Returns whether cell `(i, j)` is red.
@@ -433,7 +436,7 @@ impl Hierarchy {
     /// Returns the finest level's buffers.
     pub(crate) fn fine_buffers(&mut self) -> FineBuffers<'_> {
         let level = &mut self.levels[0];
-        FineBuffers { rhs: &mut level.rhs, sol: &mut level.sol, inv_diag: &level.inv_diag }
+        FineBuffers { rhs: &mut level.rhs }
     }
 
     /// Returns the finest solution and inverse diagonal.
@@ -598,15 +601,14 @@ impl Hierarchy {
 
     /// Applies one V-cycle to the finest right-hand side, writing the finest solution.
     ///
-    /// The caller must have filled the finest right-hand side and set the finest
-    /// solution to the first red half-sweep from zero (see [`FineBuffers::sol`]).
-    /// The cycle is then a fixed symmetric positive definite linear operator of the
-    /// right-hand side, up to `f32` rounding.
+    /// The caller must have filled the finest right-hand side (see [`FineBuffers::rhs`]);
+    /// the cycle starts from zero and reads no other input. It is a fixed symmetric
+    /// positive definite linear operator of the right-hand side, up to `f32` rounding.
     pub(crate) fn vcycle(&mut self) {
         self.cycle(0);
     }
 
-    /// Runs the V-cycle from level `l` down; the first red half-sweep is already done.
+    /// Runs the V-cycle from level `l` down, from a zero initial guess.
     fn cycle(&mut self, l: usize) {
         if l + 1 == self.level_count {
             self.solve_coarsest();
@@ -617,7 +619,7 @@ impl Hierarchy {
         let (head, tail) = self.levels.split_at_mut(l + 1);
         let fine = &mut head[l];
         // Pre-smoothing: (red, black)^ν from a zero guess, then the band.
-        sweep(fine, BLACK);
+        first_sweeps(fine);
         for _ in 1..sweeps {
             sweep(fine, RED);
             sweep(fine, BLACK);
@@ -771,9 +773,8 @@ fn build_band(level: &mut Level, width: usize) {
     // Then a cell is in the band if any row within `width` has a near non-unknown column.
     let mut near_col = vec![0u8; shape.len()];
     let cap = (width + 1) as u8;
-    for i in 0..shape.rows {
+    for_rows(&mut near_col, shape, shape.parallel(), |i, out| {
         let row = &inv[i * s..(i + 1) * s];
-        let out = &mut near_col[i * s..(i + 1) * s];
         let mut d = 0u8;
         for j in 0..s {
             d = if row[j] == 0.0 { 0 } else { (d + 1).min(cap) };
@@ -784,19 +785,45 @@ fn build_band(level: &mut Level, width: usize) {
             d = if row[j] == 0.0 { 0 } else { (d + 1).min(cap) };
             out[j] = out[j].min(d);
         }
-    }
-    for i in 1..=shape.height {
-        for j in 1..=shape.width {
-            let k = i * s + j;
-            if inv[k] == 0.0 {
-                continue;
+    });
+    let near_col = &near_col;
+    let scan = |mut acc: [Vec<u32>; 2], i: usize| {
+        // The smallest distance along the rows within `width` of row `i`, per column.
+        let mut near = [u8::MAX; BLOCK];
+        let (lo, hi) = (i.saturating_sub(width), (i + width).min(shape.rows - 1));
+        let mut j0 = 1;
+        while j0 <= shape.width {
+            let n = BLOCK.min(shape.width + 1 - j0);
+            let near = &mut near[..n];
+            near.fill(u8::MAX);
+            for r in lo..=hi {
+                let row = &near_col[r * s + j0..r * s + j0 + n];
+                for (a, &b) in near.iter_mut().zip(row) {
+                    *a = (*a).min(b);
+                }
             }
-            let lo = i.saturating_sub(width);
-            let hi = (i + width).min(shape.rows - 1);
-            if (lo..=hi).any(|r| near_col[r * s + j] as usize <= width) {
-                let colour = if is_red(i, j) { RED } else { BLACK };
-                level.band[colour].push(k as u32);
+            for (m, &d) in near.iter().enumerate() {
+                let (j, k) = (j0 + m, i * s + j0 + m);
+                if d as usize <= width && inv[k] != 0.0 {
+                    acc[if is_red(i, j) { RED } else { BLACK }].push(k as u32);
+                }
             }
+            j0 += n;
+        }
+        acc
+    };
+    let parts: Vec<[Vec<u32>; 2]> = if shape.parallel() {
+        (1..shape.height + 1)
+            .into_par_iter()
+            .with_min_len(shape.task_rows())
+            .fold(|| [Vec::new(), Vec::new()], scan)
+            .collect()
+    } else {
+        vec![(1..shape.height + 1).fold([Vec::new(), Vec::new()], scan)]
+    };
+    for part in parts {
+        for (band, cells) in level.band.iter_mut().zip(part) {
+            band.extend(cells);
         }
     }
 }
@@ -897,8 +924,7 @@ fn band_sweep(level: &mut Level, colour: usize) {
     level.sol = sol;
 }
 
-/// Restricts the residual of `fine` into the right-hand side of `coarse`, and sets the
-/// coarse solution to the first red half-sweep from zero.
+/// Restricts the residual of `fine` into the right-hand side of `coarse`.
 fn restrict(fine: &mut Level, coarse: &mut Level, transfer: Transfer) {
     match (transfer, fine.unit) {
         (Transfer::Constant, true) => restrict_constant::<true>(fine, coarse),
@@ -906,7 +932,6 @@ fn restrict(fine: &mut Level, coarse: &mut Level, transfer: Transfer) {
         (Transfer::Bilinear, true) => restrict_bilinear::<true>(fine, coarse),
         (Transfer::Bilinear, false) => restrict_bilinear::<false>(fine, coarse),
     }
-    first_red(coarse);
 }
 
 /// Sum-of-children restriction of the residual.
@@ -984,26 +1009,63 @@ fn restrict_bilinear<const UNIT: bool>(fine: &mut Level, coarse: &mut Level) {
     fine.res = res;
 }
 
-/// Sets the solution of `level` to one red half-sweep from zero: `rhs / diag` on red
-/// cells, zero elsewhere.
-fn first_red(level: &mut Level) {
+/// Sets the solution of `level` to the first two half-sweeps from zero, red then black:
+/// `rhs / diag` on red cells, then the black update from those red values.
+///
+/// It reads only the right-hand side and writes every cell of the solution, so it needs
+/// no earlier pass over the solution.
+fn first_sweeps(level: &mut Level) {
+    if level.unit {
+        first_sweeps_impl::<true>(level);
+    } else {
+        first_sweeps_impl::<false>(level);
+    }
+}
+
+/// [`first_sweeps`] for a unit (`UNIT`) or weighted level.
+fn first_sweeps_impl<const UNIT: bool>(level: &mut Level) {
     let shape = level.shape;
-    let rhs = &level.rhs;
-    let inv_diag = &level.inv_diag;
-    for_rows(&mut level.sol, shape, shape.parallel(), |i, row| {
+    let s = shape.stride;
+    let mut sol = std::mem::take(&mut level.sol);
+    let level_ref = &*level;
+    for_rows(&mut sol, shape, shape.parallel(), |i, row| {
         row.fill(0.0);
         if i == 0 || i + 1 == shape.rows {
             return;
         }
-        let base = i * shape.stride;
-        let first = (i + 1 + RED) & 1;
-        let (r, inv) = (&rhs[base..base + shape.stride], &inv_diag[base..base + shape.stride]);
-        for j in 1..=shape.width {
-            if (j & 1) != first {
-                row[j] = r[j] * inv[j];
+        let level = level_ref;
+        let c = level.coefficients(i);
+        let (rhs, inv) = (&level.rhs, &level.inv_diag);
+        // Every neighbour of a black cell is red, so its red half-sweep value is
+        // `rhs × inv_diag` there.
+        let n = shape.width;
+        let (b, u, d) = (i * s + 1, (i - 1) * s + 1, (i + 1) * s + 1);
+        let (r, iv) = (&rhs[b..b + n], &inv[b..b + n]);
+        let (rl, il) = (&rhs[b - 1..b - 1 + n], &inv[b - 1..b - 1 + n]);
+        let (rr, ir) = (&rhs[b + 1..b + 1 + n], &inv[b + 1..b + 1 + n]);
+        let (ru, iu, rd, id) = (&rhs[u..u + n], &inv[u..u + n], &rhs[d..d + n], &inv[d..d + n]);
+        let out = &mut row[1..1 + n];
+        // Cell `1 + m` is black when `m` has the parity of `i + 1 + BLACK`.
+        let black = (i + 1 + BLACK) & 1;
+        if UNIT {
+            for m in 0..n {
+                let t = r[m] + rl[m] * il[m] + rr[m] * ir[m] + ru[m] * iu[m] + rd[m] * id[m];
+                out[m] = if m & 1 == black { t * iv[m] } else { r[m] * iv[m] };
+            }
+        } else {
+            let (we, ww) = (&c.east[1..1 + n], &c.east[..n]);
+            let (ws, wn) = (&c.south[1..1 + n], &c.south_up[1..1 + n]);
+            for m in 0..n {
+                let t = r[m]
+                    + we[m] * (rr[m] * ir[m])
+                    + ww[m] * (rl[m] * il[m])
+                    + ws[m] * (rd[m] * id[m])
+                    + wn[m] * (ru[m] * iu[m]);
+                out[m] = if m & 1 == black { t * iv[m] } else { r[m] * iv[m] };
             }
         }
     });
+    level.sol = sol;
 }
 
 /// Adds the prolongated coarse solution to the fine solution, on fine unknowns only.
@@ -1072,15 +1134,9 @@ mod tests {
 
     /// Applies the V-cycle to `r` (zero outside the mask) and returns the finest solution.
     fn apply(h: &mut Hierarchy, r: &[f32]) -> Vec<f32> {
-        let shape = h.levels[0].shape;
-        let fine = h.fine_buffers();
-        for i in 0..shape.rows {
-            for j in 0..shape.stride {
-                let k = i * shape.stride + j;
-                let v = if fine.inv_diag[k] != 0.0 { r[k] } else { 0.0 };
-                fine.rhs[k] = v;
-                fine.sol[k] = if is_red(i, j) { v * fine.inv_diag[k] } else { 0.0 };
-            }
+        let level = &mut h.levels[0];
+        for (k, rhs) in level.rhs.iter_mut().enumerate() {
+            *rhs = if level.inv_diag[k] != 0.0 { r[k] } else { 0.0 };
         }
         h.vcycle();
         h.fine_solution().to_vec()

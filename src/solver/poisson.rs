@@ -22,7 +22,7 @@
 
 use rayon::prelude::*;
 
-use super::multigrid::{Hierarchy, Shape, Transfer};
+use super::multigrid::{Hierarchy, Shape, Transfer, reset};
 
 /// Errors of the Poisson solver.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -276,12 +276,6 @@ struct RowScan {
     error: Option<SolverError>,
 }
 
-/// Clears `v` and refills it with `len` zeros, reusing its allocation.
-fn reset(v: &mut Vec<f64>, len: usize) {
-    v.clear();
-    v.resize(len, 0.0);
-}
-
 impl PoissonSolver {
     /// Returns a solver with no buffers allocated yet.
     pub fn new() -> Self {
@@ -435,14 +429,13 @@ impl PoissonSolver {
         let n = frame.box_width;
         let (diag, x) = (&self.diag, &self.x);
         let fine = self.hierarchy.fine_buffers();
-        let inv_diag = fine.inv_diag;
         self.r
             .par_chunks_mut(s)
-            .zip(fine.rhs.par_chunks_mut(s).zip(fine.sol.par_chunks_mut(s)))
+            .zip(fine.rhs.par_chunks_mut(s))
             .zip(self.partials.par_iter_mut())
             .with_min_len(shape.task_rows())
             .enumerate()
-            .for_each(|(i, ((r_row, (rhs_row, sol_row)), partial))| {
+            .for_each(|(i, ((r_row, rhs_row), partial))| {
                 partial[0] = 0.0;
                 if i == 0 || i > frame.box_height {
                     return;
@@ -465,7 +458,7 @@ impl PoissonSolver {
                     sum += v * v;
                 }
                 partial[0] = sum;
-                fill_fine_row(i, r_row, rhs_row, sol_row, &inv_diag[base..base + s]);
+                fill_fine_row(r_row, rhs_row);
             });
         self.partials.iter().map(|p| p[0]).sum()
     }
@@ -560,15 +553,14 @@ impl PoissonSolver {
             // x += α p, r −= α q, (r, r), and the next V-cycle's input.
             let (p, q) = (&self.p, &self.q);
             let fine = self.hierarchy.fine_buffers();
-            let inv_diag = fine.inv_diag;
             self.x
                 .par_chunks_mut(s)
                 .zip(self.r.par_chunks_mut(s))
-                .zip(fine.rhs.par_chunks_mut(s).zip(fine.sol.par_chunks_mut(s)))
+                .zip(fine.rhs.par_chunks_mut(s))
                 .zip(self.partials.par_iter_mut())
                 .with_min_len(task_rows)
                 .enumerate()
-                .for_each(|(i, (((x_row, r_row), (rhs_row, sol_row)), partial))| {
+                .for_each(|(i, (((x_row, r_row), rhs_row), partial))| {
                     partial[0] = 0.0;
                     if i == 0 || i + 1 == shape.rows {
                         return;
@@ -585,7 +577,7 @@ impl PoissonSolver {
                         sum += rk * rk;
                     }
                     partial[0] = sum;
-                    fill_fine_row(i, r_row, rhs_row, sol_row, &inv_diag[base..base + s]);
+                    fill_fine_row(r_row, rhs_row);
                 });
             rr = self.partials.iter().map(|p| p[0]).sum();
             if rr.sqrt() <= target {
@@ -668,17 +660,11 @@ fn direction_row<const SCREENED: bool>(
     pq
 }
 
-/// Copies residual row `i` into the finest multigrid right-hand side (`f32`) and sets the
-/// finest solution row to the first red half-sweep from zero.
+/// Copies a residual row into the finest multigrid right-hand side (`f32`).
 #[inline(always)]
-fn fill_fine_row(i: usize, r: &[f64], rhs: &mut [f32], sol: &mut [f32], inv_diag: &[f32]) {
-    let n = r.len();
-    let (rhs, sol, inv_diag) = (&mut rhs[..n], &mut sol[..n], &inv_diag[..n]);
-    let red_parity = i & 1;
-    for j in 0..n {
-        let v = r[j] as f32;
-        rhs[j] = v;
-        sol[j] = if j & 1 == red_parity { v * inv_diag[j] } else { 0.0 };
+fn fill_fine_row(r: &[f64], rhs: &mut [f32]) {
+    for (o, &v) in rhs[..r.len()].iter_mut().zip(r) {
+        *o = v as f32;
     }
 }
 
