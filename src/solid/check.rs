@@ -1,7 +1,6 @@
 //! Topology and geometry checks of a triangle solid: what a slicer needs to accept it.
 
 use crate::math::{Real, Vec3};
-use std::collections::HashMap;
 
 /// What [`check_solid`] found. A solid is valid when every flag holds.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -51,25 +50,35 @@ fn find(parent: &mut [usize], mut x: usize) -> usize {
 /// Checks a triangle soup over shared vertices. `area_epsilon` is the smallest area (in squared units) that
 /// does not count as degenerate.
 pub fn check_solid(positions: &[Vec3], triangles: &[[u32; 3]], area_epsilon: Real) -> SolidChecks {
-    let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity(triangles.len() * 3);
-    for t in triangles {
-        for k in 0..3 {
-            *directed.entry((t[k], t[(k + 1) % 3])).or_insert(0) += 1;
-        }
-    }
+    // Directed edges as sorted keys: each must appear once, with its reverse once.
+    let mut directed: Vec<u64> = triangles
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| ((t[k] as u64) << 32) | t[(k + 1) % 3] as u64))
+        .collect();
+    directed.sort_unstable();
     let (mut open, mut bad, mut edges) = (0, 0, 0);
-    for (&(a, b), &n) in &directed {
-        let back = directed.get(&(b, a)).copied().unwrap_or(0);
-        if a < b || back == 0 {
+    let mut k = 0;
+    while k < directed.len() {
+        let key = directed[k];
+        let mut n = 1;
+        while k + n < directed.len() && directed[k + n] == key {
+            n += 1;
+        }
+        let (a, b) = ((key >> 32) as u32, key as u32);
+        let reverse = ((b as u64) << 32) | a as u64;
+        let back = directed.partition_point(|&e| e < reverse);
+        let back_count = directed[back..].iter().take_while(|&&e| e == reverse).count();
+        if a < b || back_count == 0 {
             edges += 1;
         }
         if n != 1 {
             bad += 1;
-        } else if back == 0 {
+        } else if back_count == 0 {
             open += 1;
-        } else if back != 1 {
+        } else if back_count != 1 {
             bad += 1;
         }
+        k += n;
     }
     let degenerate = triangles
         .iter()
