@@ -200,38 +200,41 @@ where
         |e: spade::InsertionError| Error::new(ErrorKind::Internal, format!("triangulation failed: {e:?}"));
     let mut versions: Vec<u32> = Vec::new();
     let mut heap = BinaryHeap::new();
-    let rescan =
+    // Scratch buffers, reused by every rescan.
+    let mut jobs: Vec<(usize, [Sample; 3], FixedVertexHandle)> = Vec::new();
+    let mut results: Vec<Option<(f64, u32, u32)>> = Vec::new();
+    let mut rescan =
         |t: &T, v: Option<FixedVertexHandle>, versions: &mut Vec<u32>, heap: &mut BinaryHeap<Candidate>| {
-            let faces: Vec<_> = match v {
+            jobs.clear();
+            let mut push = |f: spade::handles::FixedFaceHandle<spade::handles::InnerTag>| {
+                let corners = t.face(f).vertices();
+                jobs.push((f.index(), corners.map(|v| *v.data()), corners[0].fix()));
+            };
+            match v {
                 Some(v) => t
                     .vertex(v)
                     .out_edges()
                     .filter_map(|e| e.face().as_inner())
                     .filter(|f| keep(f.data()))
-                    .map(|f| f.fix())
-                    .collect(),
-                None => t.inner_faces().filter(|f| keep(f.data())).map(|f| f.fix()).collect(),
-            };
-            let jobs: Vec<(usize, [Sample; 3], FixedVertexHandle)> = faces
-                .into_iter()
-                .map(|f| {
-                    let corners = t.face(f).vertices();
-                    (f.index(), corners.map(|v| *v.data()), corners[0].fix())
-                })
-                .collect();
+                    .for_each(|f| push(f.fix())),
+                None => t.inner_faces().filter(|f| keep(f.data())).for_each(|f| push(f.fix())),
+            }
             // Large triangles (the first insertions) are scanned in parallel.
             let area: f64 = jobs.iter().map(|(_, tri, _)| area2(tri)).sum();
-            let results: Vec<Option<(f64, u32, u32)>> = if area > PARALLEL_AREA {
-                jobs.par_iter().map(|(_, tri, _)| scan(*tri, width, height, scan_z)).collect()
+            results.clear();
+            if area > PARALLEL_AREA {
+                jobs.par_iter()
+                    .map(|(_, tri, _)| scan(*tri, width, height, scan_z))
+                    .collect_into_vec(&mut results);
             } else {
-                jobs.iter().map(|(_, tri, _)| scan(*tri, width, height, scan_z)).collect()
-            };
-            for ((index, _, hint), result) in jobs.into_iter().zip(results) {
+                results.extend(jobs.iter().map(|(_, tri, _)| scan(*tri, width, height, scan_z)));
+            }
+            for (&(index, _, hint), result) in jobs.iter().zip(&results) {
                 if versions.len() <= index {
                     versions.resize(index + 1, 0);
                 }
                 versions[index] = versions[index].wrapping_add(1);
-                if let Some((error, x, y)) = result {
+                if let Some((error, x, y)) = *result {
                     heap.push(Candidate { error, face: index, version: versions[index], at: (x, y), hint });
                 }
             }
