@@ -610,6 +610,12 @@ impl Hierarchy {
 
     /// Runs the V-cycle from level `l` down, from a zero initial guess.
     fn cycle(&mut self, l: usize) {
+        self.cycle_from(l, false);
+    }
+
+    /// Runs the V-cycle from level `l` down; from the solution already in level `l` when
+    /// `guess` is set, else from zero (the levels below always start from zero).
+    fn cycle_from(&mut self, l: usize, guess: bool) {
         if l + 1 == self.level_count {
             self.solve_coarsest();
             return;
@@ -618,8 +624,13 @@ impl Hierarchy {
         let transfer = self.transfer;
         let (head, tail) = self.levels.split_at_mut(l + 1);
         let fine = &mut head[l];
-        // Pre-smoothing: (red, black)^ν from a zero guess, then the band.
-        first_sweeps(fine);
+        // Pre-smoothing: (red, black)^ν, then the band.
+        if guess {
+            sweep(fine, RED);
+            sweep(fine, BLACK);
+        } else {
+            first_sweeps(fine);
+        }
         for _ in 1..sweeps {
             sweep(fine, RED);
             sweep(fine, BLACK);
@@ -641,6 +652,29 @@ impl Hierarchy {
         for _ in 0..sweeps {
             sweep(fine, BLACK);
             sweep(fine, RED);
+        }
+    }
+
+    /// Full multigrid (nested iteration) from the finest right-hand side: restricts it
+    /// down the hierarchy, solves the coarsest level exactly, then on each finer level
+    /// prolongates the coarser solution and improves it by one V-cycle.
+    ///
+    /// The caller must have filled the finest right-hand side (see [`FineBuffers::rhs`]);
+    /// the result, an approximate solution of the finest system, is left in
+    /// [`Hierarchy::fine_solution`]. Every level's right-hand side is overwritten.
+    pub(crate) fn full_multigrid(&mut self) {
+        let count = self.level_count;
+        for l in 0..count - 1 {
+            let (head, tail) = self.levels.split_at_mut(l + 1);
+            restrict_rhs(&head[l], &mut tail[0], self.transfer);
+        }
+        self.solve_coarsest();
+        for l in (0..count - 1).rev() {
+            let (head, tail) = self.levels.split_at_mut(l + 1);
+            let fine = &mut head[l];
+            reset(&mut fine.sol, fine.shape.len());
+            prolongate(&tail[0], fine, self.transfer);
+            self.cycle_from(l, true);
         }
     }
 
@@ -932,6 +966,47 @@ fn restrict(fine: &mut Level, coarse: &mut Level, transfer: Transfer) {
         (Transfer::Bilinear, true) => restrict_bilinear::<true>(fine, coarse),
         (Transfer::Bilinear, false) => restrict_bilinear::<false>(fine, coarse),
     }
+}
+
+/// Restricts the right-hand side (not the residual) of `fine` into that of `coarse`,
+/// with the transpose of the prolongation of `transfer`.
+fn restrict_rhs(fine: &Level, coarse: &mut Level, transfer: Transfer) {
+    let fshape = fine.shape;
+    let fs = fshape.stride;
+    let cshape = coarse.shape;
+    let real_width = fshape.width / 2;
+    let real_height = fshape.height / 2;
+    let rhs = &fine.rhs;
+    let inv_diag = &coarse.inv_diag;
+    let cs = cshape.stride;
+    for_rows(&mut coarse.rhs, cshape, fshape.parallel(), |ci, row| {
+        row.fill(0.0);
+        if ci == 0 || ci > real_height {
+            return;
+        }
+        match transfer {
+            Transfer::Constant => {
+                let (ra, rb) = (&rhs[(2 * ci - 1) * fs..2 * ci * fs], &rhs[2 * ci * fs..(2 * ci + 1) * fs]);
+                let children =
+                    ra[1..=2 * real_width].chunks_exact(2).zip(rb[1..=2 * real_width].chunks_exact(2));
+                for (o, (a, b)) in row[1..=real_width].iter_mut().zip(children) {
+                    *o = a[0] + a[1] + b[0] + b[1];
+                }
+            }
+            Transfer::Bilinear => {
+                let r = |a: usize| &rhs[(2 * ci - 2 + a) * fs..(2 * ci - 1 + a) * fs];
+                let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
+                for cj in 1..=real_width {
+                    if inv_diag[ci * cs + cj] == 0.0 {
+                        continue;
+                    }
+                    let j = 2 * cj - 2;
+                    let h = |r: &[f32]| r[j] + 3.0 * (r[j + 1] + r[j + 2]) + r[j + 3];
+                    row[cj] = (h(r0) + 3.0 * (h(r1) + h(r2)) + h(r3)) * (1.0 / 16.0);
+                }
+            }
+        }
+    });
 }
 
 /// Sum-of-children restriction of the residual.

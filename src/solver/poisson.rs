@@ -126,6 +126,12 @@ pub struct PoissonOptions {
     ///
     /// Default value: [`PoissonOptions::DEFAULT_TRANSFER`].
     pub transfer: Transfer,
+    /// Whether a zero initial guess (`x = 0` on every masked cell) is replaced by a full
+    /// multigrid (nested iteration) approximation before conjugate gradients start.
+    ///
+    /// It costs about one extra V-cycle and saves several iterations; a non-zero initial
+    /// guess is always used as given. Default value: [`PoissonOptions::DEFAULT_FULL_MULTIGRID`].
+    pub full_multigrid: bool,
 }
 
 impl PoissonOptions {
@@ -137,6 +143,8 @@ impl PoissonOptions {
     pub const DEFAULT_SMOOTHING_SWEEPS: usize = 1;
     /// Default of [`PoissonOptions::transfer`]: [`Transfer::Constant`].
     pub const DEFAULT_TRANSFER: Transfer = Transfer::Constant;
+    /// Default of [`PoissonOptions::full_multigrid`]: `true`.
+    pub const DEFAULT_FULL_MULTIGRID: bool = true;
 
     /// Returns the default options.
     pub const fn new() -> Self {
@@ -145,6 +153,7 @@ impl PoissonOptions {
             max_iterations: Self::DEFAULT_MAX_ITERATIONS,
             smoothing_sweeps: Self::DEFAULT_SMOOTHING_SWEEPS,
             transfer: Self::DEFAULT_TRANSFER,
+            full_multigrid: Self::DEFAULT_FULL_MULTIGRID,
         }
     }
 
@@ -169,6 +178,12 @@ impl PoissonOptions {
     /// Returns these options with [`PoissonOptions::transfer`] set to `transfer`.
     pub const fn with_transfer(mut self, transfer: Transfer) -> Self {
         self.transfer = transfer;
+        self
+    }
+
+    /// Returns these options with [`PoissonOptions::full_multigrid`] set to `enabled`.
+    pub const fn with_full_multigrid(mut self, enabled: bool) -> Self {
+        self.full_multigrid = enabled;
         self
     }
 
@@ -235,6 +250,8 @@ pub struct PoissonSolver {
     q: Vec<f64>,
     /// Per-row partial sums of the reductions, summed in order for reproducible results.
     partials: Vec<[f64; 2]>,
+    /// Whether the initial guess is zero on every masked cell.
+    zero_guess: bool,
 }
 
 /// Placement of the padded bounding-box grid inside the user's grid.
@@ -383,21 +400,29 @@ impl PoissonSolver {
         self.partials.clear();
         self.partials.resize(shape.rows, [0.0; 2]);
         let s = shape.stride;
-        let f = |i: usize, (d_row, x_row): (&mut [f64], &mut [f64])| {
+        let f = |i: usize, (d_row, x_row): (&mut [f64], &mut [f64])| -> bool {
             if i == 0 || i > frame.box_height {
-                return;
+                return false;
             }
             let g = frame.global_row_start(i);
+            let mut nonzero = false;
             for j in 1..=frame.box_width {
                 let gk = g + j - 1;
                 if mask[gk] {
                     d_row[j] = 4.0 + screen.map_or(0.0, |s| s[gk]);
                     x_row[j] = x[gk];
+                    nonzero |= x[gk] != 0.0;
                 }
             }
+            nonzero
         };
         let rows = self.diag.par_chunks_mut(s).zip(self.x.par_chunks_mut(s));
-        rows.with_min_len(shape.task_rows()).enumerate().for_each(|(i, r)| f(i, r));
+        let nonzero = rows
+            .with_min_len(shape.task_rows())
+            .enumerate()
+            .map(|(i, r)| f(i, r))
+            .reduce(|| false, |a, b| a | b);
+        self.zero_guess = !nonzero;
     }
 
     /// Writes the local solution into the user's `x`, zero outside the mask.
@@ -480,6 +505,23 @@ impl PoissonSolver {
         let mut rr = self.true_residual(frame, b);
         if rr.sqrt() <= target {
             return Ok((0, rr.sqrt() / b_norm, true));
+        }
+        if options.full_multigrid && self.zero_guess {
+            // The residual of x = 0 is b, which `true_residual` put in the finest
+            // right-hand side.
+            self.hierarchy.full_multigrid();
+            let (sol, _) = self.hierarchy.fine_view();
+            self.x.par_chunks_mut(s).zip(sol.par_chunks(s)).with_min_len(task_rows).for_each(
+                |(x_row, z_row)| {
+                    for (x, &z) in x_row.iter_mut().zip(z_row) {
+                        *x = f64::from(z);
+                    }
+                },
+            );
+            rr = self.true_residual(frame, b);
+            if rr.sqrt() <= target {
+                return Ok((0, rr.sqrt() / b_norm, true));
+            }
         }
         let mut restart = true;
         let mut rz_old = 0.0;
@@ -823,12 +865,15 @@ mod tests {
         let mut out = Vec::new();
         for transfer in [Transfer::Constant, Transfer::Bilinear] {
             for sweeps in [1, 2] {
-                out.push(
-                    PoissonOptions::new()
-                        .with_transfer(transfer)
-                        .with_smoothing_sweeps(sweeps)
-                        .with_tolerance(1e-11),
-                );
+                for full_multigrid in [true, false] {
+                    out.push(
+                        PoissonOptions::new()
+                            .with_transfer(transfer)
+                            .with_smoothing_sweeps(sweeps)
+                            .with_full_multigrid(full_multigrid)
+                            .with_tolerance(1e-11),
+                    );
+                }
             }
         }
         out
