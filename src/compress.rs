@@ -6,7 +6,7 @@
 //! on `log β` so that the relief's depth (max − min height) lands on the target within a tolerance.
 
 use crate::error::{Error, ErrorKind, Result};
-use crate::gradient::{EdgeField, divergence};
+use crate::gradient::{EdgeField, GradientOptions, divergence};
 use crate::math::Real;
 use crate::relief::Relief;
 use crate::solver::{PoissonOptions, PoissonSolver};
@@ -56,29 +56,6 @@ pub struct CompressReport {
     pub max_slope: Real,
     /// Poisson solves done.
     pub solves: usize,
-}
-
-/// The edge gradients of a relief inside its mask (0 on edges that leave it).
-fn relief_gradients(relief: &Relief) -> EdgeField {
-    let f = &relief.field;
-    let g = &f.grid;
-    let n = g.cell_count();
-    let mut out = EdgeField { gx: vec![0.0; n], gy: vec![0.0; n] };
-    for i in 0..g.height {
-        for j in 0..g.width {
-            let a = g.index(i, j);
-            if !f.mask[a] {
-                continue;
-            }
-            if j + 1 < g.width && f.mask[a + 1] {
-                out.gx[a] = (f.height[a + 1] - f.height[a]) / g.cell_size;
-            }
-            if i + 1 < g.height && f.mask[a + g.width] {
-                out.gy[a] = (f.height[a + g.width] - f.height[a]) / g.cell_size;
-            }
-        }
-    }
-    out
 }
 
 /// Applies eq. 8 to every edge: the magnitude `d` is the edge's own slope combined with the mean of the
@@ -131,7 +108,9 @@ pub fn compress_to_depth(
     let g = field.grid;
     let (lo, hi) = field.height_range();
     let uncompressed = hi - lo;
-    let gradients = relief_gradients(relief);
+    // The relief's own slopes inside its mask (0 on edges that leave it); a solved relief has no jumps left.
+    let keep_all = GradientOptions::default().with_discontinuity_slope(Real::INFINITY);
+    let (gradients, _) = crate::gradient::gradients(field, &keep_all);
     let mut solves = 0usize;
     let solved_beta = std::cell::Cell::new(Real::NAN);
     let mut h = field.height.clone();

@@ -993,18 +993,7 @@ fn restrict_rhs(fine: &Level, coarse: &mut Level, transfer: Transfer) {
                     *o = a[0] + a[1] + b[0] + b[1];
                 }
             }
-            Transfer::Bilinear => {
-                let r = |a: usize| &rhs[(2 * ci - 2 + a) * fs..(2 * ci - 1 + a) * fs];
-                let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
-                for cj in 1..=real_width {
-                    if inv_diag[ci * cs + cj] == 0.0 {
-                        continue;
-                    }
-                    let j = 2 * cj - 2;
-                    let h = |r: &[f32]| r[j] + 3.0 * (r[j + 1] + r[j + 2]) + r[j + 3];
-                    row[cj] = (h(r0) + 3.0 * (h(r1) + h(r2)) + h(r3)) * (1.0 / 16.0);
-                }
-            }
+            Transfer::Bilinear => full_weighting_row(rhs, fs, ci, real_width, &inv_diag[ci * cs..], row),
         }
     });
 }
@@ -1070,18 +1059,31 @@ fn restrict_bilinear<const UNIT: bool>(fine: &mut Level, coarse: &mut Level) {
         if ci == 0 || ci > real_height {
             return;
         }
-        let r = |a: usize| &res_ref[(2 * ci - 2 + a) * fs..(2 * ci - 1 + a) * fs];
-        let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
-        for cj in 1..=real_width {
-            if inv_diag[ci * cs + cj] == 0.0 {
-                continue;
-            }
-            let j = 2 * cj - 2;
-            let h = |r: &[f32]| r[j] + 3.0 * (r[j + 1] + r[j + 2]) + r[j + 3];
-            row[cj] = (h(r0) + 3.0 * (h(r1) + h(r2)) + h(r3)) * (1.0 / 16.0);
-        }
+        full_weighting_row(res_ref, fs, ci, real_width, &inv_diag[ci * cs..], row);
     });
     fine.res = res;
+}
+
+/// One coarse row `ci` of the full-weighting restriction (weights 1, 3, 3, 1 in each direction, over 16) of
+/// a fine field with row stride `fs`; coarse cells whose `inv_diag` is 0 (not unknowns) are left alone.
+fn full_weighting_row(
+    fine: &[f32],
+    fs: usize,
+    ci: usize,
+    real_width: usize,
+    inv_diag: &[f32],
+    row: &mut [f32],
+) {
+    let r = |a: usize| &fine[(2 * ci - 2 + a) * fs..(2 * ci - 1 + a) * fs];
+    let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
+    for cj in 1..=real_width {
+        if inv_diag[cj] == 0.0 {
+            continue;
+        }
+        let j = 2 * cj - 2;
+        let h = |r: &[f32]| r[j] + 3.0 * (r[j + 1] + r[j + 2]) + r[j + 3];
+        row[cj] = (h(r0) + 3.0 * (h(r1) + h(r2)) + h(r3)) * (1.0 / 16.0);
+    }
 }
 
 /// Sets the solution of `level` to the first two half-sweeps from zero, red then black:
