@@ -1,4 +1,4 @@
-//! Printer and surface profiles: what a machine (or a painting) can make, as typed, validated values.
+//! Printer, surface and paper profiles: what a machine (or a painting) can make, as typed, validated values.
 //!
 //! Profiles are data (`profiles/*.toml`, read by [`crate::io::profile`]); there is no default profile, so a
 //! caller always chooses one. All lengths are millimetres.
@@ -89,6 +89,41 @@ pub struct SurfaceProfile {
     pub min_feature_mm: f64,
 }
 
+/// A sheet of paper or card for a 2-D printer: papercraft nets and flat-print posters.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct PaperProfile {
+    /// Short identifier (`a4`).
+    pub id: String,
+    /// Display name.
+    pub name: String,
+    /// The standard or maker.
+    pub maker: String,
+    /// Where the values come from.
+    pub source: String,
+    /// Width and height of the sheet (portrait), mm.
+    pub size_mm: [f64; 2],
+    /// Unprintable margins: top, right, bottom, left, mm.
+    pub margins_mm: [f64; 4],
+    /// Paper weight, g/m².
+    pub grammage_gsm: f64,
+    /// Print resolution of raster images, dots per inch.
+    pub dpi: f64,
+}
+
+impl PaperProfile {
+    /// The printable area as `[x0, y0, x1, y1]` in sheet millimetres (y down from the top edge).
+    pub fn printable_mm(&self) -> [f64; 4] {
+        let [top, right, bottom, left] = self.margins_mm;
+        [left, top, self.size_mm[0] - right, self.size_mm[1] - bottom]
+    }
+
+    /// Width and height of the printable area, mm.
+    pub fn printable_size_mm(&self) -> [f64; 2] {
+        let [x0, y0, x1, y1] = self.printable_mm();
+        [x1 - x0, y1 - y0]
+    }
+}
+
 /// Any profile.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Profile {
@@ -96,6 +131,8 @@ pub enum Profile {
     Printer(PrinterProfile),
     /// A surface such as a canvas.
     Surface(SurfaceProfile),
+    /// A sheet of paper.
+    Paper(PaperProfile),
 }
 
 impl Profile {
@@ -104,6 +141,7 @@ impl Profile {
         match self {
             Profile::Printer(p) => &p.id,
             Profile::Surface(s) => &s.id,
+            Profile::Paper(p) => &p.id,
         }
     }
 
@@ -112,6 +150,7 @@ impl Profile {
         match self {
             Profile::Printer(p) => &p.name,
             Profile::Surface(s) => &s.name,
+            Profile::Paper(p) => &p.name,
         }
     }
 
@@ -120,6 +159,7 @@ impl Profile {
         match self {
             Profile::Printer(_) => "printer",
             Profile::Surface(_) => "surface",
+            Profile::Paper(_) => "paper",
         }
     }
 
@@ -143,6 +183,13 @@ impl Profile {
                 100.0 * s.depth_ratio,
                 s.max_depth_mm
             ),
+            Profile::Paper(p) => {
+                let [w, h] = p.printable_size_mm();
+                format!(
+                    "paper, {} × {} mm (printable {w:.0} × {h:.0} mm), {} g/m², {} dpi",
+                    p.size_mm[0], p.size_mm[1], p.grammage_gsm, p.dpi
+                )
+            }
         }
     }
 }

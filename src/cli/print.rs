@@ -19,9 +19,19 @@ use std::path::Path;
 use std::time::Instant;
 
 /// The printer of a profile; a surface profile (a canvas) becomes a printer-like target of its size.
-pub fn printer_of(profile: Profile) -> (PrinterProfile, Option<f64>) {
-    match profile {
+pub fn printer_of(profile: Profile) -> Result<(PrinterProfile, Option<f64>)> {
+    Ok(match profile {
         Profile::Printer(p) => (p, None),
+        Profile::Paper(p) => {
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!(
+                    "`{}` is a paper profile: use it with `hollowface papercraft` or `hollowface flat`, and give `print` a printer (see `hollowface profiles`)",
+                    p.id
+                ),
+            )
+            .into());
+        }
         Profile::Surface(s) => (
             PrinterProfile {
                 id: s.id,
@@ -39,7 +49,7 @@ pub fn printer_of(profile: Profile) -> (PrinterProfile, Option<f64>) {
             },
             Some(s.depth_ratio),
         ),
-    }
+    })
 }
 
 /// The validated print options for a profile.
@@ -146,7 +156,7 @@ pub fn summary(print: &Print) -> String {
 
 pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
     let started = Instant::now();
-    let (printer, depth_ratio) = printer_of(find_profile(&args.tuning.profile)?);
+    let (printer, depth_ratio) = printer_of(find_profile(&args.tuning.profile)?)?;
     let input = &args.input;
     let stage = ui.stage("load", "reading the input");
     let height_map = input.is_file();

@@ -11,6 +11,7 @@ fn describe(p: &Profile) -> Value {
     let details = match p {
         Profile::Printer(x) => serde_json::to_value(x).unwrap_or(Value::Null),
         Profile::Surface(x) => serde_json::to_value(x).unwrap_or(Value::Null),
+        Profile::Paper(x) => serde_json::to_value(x).unwrap_or(Value::Null),
     };
     json!({ "id": p.id(), "kind": p.kind(), "name": p.name(), "summary": p.summary(), "details": details })
 }

@@ -238,7 +238,7 @@ fn build(
         preview_report = report;
         // The demo also prints: 100 mm tall on the Original Prusa MK4, the paper's thin depth (1/40).
         let stage = ui.stage("print", "fitting the relief to the Prusa MK4");
-        let (printer, _) = super::print::printer_of(hollowface::io::profile::find_profile("prusa-mk4")?);
+        let (printer, _) = super::print::printer_of(hollowface::io::profile::find_profile("prusa-mk4")?)?;
         let options = hollowface::print::PrintOptions::new(
             hollowface::print::PrintSize::Height(100.0),
             hollowface::print::PrintDepth::Ratio(hollowface::print::PrintOptions::DEFAULT_DEPTH_RATIO),

@@ -3,11 +3,12 @@
 //! A profile has a `[profile]` table (`kind`, `id`, `name`, `maker`, `source`) and one table for its kind:
 //! `[printer]` (`technology`, `build_volume_mm`, `nozzle_mm` or `xy_resolution_mm`, `layer_height_mm`,
 //! `min_wall_mm`, `plate_thickness_mm`, `colour`) or `[surface]` (`material`, `size_mm`, `depth_ratio`,
-//! `max_depth_mm`, `min_feature_mm`). Every key is required unless noted; unknown keys and impossible values
+//! `max_depth_mm`, `min_feature_mm`) or `[paper]` (`size_mm` as width and height in portrait, `margins_mm` as
+//! one number or `[top, right, bottom, left]`, `grammage_gsm`, `dpi`). Every key is required unless noted; unknown keys and impossible values
 //! are errors that name the file and the key.
 
 use crate::error::{Error, ErrorKind, Result};
-use crate::profile::{LayerRange, PrinterProfile, Profile, SurfaceProfile, Technology};
+use crate::profile::{LayerRange, PaperProfile, PrinterProfile, Profile, SurfaceProfile, Technology};
 use serde::Deserialize;
 
 /// The profiles shipped with hollowface: `(file name, TOML text)`, embedded in the binary.
@@ -21,6 +22,9 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("prusa-sl1s.toml", include_str!("../../profiles/prusa-sl1s.toml")),
     ("hp-jet-fusion-580.toml", include_str!("../../profiles/hp-jet-fusion-580.toml")),
     ("canvas-oil.toml", include_str!("../../profiles/canvas-oil.toml")),
+    ("a4.toml", include_str!("../../profiles/a4.toml")),
+    ("letter.toml", include_str!("../../profiles/letter.toml")),
+    ("a3.toml", include_str!("../../profiles/a3.toml")),
 ];
 
 #[derive(Deserialize)]
@@ -29,6 +33,7 @@ struct RawFile {
     profile: RawHeader,
     printer: Option<RawPrinter>,
     surface: Option<RawSurface>,
+    paper: Option<RawPaper>,
 }
 
 #[derive(Deserialize)]
@@ -72,6 +77,22 @@ struct RawSurface {
     min_feature_mm: f64,
 }
 
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RawMargins {
+    All(f64),
+    Sides([f64; 4]),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPaper {
+    size_mm: [f64; 2],
+    margins_mm: RawMargins,
+    grammage_gsm: f64,
+    dpi: f64,
+}
+
 /// Parses and validates a profile; `name` names the file in messages.
 pub fn decode_profile(text: &str, name: &str) -> Result<Profile> {
     let raw: RawFile = toml::from_str(text).map_err(|e| {
@@ -98,8 +119,49 @@ pub fn decode_profile(text: &str, name: &str) -> Result<Profile> {
     if h.id.is_empty() || !h.id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
         return Err(bad("profile.id", format!("`{}` must be letters, digits, `-` or `_`", h.id)));
     }
-    match (h.kind.as_str(), raw.printer, raw.surface) {
-        ("printer", Some(p), None) => {
+    let only = |kind: &str| {
+        let tables = [("printer", raw.printer.is_some()), ("surface", raw.surface.is_some()), ("paper", raw.paper.is_some())];
+        match tables.iter().find(|(t, present)| (*t == kind) != *present) {
+            Some((t, _)) if *t == kind => Err(bad(kind, format!("table is required for kind = \"{kind}\""))),
+            Some((t, _)) => Err(bad(t, format!("table is not allowed for kind = \"{kind}\""))),
+            None => Ok(()),
+        }
+    };
+    if matches!(h.kind.as_str(), "printer" | "surface" | "paper") {
+        only(&h.kind)?;
+    }
+    match (h.kind.as_str(), raw.printer, raw.surface, raw.paper) {
+        ("paper", None, None, Some(p)) => {
+            positive("paper.size_mm (width)", p.size_mm[0])?;
+            positive("paper.size_mm (height)", p.size_mm[1])?;
+            let margins = match p.margins_mm {
+                RawMargins::All(m) => [m; 4],
+                RawMargins::Sides(m) => m,
+            };
+            for (side, m) in ["top", "right", "bottom", "left"].iter().zip(margins) {
+                if !(m.is_finite() && m >= 0.0) {
+                    return Err(bad(&format!("paper.margins_mm ({side})"), format!("must be ≥ 0 mm, not {m}")));
+                }
+            }
+            if margins[1] + margins[3] >= p.size_mm[0] || margins[0] + margins[2] >= p.size_mm[1] {
+                return Err(bad("paper.margins_mm", "leave no printable area on the sheet".into()));
+            }
+            positive("paper.grammage_gsm", p.grammage_gsm)?;
+            if !(p.dpi.is_finite() && (50.0..=4800.0).contains(&p.dpi)) {
+                return Err(bad("paper.dpi", format!("must be between 50 and 4800, not {}", p.dpi)));
+            }
+            Ok(Profile::Paper(PaperProfile {
+                id: h.id,
+                name: h.name,
+                maker: h.maker,
+                source: h.source,
+                size_mm: p.size_mm,
+                margins_mm: margins,
+                grammage_gsm: p.grammage_gsm,
+                dpi: p.dpi,
+            }))
+        }
+        ("printer", Some(p), None, None) => {
             let technology = match p.technology.as_str() {
                 "fdm" => Technology::Fdm,
                 "resin" => Technology::Resin,
@@ -164,7 +226,7 @@ pub fn decode_profile(text: &str, name: &str) -> Result<Profile> {
                 colour: p.colour,
             }))
         }
-        ("surface", None, Some(s)) => {
+        ("surface", None, Some(s), None) => {
             positive("surface.size_mm (width)", s.size_mm[0])?;
             positive("surface.size_mm (height)", s.size_mm[1])?;
             if !(s.depth_ratio > 0.0 && s.depth_ratio < 1.0) {
@@ -184,13 +246,10 @@ pub fn decode_profile(text: &str, name: &str) -> Result<Profile> {
                 min_feature_mm: s.min_feature_mm,
             }))
         }
-        ("printer", _, _) => {
-            Err(bad("printer", "table is required (and only it) for kind = \"printer\"".into()))
+        (kind @ ("printer" | "surface" | "paper"), ..) => {
+            Err(bad(kind, format!("table is required (and only it) for kind = \"{kind}\"")))
         }
-        ("surface", _, _) => {
-            Err(bad("surface", "table is required (and only it) for kind = \"surface\"".into()))
-        }
-        (other, _, _) => Err(bad("profile.kind", format!("`{other}` is not one of printer, surface"))),
+        (other, ..) => Err(bad("profile.kind", format!("`{other}` is not one of printer, surface, paper"))),
     }
 }
 
@@ -263,5 +322,24 @@ mod tests {
         check(&good.replace("technology = \"fdm\"", "technology = \"laser\""), "printer.technology");
         check("not toml at all = = =", "line 1");
         assert!(find_profile("no-such-printer").unwrap_err().to_string().contains("prusa-mk4"));
+    }
+
+    #[test]
+    fn paper_profiles_give_their_printable_area() {
+        let Profile::Paper(a4) = find_profile("a4").unwrap() else { panic!("a4 is a paper") };
+        assert_eq!(a4.size_mm, [210.0, 297.0]);
+        assert_eq!(a4.printable_mm(), [5.0, 5.0, 205.0, 292.0]);
+        let Profile::Paper(letter) = find_profile("letter").unwrap() else { panic!() };
+        assert!((letter.size_mm[0] - 8.5 * 25.4).abs() < 1e-9 && (letter.size_mm[1] - 11.0 * 25.4).abs() < 1e-9);
+        assert!(matches!(find_profile("a3").unwrap(), Profile::Paper(p) if p.size_mm == [297.0, 420.0]));
+        let a4_text = BUILTIN.iter().find(|(f, _)| *f == "a4.toml").unwrap().1;
+        let sides = decode_profile(&a4_text.replace("margins_mm = 5.0", "margins_mm = [3.0, 4.0, 12.0, 6.0]"), "x");
+        let Profile::Paper(p) = sides.unwrap() else { panic!() };
+        assert_eq!(p.printable_mm(), [6.0, 3.0, 206.0, 285.0]);
+        check(&a4_text.replace("margins_mm = 5.0", "margins_mm = 120.0"), "no printable area");
+        check(&a4_text.replace("dpi = 300.0", "dpi = 0.0"), "paper.dpi");
+        check(&a4_text.replace("grammage_gsm = 160.0", "grammage_gsm = -1.0"), "grammage_gsm");
+        check(&a4_text.replace("[paper]", "[printer]"), "unknown field `dpi`");
+        check(&format!("{a4_text}\n[surface]\nmaterial = \"x\""), "");
     }
 }
