@@ -113,22 +113,24 @@ pub fn compress_to_depth(
     let (gradients, _) = crate::gradient::gradients(field, &keep_all);
     let mut solves = 0usize;
     let solved_beta = std::cell::Cell::new(Real::NAN);
+    let unknown = relief.solve_mask();
     let mut h = field.height.clone();
     let mut solve_with = |beta: Real, h: &mut Vec<Real>| -> Result<Real> {
         solved_beta.set(beta);
         let c = compress_gradients(g.width, g.height, &gradients, beta);
-        let b = divergence(&g, &field.mask, &c);
-        solver.solve(g.width, g.height, &field.mask, None, &b, h, &options.solver).map_err(|e| {
+        let b = divergence(&g, &unknown, &c);
+        solver.solve(g.width, g.height, &unknown, None, &b, h, &options.solver).map_err(|e| {
             Error::with_source(ErrorKind::Solver, "the Poisson integration failed during compression", e)
         })?;
         solves += 1;
         let (mut lo, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
-        for (v, &m) in h.iter_mut().zip(&field.mask) {
+        for ((v, &u), &m) in h.iter_mut().zip(&unknown).zip(&field.mask) {
+            if !u {
+                *v = 0.0; // outside, or a still cell of a flat print: on the plane
+            }
             if m {
                 lo = lo.min(*v);
                 hi = hi.max(*v);
-            } else {
-                *v = 0.0;
             }
         }
         Ok(if lo <= hi { hi - lo } else { 0.0 })

@@ -53,6 +53,7 @@
 pub mod compress;
 pub mod demo;
 mod error;
+pub mod flat;
 pub mod gradient;
 pub mod heatmap;
 pub mod heightfield;

@@ -24,6 +24,7 @@ fn main() -> ExitCode {
         Command::Demo(args) => cli::relief::run_demo(args, &ui),
         Command::Profiles(args) => cli::profiles::run_profiles(args, &ui),
         Command::Print(args) => cli::print::run_print(args, &ui),
+        Command::Flat(args) => cli::flat::run_flat(args, &ui),
     };
     match result {
         Ok(report) => {

@@ -51,9 +51,22 @@ pub struct ReliefOptions {
     pub gradient: GradientOptions,
     /// Solver options (relative residual tolerance 1e-8 by default).
     pub solver: PoissonOptions,
+    /// Flat mode only: weights at or below this count as 0 (their cells stay exactly planar), weights above
+    /// are remapped to `(w − t) / (1 − t)` so λ stays continuous. Default value:
+    /// [`ReliefOptions::DEFAULT_WEIGHT_THRESHOLD`].
+    pub weight_threshold: Real,
 }
 
 impl ReliefOptions {
+    /// Default flat-mode weight threshold: noise below 1 % of the largest motion is no motion.
+    pub const DEFAULT_WEIGHT_THRESHOLD: Real = 0.01;
+
+    /// Sets the flat-mode weight threshold.
+    pub fn with_weight_threshold(mut self, threshold: Real) -> Self {
+        self.weight_threshold = threshold;
+        self
+    }
+
     /// Sets the mode.
     pub fn with_mode(mut self, mode: ReliefMode) -> Self {
         self.mode = mode;
@@ -73,6 +86,7 @@ impl Default for ReliefOptions {
             mode: ReliefMode::Object,
             gradient: GradientOptions::default(),
             solver: PoissonOptions::default(),
+            weight_threshold: Self::DEFAULT_WEIGHT_THRESHOLD,
         }
     }
 }
@@ -88,6 +102,52 @@ pub struct Relief {
     pub mode: ReliefMode,
 }
 
+impl Relief {
+    /// The cells whose heights are unknowns of the Poisson integration: the mask for objects; for flat
+    /// prints only the moving cells (`w > 0`), so that every still cell is exactly 0 (on the plane).
+    pub fn solve_mask(&self) -> Vec<bool> {
+        solve_mask(&self.field, self.mode)
+    }
+}
+
+fn solve_mask(field: &HeightField, mode: ReliefMode) -> Vec<bool> {
+    match mode {
+        ReliefMode::Object => field.mask.clone(),
+        ReliefMode::Flat => field.mask.iter().zip(&field.weight).map(|(&m, &w)| m && w > 0.0).collect(),
+    }
+}
+
+/// A grey Lambert shading of a height field, lit from the upper left (the painter's convention), for
+/// flat prints of sources without colour: the flat parts of such a print carry their shape as paint.
+/// Cells outside the mask are white (the paper).
+pub fn painted_shading(field: &HeightField) -> Vec<[f32; 3]> {
+    let g = &field.grid;
+    let light = crate::math::Vec3::new(-0.45, 0.55, 0.7).normalize();
+    let h = |i: usize, j: usize, fallback: Real| {
+        let k = g.index(i, j);
+        if field.mask[k] { field.height[k] } else { fallback }
+    };
+    let mut out = vec![[1.0f32; 3]; g.cell_count()];
+    for i in 0..g.height {
+        for j in 0..g.width {
+            let k = g.index(i, j);
+            if !field.mask[k] {
+                continue;
+            }
+            let c = field.height[k];
+            // One-sided differences where a neighbour is outside; occlusion jumps are clamped.
+            let (l, r) = (h(i, j.saturating_sub(1), c), h(i, (j + 1).min(g.width - 1), c));
+            let (u, d) = (h(i.saturating_sub(1), j, c), h((i + 1).min(g.height - 1), j, c));
+            let limit = GradientOptions::DEFAULT_DISCONTINUITY_SLOPE;
+            let gx = ((r - l) / (2.0 * g.cell_size)).clamp(-limit, limit);
+            let gy = ((u - d) / (2.0 * g.cell_size)).clamp(-limit, limit);
+            let n = crate::math::Vec3::new(-gx, -gy, 1.0).normalize();
+            let v = (0.25 + 0.7 * n.dot(&light).max(0.0)) as f32;
+            out[k] = [v; 3];
+        }
+    }
+    out
+}
 /// What [`make_relief`] measured.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ReliefReport {
@@ -124,15 +184,33 @@ pub fn make_relief(
         return Err(Error::new(ErrorKind::Internal, "height field arrays do not match the grid"));
     }
     let grid = field.grid;
+    let t = options.weight_threshold;
+    let flat = options.mode == ReliefMode::Flat;
+    if flat && !(t.is_finite() && (0.0..1.0).contains(&t)) {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!("the weight threshold {t} must be at least 0 and below 1"),
+        ));
+    }
+    let thresholded;
+    let field = if flat {
+        let weight = field.weight.iter().map(|&w| if w > t { (w - t) / (1.0 - t) } else { 0.0 }).collect();
+        let albedo = Some(field.albedo.clone().unwrap_or_else(|| painted_shading(field)));
+        thresholded = HeightField { weight, albedo, ..field.clone() };
+        &thresholded
+    } else {
+        field
+    };
     let lambda = lambda_field(field, options.mode);
     let (mut g, gradient_report) = gradients(field, &options.gradient);
     scale_by_lambda(&grid, &mut g, &lambda);
-    let b = divergence(&grid, &field.mask, &g);
+    let unknown = solve_mask(field, options.mode);
+    let b = divergence(&grid, &unknown, &g);
     let mut h = vec![0.0; grid.cell_count()];
-    let solve = solver.solve(grid.width, grid.height, &field.mask, None, &b, &mut h, &options.solver);
+    let solve = solver.solve(grid.width, grid.height, &unknown, None, &b, &mut h, &options.solver);
     let solver_report =
         solve.map_err(|e| Error::with_source(ErrorKind::Solver, "the Poisson integration failed", e))?;
-    for (v, &m) in h.iter_mut().zip(&field.mask) {
+    for (v, &m) in h.iter_mut().zip(&unknown) {
         if !m {
             *v = 0.0;
         }

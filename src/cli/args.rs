@@ -36,6 +36,11 @@ pub enum Command {
         after_help = "Example:\n  hollowface print bunny-relief --profile prusa-mk4 --height-mm 120 -o bunny.stl\n  hollowface print face-relief --profile canvas-oil --height-mm 200 --depth-mm 5 -o face.stl\n  hollowface print heightmap.png --profile bambu-a1 --width-mm 150 --depth-mm 4 -o lithophane.stl"
     )]
     Print(PrintArgs),
+    /// Make a flat print of a flat-mode relief: a poster at true size on paper, only the moving regions raised as small inserts.
+    #[command(
+        after_help = "Example:\n  hollowface relief --mesh face.obj --pose smile.obj --mode flat -o face-relief\n  hollowface flat face-relief --paper a4 --height-mm 250 -o face-flat"
+    )]
+    Flat(FlatArgs),
     /// List the shipped printer and surface profiles (or check a profile file of your own).
     #[command(after_help = "Example:\n  hollowface profiles\n  hollowface profiles --check my-printer.toml")]
     Profiles(ProfilesArgs),
@@ -74,6 +79,9 @@ pub struct ReliefTuning {
     /// Then tilt it about the horizontal (X) axis, in degrees (positive tips the top towards the viewer).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub pitch: f64,
+    /// Flat mode: weights at or below this count as no motion, so their cells stay exactly on the plane.
+    #[arg(long, default_value_t = hollowface::relief::ReliefOptions::DEFAULT_WEIGHT_THRESHOLD)]
+    pub weight_threshold: f64,
     /// Samples along the longer side of the relief mesh written as OBJ (0 = every cell).
     #[arg(long, default_value_t = hollowface::heightfield::GridMeshOptions::DEFAULT_MAX_RESOLUTION)]
     pub mesh_resolution: usize,
@@ -189,6 +197,52 @@ pub struct PrintArgs {
     /// Printer options.
     #[command(flatten)]
     pub tuning: PrintTuning,
+}
+
+/// `hollowface flat`.
+#[derive(Debug, Args)]
+pub struct FlatArgs {
+    /// A relief folder written by `hollowface relief --mode flat`.
+    #[arg(value_name = "RELIEF_DIR")]
+    pub input: PathBuf,
+    /// The output folder.
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    /// Flat-print options.
+    #[command(flatten)]
+    pub tuning: FlatTuning,
+}
+
+/// Options of a flat print.
+#[derive(Debug, Args)]
+pub struct FlatTuning {
+    /// The paper: a shipped paper profile's id (a4, letter, a3; see `hollowface profiles`) or a .toml file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "a4")]
+    pub paper: String,
+    /// The printer of the inserts: a shipped printer profile's id or a .toml file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "prusa-mk4")]
+    pub printer: String,
+    /// The poster's height in mm (default: as large as one sheet allows; larger posters are tiled).
+    #[arg(long, value_name = "MM", conflicts_with = "width_mm")]
+    pub height_mm: Option<f64>,
+    /// The poster's width in mm.
+    #[arg(long, value_name = "MM")]
+    pub width_mm: Option<f64>,
+    /// Depth of the raised regions in mm.
+    #[arg(long, value_name = "MM", conflicts_with = "depth_ratio")]
+    pub depth_mm: Option<f64>,
+    /// Depth of the raised regions as a fraction of the object's height (default 1/40 = 0.025).
+    #[arg(long, value_name = "R")]
+    pub depth_ratio: Option<f64>,
+    /// Width of each insert's gluing flange beyond its hole, mm.
+    #[arg(long, value_name = "MM", default_value_t = 5.0)]
+    pub flange_mm: f64,
+    /// Thickness of an insert under its deepest point, mm (default: the printer's plate).
+    #[arg(long, value_name = "MM")]
+    pub plate_mm: Option<f64>,
+    /// Overlap between the sheets of a tiled poster, mm.
+    #[arg(long, value_name = "MM", default_value_t = 10.0)]
+    pub overlap_mm: f64,
 }
 
 /// `hollowface profiles`.

@@ -1,6 +1,7 @@
 //! The command line: flag parsing, the commands, terminal feedback.
 
 pub mod args;
+pub mod flat;
 pub mod preview;
 pub mod print;
 pub mod profiles;

@@ -180,7 +180,10 @@ fn build(
     if !tuning.discontinuity_slope.is_finite() || tuning.discontinuity_slope <= 0.0 {
         return Err(Error::new(ErrorKind::InvalidOptions, "--discontinuity-slope must be positive").into());
     }
-    let mut options = ReliefOptions::default().with_mode(mode).with_tolerance(tuning.tolerance);
+    let mut options = ReliefOptions::default()
+        .with_mode(mode)
+        .with_tolerance(tuning.tolerance)
+        .with_weight_threshold(tuning.weight_threshold);
     options.gradient = options.gradient.with_discontinuity_slope(tuning.discontinuity_slope);
     let mut solver = PoissonSolver::new();
     let (relief, relief_report) = make_relief(&field, &options, &mut solver)?;
@@ -203,6 +206,7 @@ fn build(
         "resolution": tuning.resolution,
         "tolerance": tuning.tolerance,
         "discontinuity_slope": tuning.discontinuity_slope,
+        "weight_threshold": tuning.weight_threshold,
         "mesh_resolution": tuning.mesh_resolution,
         "yaw_degrees": tuning.yaw,
         "pitch_degrees": tuning.pitch,
@@ -229,6 +233,8 @@ fn build(
     files.push(("weights.txt".into(), weights_io::encode_weights(&weights, &header).into_bytes()));
     let mut preview_report = Value::Null;
     let mut print_report = Value::Null;
+    let mut flat_report = Value::Null;
+    let flat_relief_options = options.clone().with_mode(ReliefMode::Flat);
     if let Some((options, frame_ms)) = preview {
         let stage = ui.stage("preview", "rendering the preview");
         let (more, report) =
@@ -239,14 +245,34 @@ fn build(
         // The demo also prints: 100 mm tall on the Original Prusa MK4, the paper's thin depth (1/40).
         let stage = ui.stage("print", "fitting the relief to the Prusa MK4");
         let (printer, _) = super::print::printer_of(hollowface::io::profile::find_profile("prusa-mk4")?)?;
-        let options = hollowface::print::PrintOptions::new(
+        let print_options = hollowface::print::PrintOptions::new(
             hollowface::print::PrintSize::Height(100.0),
             hollowface::print::PrintDepth::Ratio(hollowface::print::PrintOptions::DEFAULT_DEPTH_RATIO),
         );
-        let print = hollowface::print::fit_to_printer(&relief, &printer, &options, &mut solver)?;
+        let print = hollowface::print::fit_to_printer(&relief, &printer, &print_options, &mut solver)?;
         stage.done(super::print::summary(&print));
         files.push(("bunny_prusa-mk4.stl".into(), hollowface::io::stl::encode_stl(&print.solid)?));
         print_report = serde_json::to_value(&print.report)?;
+        // And a flat print on A4: the same bunny with λ = −w, only the turning head raised.
+        let stage = ui.stage("flat", "making the flat print on A4");
+        let (flat_relief, _) = make_relief(&field, &flat_relief_options, &mut solver)?;
+        let flat_tuning = super::args::FlatTuning {
+            paper: "a4".into(),
+            printer: "prusa-mk4".into(),
+            height_mm: None,
+            width_mm: None,
+            depth_mm: None,
+            depth_ratio: None,
+            flange_mm: 5.0,
+            plate_mm: None,
+            overlap_mm: 10.0,
+        };
+        let flat = super::flat::flat_of(&flat_relief, &flat_tuning)?;
+        stage.done(super::flat::summary(&flat));
+        for (name, bytes) in super::flat::flat_files(&flat)? {
+            files.push((format!("flat/{name}"), bytes));
+        }
+        flat_report = serde_json::to_value(&flat.report)?;
     }
     let mut names: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
     names.push("report.json".into());
@@ -274,6 +300,7 @@ fn build(
         "relief_mesh": { "vertex_count": mesh.vertex_count(), "triangle_count": mesh.triangle_count() },
         "preview": preview_report,
         "print": print_report,
+        "flat": flat_report,
         "timings_s": timings,
         "warnings": all_warnings,
         "output": out.path().display().to_string(),

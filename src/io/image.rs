@@ -38,12 +38,24 @@ fn encode(
     depth: png::BitDepth,
     data: &[u8],
 ) -> Result<Vec<u8>> {
+    encode_with(width, height, color, depth, data, None)
+}
+
+fn encode_with(
+    width: usize,
+    height: usize,
+    color: png::ColorType,
+    depth: png::BitDepth,
+    data: &[u8],
+    dims: Option<png::PixelDimensions>,
+) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     let internal = |e: png::EncodingError| Error::with_source(ErrorKind::Internal, "png encoding failed", e);
     let mut encoder = png::Encoder::new(&mut out, width as u32, height as u32);
     encoder.set_color(color);
     encoder.set_depth(depth);
     encoder.set_compression(png::Compression::Fast);
+    encoder.set_pixel_dims(dims);
     let mut writer = encoder.write_header().map_err(internal)?;
     writer.write_image_data(data).map_err(internal)?;
     writer.finish().map_err(internal)?;
@@ -59,6 +71,27 @@ pub fn encode_grey16(width: usize, height: usize, samples: &[u16]) -> Result<Vec
 /// Encodes 8-bit greyscale samples as PNG.
 pub fn encode_grey8(width: usize, height: usize, samples: &[u8]) -> Result<Vec<u8>> {
     encode(width, height, png::ColorType::Grayscale, png::BitDepth::Eight, samples)
+}
+
+/// Encodes an RGB8 picture as PNG that says its print resolution (the `pHYs` chunk, in pixels per metre),
+/// so that image viewers and printers print it at its true size.
+pub fn encode_rgb8_dpi(image: &RgbImage, dpi: f64) -> Result<Vec<u8>> {
+    let data: Vec<u8> = image.pixels.iter().flatten().copied().collect();
+    let ppm = (dpi / 0.0254).round() as u32;
+    let dims = png::PixelDimensions { xppu: ppm, yppu: ppm, unit: png::Unit::Meter };
+    encode_with(image.width, image.height, png::ColorType::Rgb, png::BitDepth::Eight, &data, Some(dims))
+}
+
+/// The print resolution a PNG says it has (from `pHYs`), in dots per inch.
+pub fn png_dpi(bytes: &[u8]) -> Result<Option<[f64; 2]>> {
+    let decoder = png::Decoder::new(Cursor::new(bytes));
+    let reader = decoder
+        .read_info()
+        .map_err(|e| Error::with_source(ErrorKind::Parse, "not a readable PNG image", e))?;
+    Ok(reader.info().pixel_dims.and_then(|d| match d.unit {
+        png::Unit::Meter => Some([d.xppu as f64 * 0.0254, d.yppu as f64 * 0.0254]),
+        png::Unit::Unspecified => None,
+    }))
 }
 
 /// Encodes an RGB8 picture as PNG.

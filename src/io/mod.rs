@@ -4,6 +4,7 @@ pub mod fs;
 pub mod gif;
 pub mod image;
 pub mod obj;
+pub mod poster_svg;
 pub mod profile;
 pub mod relief_dir;
 pub mod stl;

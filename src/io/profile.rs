@@ -120,7 +120,11 @@ pub fn decode_profile(text: &str, name: &str) -> Result<Profile> {
         return Err(bad("profile.id", format!("`{}` must be letters, digits, `-` or `_`", h.id)));
     }
     let only = |kind: &str| {
-        let tables = [("printer", raw.printer.is_some()), ("surface", raw.surface.is_some()), ("paper", raw.paper.is_some())];
+        let tables = [
+            ("printer", raw.printer.is_some()),
+            ("surface", raw.surface.is_some()),
+            ("paper", raw.paper.is_some()),
+        ];
         match tables.iter().find(|(t, present)| (*t == kind) != *present) {
             Some((t, _)) if *t == kind => Err(bad(kind, format!("table is required for kind = \"{kind}\""))),
             Some((t, _)) => Err(bad(t, format!("table is not allowed for kind = \"{kind}\""))),
@@ -140,7 +144,10 @@ pub fn decode_profile(text: &str, name: &str) -> Result<Profile> {
             };
             for (side, m) in ["top", "right", "bottom", "left"].iter().zip(margins) {
                 if !(m.is_finite() && m >= 0.0) {
-                    return Err(bad(&format!("paper.margins_mm ({side})"), format!("must be ≥ 0 mm, not {m}")));
+                    return Err(bad(
+                        &format!("paper.margins_mm ({side})"),
+                        format!("must be ≥ 0 mm, not {m}"),
+                    ));
                 }
             }
             if margins[1] + margins[3] >= p.size_mm[0] || margins[0] + margins[2] >= p.size_mm[1] {
@@ -330,10 +337,13 @@ mod tests {
         assert_eq!(a4.size_mm, [210.0, 297.0]);
         assert_eq!(a4.printable_mm(), [5.0, 5.0, 205.0, 292.0]);
         let Profile::Paper(letter) = find_profile("letter").unwrap() else { panic!() };
-        assert!((letter.size_mm[0] - 8.5 * 25.4).abs() < 1e-9 && (letter.size_mm[1] - 11.0 * 25.4).abs() < 1e-9);
+        assert!(
+            (letter.size_mm[0] - 8.5 * 25.4).abs() < 1e-9 && (letter.size_mm[1] - 11.0 * 25.4).abs() < 1e-9
+        );
         assert!(matches!(find_profile("a3").unwrap(), Profile::Paper(p) if p.size_mm == [297.0, 420.0]));
         let a4_text = BUILTIN.iter().find(|(f, _)| *f == "a4.toml").unwrap().1;
-        let sides = decode_profile(&a4_text.replace("margins_mm = 5.0", "margins_mm = [3.0, 4.0, 12.0, 6.0]"), "x");
+        let sides =
+            decode_profile(&a4_text.replace("margins_mm = 5.0", "margins_mm = [3.0, 4.0, 12.0, 6.0]"), "x");
         let Profile::Paper(p) = sides.unwrap() else { panic!() };
         assert_eq!(p.printable_mm(), [6.0, 3.0, 206.0, 285.0]);
         check(&a4_text.replace("margins_mm = 5.0", "margins_mm = 120.0"), "no printable area");

@@ -84,6 +84,7 @@ mod tests {
                 Vec3::new(0.0, 0.0, 1.0),
             ],
             triangles: vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]],
+            origin: Vec3::zeros(),
         };
         let bytes = encode_stl(&solid).unwrap();
         assert_eq!(bytes.len(), 84 + 50 * 4);

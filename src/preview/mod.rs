@@ -2,7 +2,7 @@
 //! contact sheet with the source animation's poses above the relief's views and the heat maps of w and λ,
 //! and the self-occlusion diagnostics (DESIGN §4.9).
 
-mod font;
+pub mod font;
 mod occlusion;
 
 pub use font::{draw_text, text_height, text_width};

@@ -71,6 +71,9 @@ pub struct Solid {
     pub positions: Vec<Vec3>,
     /// Triangles, counter-clockwise seen from outside.
     pub triangles: Vec<[u32; 3]>,
+    /// The point of the height field's world (its grid's x and y, heights as z) now at the origin: a
+    /// vertex's world position is `position + origin`. Registers a solid with what it was cut from.
+    pub origin: Vec3,
 }
 
 /// What [`build_solid`] measured.
@@ -117,7 +120,9 @@ pub fn build_solid(field: &HeightField, options: &SolidOptions) -> Result<(Solid
     }
     let tin = triangulate(w, h, &z, options.max_error, options.max_triangles)?;
     let s = g.cell_size;
-    let to_world = |v: &[f64; 3]| Vec3::new((v[0] + 0.5) * s, -(v[1] + 0.5) * s, v[2]);
+    // The padded grid's cell (0, 0) in the field's world.
+    let (ox, oy) = (g.origin_x - pad as Real * s, g.origin_y + pad as Real * s);
+    let to_world = |v: &[f64; 3]| Vec3::new(ox + (v[0] + 0.5) * s, oy - (v[1] + 0.5) * s, v[2]);
     let mut positions: Vec<Vec3> = tin.vertices.iter().map(to_world).collect();
     // (column, row) is counter-clockwise in the TIN; y = −row flips it, so reverse.
     let mut triangles: Vec<[u32; 3]> = tin.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect();
@@ -146,8 +151,8 @@ pub fn build_solid(field: &HeightField, options: &SolidOptions) -> Result<(Solid
     let base = lowest - options.plate_thickness;
     // Base corners below the top's corners, in the same counter-clockwise order: front-left, front-right,
     // back-right, back-left.
-    let (min_x, max_x) = (0.5 * s, (wl + 0.5) * s);
-    let (min_y, max_y) = (-(hl + 0.5) * s, -0.5 * s);
+    let (min_x, max_x) = (ox + 0.5 * s, ox + (wl + 0.5) * s);
+    let (min_y, max_y) = (oy - (hl + 0.5) * s, oy - 0.5 * s);
     let n = positions.len() as u32;
     for (x, y) in [(min_x, min_y), (max_x, min_y), (max_x, max_y), (min_x, max_y)] {
         positions.push(Vec3::new(x, y, base));
@@ -189,7 +194,7 @@ fn finish(
     }
     let report =
         SolidReport { top_triangle_count, triangle_count: triangles.len(), max_top_error, size, checks };
-    Ok((Solid { positions, triangles }, report))
+    Ok((Solid { positions, triangles, origin: lo }, report))
 }
 
 /// Triangulates one side wall: the region between the top's boundary `chain` (`(u, height, vertex)` in
@@ -256,7 +261,8 @@ fn build_silhouette_solid(
     let (tin, back) =
         triangulate_polygon(w, h, &z, &polygon, &eligible, options.max_error, options.max_triangles)?;
     let s = g.cell_size;
-    let to_world = |v: &[f64; 3]| Vec3::new((v[0] + 0.5) * s, -(v[1] + 0.5) * s, v[2]);
+    let (ox, oy) = (g.origin_x - pad as Real * s, g.origin_y + pad as Real * s);
+    let to_world = |v: &[f64; 3]| Vec3::new(ox + (v[0] + 0.5) * s, oy - (v[1] + 0.5) * s, v[2]);
     let mut positions: Vec<Vec3> = tin.vertices.iter().map(to_world).collect();
     let up = |t: &[u32; 3], p: &[Vec3]| {
         let [a, b, c] = t.map(|i| p[i as usize]);

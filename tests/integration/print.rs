@@ -1,6 +1,6 @@
 //! Printing: watertight solids checked by admesh, depth on target, footprint on the bed, bad input.
 
-use super::util::{TempDir, hollowface, shared_data};
+use super::util::{TempDir, check_admesh, hollowface, shared_data};
 use hollowface::heightfield::{RasterOptions, rasterize};
 use hollowface::io::profile::find_profile;
 use hollowface::print::{PrintDepth, PrintOptions, PrintSize, fit_to_printer};
@@ -8,39 +8,6 @@ use hollowface::profile::Profile;
 use hollowface::relief::{ReliefOptions, make_relief};
 use hollowface::solver::PoissonSolver;
 use std::path::Path;
-use std::process::Command;
-
-/// Runs admesh on an STL and checks it reports no open edge, no disconnected or reversed facet, one part.
-/// Skips (saying so) when admesh is not installed; `.ci/run` installs it.
-fn check_admesh(stl: &Path) {
-    let Ok(out) = Command::new("admesh").arg(stl).output() else {
-        eprintln!(
-            "skipping the admesh check of {}: admesh is not installed (apt-get install admesh)",
-            stl.display()
-        );
-        return;
-    };
-    let text = String::from_utf8_lossy(&out.stdout);
-    let value = |label: &str| -> i64 {
-        let line = text
-            .lines()
-            .find(|l| l.contains(label))
-            .unwrap_or_else(|| panic!("admesh printed no `{label}`:\n{text}"));
-        // "Label : original final" or "Label : value   Other : value": the first number after the colon.
-        line.split(':')
-            .nth(1)
-            .and_then(|r| r.split_whitespace().next())
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(-1)
-    };
-    assert!(out.status.success(), "admesh failed on {}:\n{text}", stl.display());
-    assert_eq!(value("Total disconnected facets"), 0, "{text}");
-    assert_eq!(value("Facets with 1 disconnected edge"), 0, "{text}");
-    assert_eq!(value("Facets reversed"), 0, "{text}");
-    assert_eq!(value("Backwards edges"), 0, "{text}");
-    assert_eq!(value("Degenerate facets"), 0, "{text}");
-    assert_eq!(value("Number of parts"), 1, "{text}");
-}
 
 fn mk4() -> hollowface::profile::PrinterProfile {
     match find_profile("prusa-mk4").unwrap() {

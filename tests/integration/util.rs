@@ -71,3 +71,35 @@ impl Drop for TempDir {
 pub fn hollowface(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_hollowface")).current_dir(dir).args(args).output().unwrap()
 }
+
+/// Runs admesh on an STL and checks it reports no open edge, no disconnected or reversed facet, one part.
+/// Skips (saying so) when admesh is not installed; `.ci/run` installs it.
+pub fn check_admesh(stl: &Path) {
+    let Ok(out) = Command::new("admesh").arg(stl).output() else {
+        eprintln!(
+            "skipping the admesh check of {}: admesh is not installed (apt-get install admesh)",
+            stl.display()
+        );
+        return;
+    };
+    let text = String::from_utf8_lossy(&out.stdout);
+    let value = |label: &str| -> i64 {
+        let line = text
+            .lines()
+            .find(|l| l.contains(label))
+            .unwrap_or_else(|| panic!("admesh printed no `{label}`:\n{text}"));
+        // "Label : original final" or "Label : value   Other : value": the first number after the colon.
+        line.split(':')
+            .nth(1)
+            .and_then(|r| r.split_whitespace().next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(-1)
+    };
+    assert!(out.status.success(), "admesh failed on {}:\n{text}", stl.display());
+    assert_eq!(value("Total disconnected facets"), 0, "{text}");
+    assert_eq!(value("Facets with 1 disconnected edge"), 0, "{text}");
+    assert_eq!(value("Facets reversed"), 0, "{text}");
+    assert_eq!(value("Backwards edges"), 0, "{text}");
+    assert_eq!(value("Degenerate facets"), 0, "{text}");
+    assert_eq!(value("Number of parts"), 1, "{text}");
+}

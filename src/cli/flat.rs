@@ -1,0 +1,175 @@
+//! `hollowface flat`: a flat-mode relief folder in, a poster (PNG and SVG sheets) and one insert STL per
+//! raised region out.
+
+use super::args::{FlatArgs, FlatTuning};
+use super::ui::Ui;
+use anyhow::Result;
+use hollowface::flat::{FlatOptions, FlatPrint, PosterSize, crop_mm, draw_sheet, make_flat};
+use hollowface::io::fs::OutputDir;
+use hollowface::io::image::{encode_rgb8, encode_rgb8_dpi};
+use hollowface::io::poster_svg::sheet_svg;
+use hollowface::io::profile::find_profile;
+use hollowface::io::relief_dir::load_relief;
+use hollowface::io::stl::encode_stl;
+use hollowface::print::PrintDepth;
+use hollowface::profile::{PaperProfile, PrinterProfile, Profile};
+use hollowface::relief::Relief;
+use hollowface::solver::PoissonSolver;
+use hollowface::{Error, ErrorKind};
+use serde_json::{Value, json};
+use std::path::Path;
+use std::time::Instant;
+
+/// The paper and printer profiles a flat print needs.
+pub fn profiles(tuning: &FlatTuning) -> Result<(PaperProfile, PrinterProfile)> {
+    let paper = match find_profile(&tuning.paper)? {
+        Profile::Paper(p) => p,
+        other => {
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!(
+                    "--paper `{}` is a {} profile: give a paper (a4, letter, a3 or a .toml file)",
+                    other.id(),
+                    other.kind()
+                ),
+            )
+            .into());
+        }
+    };
+    let printer = match find_profile(&tuning.printer)? {
+        Profile::Printer(p) => p,
+        other => {
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!("--printer `{}` is a {} profile: give a printer for the inserts (see `hollowface profiles`)", other.id(), other.kind()),
+            )
+            .into());
+        }
+    };
+    Ok((paper, printer))
+}
+
+/// The flat-print options of the flags.
+pub fn options(tuning: &FlatTuning) -> FlatOptions {
+    let mut options = FlatOptions::default();
+    options.size = match (tuning.height_mm, tuning.width_mm) {
+        (Some(h), _) => PosterSize::Height(h),
+        (None, Some(w)) => PosterSize::Width(w),
+        (None, None) => PosterSize::FitPaper,
+    };
+    if let Some(d) = tuning.depth_mm {
+        options.depth = PrintDepth::Millimetres(d);
+    } else if let Some(r) = tuning.depth_ratio {
+        options.depth = PrintDepth::Ratio(r);
+    }
+    options.flange_mm = tuning.flange_mm;
+    options.plate_mm = tuning.plate_mm;
+    options.overlap_mm = tuning.overlap_mm;
+    options
+}
+
+/// The one-line summary of a flat print.
+pub fn summary(flat: &FlatPrint) -> String {
+    let r = &flat.report;
+    let regions = if r.regions.is_empty() {
+        "no moving region: the poster only".to_string()
+    } else {
+        format!(
+            "{} raised region{} ({:.1} % of the object), depth {:.2} mm",
+            r.regions.len(),
+            if r.regions.len() == 1 { "" } else { "s" },
+            100.0 * r.non_planar_fraction,
+            r.depth_mm
+        )
+    };
+    format!(
+        "{:.1} × {:.1} mm poster on {} sheet{} of {}; {regions}",
+        r.poster_mm[0],
+        r.poster_mm[1],
+        r.sheets[0] * r.sheets[1],
+        if r.sheets[0] * r.sheets[1] == 1 { "" } else { "s" },
+        r.paper
+    )
+}
+
+/// The files of a flat print: `(name, bytes)`.
+pub fn flat_files(flat: &FlatPrint) -> Result<Vec<(String, Vec<u8>)>> {
+    let r = &flat.report;
+    let dpi = r.dpi;
+    let mut files = Vec::new();
+    let marked = draw_sheet(&flat.poster, r.poster_mm, &r.regions, None, dpi)?;
+    files.push(("poster.png".to_string(), encode_rgb8_dpi(&marked, dpi)?));
+    for sheet in &flat.sheets {
+        let page = draw_sheet(&flat.poster, r.poster_mm, &r.regions, Some(sheet), dpi)?;
+        files.push((format!("sheet-{}.png", sheet.label), encode_rgb8_dpi(&page, dpi)?));
+        let part = crop_mm(&flat.poster, sheet.poster_rect_mm, dpi);
+        let png = encode_rgb8(&part)?;
+        let svg = sheet_svg(sheet, &png, [part.width, part.height], dpi, &r.regions);
+        files.push((format!("sheet-{}.svg", sheet.label), svg.into_bytes()));
+    }
+    for insert in &flat.inserts {
+        files.push((format!("insert-{}.stl", insert.label), encode_stl(&insert.solid)?));
+        if let Some((decal, _)) = &insert.decal {
+            files.push((format!("insert-{}-decal.png", insert.label), encode_rgb8_dpi(decal, dpi)?));
+        }
+    }
+    Ok(files)
+}
+
+/// Makes and writes a flat print of a relief into a folder; returns the file names.
+pub fn write_flat(flat: &FlatPrint, out: &mut OutputDir) -> Result<Vec<String>> {
+    let mut names = Vec::new();
+    for (name, bytes) in flat_files(flat)? {
+        out.write(&name, &bytes)?;
+        names.push(name);
+    }
+    Ok(names)
+}
+
+/// The flat print of a loaded relief.
+pub fn flat_of(relief: &Relief, tuning: &FlatTuning) -> Result<FlatPrint> {
+    let (paper, printer) = profiles(tuning)?;
+    Ok(make_flat(relief, &paper, &printer, &options(tuning), &mut PoissonSolver::new())?)
+}
+
+pub fn run_flat(args: &FlatArgs, ui: &Ui) -> Result<Value> {
+    let started = Instant::now();
+    let (paper, printer) = profiles(&args.tuning)?;
+    let stage = ui.stage("load", "reading the relief");
+    let (relief, _) = load_relief(&args.input)?;
+    stage.done(format!(
+        "{}: {}×{} cells; paper {}, inserts on the {}",
+        args.input.display(),
+        relief.field.grid.width,
+        relief.field.grid.height,
+        paper.name,
+        printer.name
+    ));
+    let stage = ui.stage("flat", "sizing the poster, finding the raised regions, meshing the inserts");
+    let flat = make_flat(&relief, &paper, &printer, &options(&args.tuning), &mut PoissonSolver::new())
+        .map_err(|e| e.context(args.input.display()))?;
+    stage.done(summary(&flat));
+    if flat.inserts.is_empty() && !ui.quiet {
+        eprintln!(
+            "note: {} has no moving region (every weight is below the threshold): only the poster is written",
+            args.input.display()
+        );
+    }
+    let stage = ui.stage("write", "writing the poster, sheets and inserts");
+    let mut out = OutputDir::create(&args.output)?;
+    let mut files = write_flat(&flat, &mut out)?;
+    let report = json!({
+        "hollowface": env!("CARGO_PKG_VERSION"),
+        "command": "flat",
+        "input": args.input.display().to_string(),
+        "flat": flat.report,
+        "sheets": flat.sheets,
+        "files": files.clone(),
+        "timings_s": { "total": started.elapsed().as_secs_f64() },
+    });
+    out.write("report.json", &serde_json::to_vec_pretty(&report)?)?;
+    files.push("report.json".into());
+    out.commit();
+    stage.done(format!("{} ({} files)", Path::new(&args.output).display(), files.len()));
+    Ok(report)
+}
