@@ -52,6 +52,7 @@
 
 pub mod compress;
 pub mod demo;
+pub mod face;
 mod error;
 pub mod flat;
 pub mod gradient;
