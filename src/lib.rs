@@ -52,8 +52,8 @@
 
 pub mod compress;
 pub mod demo;
-pub mod face;
 mod error;
+pub mod face;
 pub mod flat;
 pub mod gradient;
 pub mod heatmap;

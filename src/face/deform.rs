@@ -119,7 +119,10 @@ pub fn deform_towards(
     }
     let alpha = options.alpha;
     if !(alpha.is_finite() && alpha >= 0.0) {
-        return Err(Error::new(ErrorKind::InvalidOptions, format!("the face pull α = {alpha} must be 0 or more")));
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!("the face pull α = {alpha} must be 0 or more"),
+        ));
     }
     let cells = footprint.iter().filter(|&&m| m).count();
     let e: Vec<Real> = (0..n).map(|c| if footprint[c] { face[c] - surface[c] } else { 0.0 }).collect();
@@ -156,13 +159,13 @@ pub fn deform_towards(
     // z = (L + √β)⁻² r.
     let mut precondition = |r: &[Real], z: &mut [Real], tmp: &mut Vec<Real>| -> Result<()> {
         tmp.iter_mut().for_each(|v| *v = 0.0);
-        solver
-            .solve(width, height, footprint, Some(&screen), r, tmp, &inner)
-            .map_err(|e| Error::with_source(ErrorKind::Solver, "the face deformation's inner solve failed", e))?;
+        solver.solve(width, height, footprint, Some(&screen), r, tmp, &inner).map_err(|e| {
+            Error::with_source(ErrorKind::Solver, "the face deformation's inner solve failed", e)
+        })?;
         z.iter_mut().for_each(|v| *v = 0.0);
-        solver
-            .solve(width, height, footprint, Some(&screen), tmp, z, &inner)
-            .map_err(|e| Error::with_source(ErrorKind::Solver, "the face deformation's inner solve failed", e))?;
+        solver.solve(width, height, footprint, Some(&screen), tmp, z, &inner).map_err(|e| {
+            Error::with_source(ErrorKind::Solver, "the face deformation's inner solve failed", e)
+        })?;
         Ok(())
     };
     let apply = |x: &[Real], out: &mut [Real], scratch: &mut [Real]| {
@@ -244,7 +247,8 @@ mod tests {
                 let c = i * w + j;
                 m[c] = x * x + y * y < 1.0;
                 let r2 = x * x + y * y;
-                s[c] = 10.0 * (1.0 - r2).max(0.0) + 0.5 * ((j as Real) * 1.3).sin() * ((i as Real) * 1.1).cos();
+                s[c] =
+                    10.0 * (1.0 - r2).max(0.0) + 0.5 * ((j as Real) * 1.3).sin() * ((i as Real) * 1.1).cos();
                 f[c] = 14.0 * (1.0 - r2).max(0.0).powf(1.5) + 3.0 * x;
             }
         }
@@ -255,7 +259,8 @@ mod tests {
     fn alpha_zero_leaves_the_surface_exactly() {
         let (w, h, s, f, m) = case();
         let (out, report) =
-            deform_towards(w, h, &s, &f, &m, &DeformOptions::with_alpha(0.0), &mut PoissonSolver::new()).unwrap();
+            deform_towards(w, h, &s, &f, &m, &DeformOptions::with_alpha(0.0), &mut PoissonSolver::new())
+                .unwrap();
         assert_eq!(out, s);
         assert_eq!(report.distance_after, report.distance_before);
     }
@@ -265,9 +270,16 @@ mod tests {
         let (w, h, s, f, m) = case();
         let mut previous = None;
         for alpha in [0.1, 0.2, 0.3] {
-            let (out, r) =
-                deform_towards(w, h, &s, &f, &m, &DeformOptions::with_alpha(alpha), &mut PoissonSolver::new())
-                    .unwrap();
+            let (out, r) = deform_towards(
+                w,
+                h,
+                &s,
+                &f,
+                &m,
+                &DeformOptions::with_alpha(alpha),
+                &mut PoissonSolver::new(),
+            )
+            .unwrap();
             assert!(r.relative_residual <= 1e-6, "{r:?}");
             assert!(r.iterations < 30, "{r:?}");
             let pull = 1.0 - r.distance_after / r.distance_before;

@@ -1,0 +1,510 @@
+//! Coefficients of the closest face: regularised linear least squares with the PCA prior.
+//!
+//! # Regularisation
+//!
+//! Coefficients are the standard-normal shape coefficients `α` of [`FaceSpace`]
+//! (face = `μ + U(√λ ∘ α) + E(β)`; `E` the fixed expression part). Every fit minimises
+//!
+//! ```text
+//!     Σᵢ |T(vᵢ(α)) − targetᵢ|²  +  η · Σⱼ αⱼ²          (= η Σⱼ kⱼ²/λⱼ with k = √λ ∘ α)
+//! ```
+//!
+//! where the data term is measured in the **target frame** (after the similarity `T`), over
+//! full xyz for point targets ([`fit_points`], [`fit_face_space_points`]) or over heights for a
+//! height field ([`fit_face_space`]). This is the MAP estimate under `α ~ N(0, I)` and i.i.d.
+//! Gaussian residuals of variance `η` (target units²). Default `η = 1` (1 mm² for a model in
+//! mm). The normal equations `(AᵀA + ηI) α = Aᵀb` are solved by Cholesky.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+use crate::face::align::{Similarity, umeyama};
+use crate::face::error::{FaceSpaceError, arg_err};
+use crate::face::space::FaceSpace;
+
+/// Settings of the fits.
+#[derive(Debug, Clone)]
+pub struct FitOptions {
+    /// Prior weight `η` (assumed residual variance, target units²). Default 1.0.
+    pub eta: f64,
+    /// Fit only the first K components (default: all).
+    pub num_coefficients: Option<usize>,
+    /// Fixed expression coefficients added to every instance (default none).
+    pub expression: Vec<f64>,
+    /// Alternations of alignment and fit (default 8).
+    pub iterations: usize,
+    /// Re-estimate the similarity between fits (default true).
+    pub realign: bool,
+    /// Alignment estimates scale (default true).
+    pub with_scale: bool,
+    /// Vertices that may be used (default: all).
+    pub vertex_mask: Option<Vec<bool>>,
+    /// Heights: a vertex is used only where its normal, in the target frame, has z > this
+    /// (faces the height field's viewer). Default 0.2.
+    pub min_normal_z: f64,
+    /// Heights: drop vertices whose |height residual| exceeds `trim ·` the median |residual|
+    /// (0 = keep all). Default 4.
+    pub trim: f64,
+    /// Heights: minimum residual threshold for the trimming (target units). Default 0.5.
+    pub trim_floor: f64,
+    /// Heights: step of the central differences for the height field's slope (target units).
+    /// Default 0.5.
+    pub gradient_step: f64,
+    /// Stop when the RMS changes by less than this fraction (heights: or when no coefficient
+    /// moves by more than 1e-6). Default 1e-9.
+    pub tolerance: f64,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            eta: 1.0,
+            num_coefficients: None,
+            expression: Vec::new(),
+            iterations: 8,
+            realign: true,
+            with_scale: true,
+            vertex_mask: None,
+            min_normal_z: 0.2,
+            trim: 4.0,
+            trim_floor: 0.5,
+            gradient_step: 0.5,
+            tolerance: 1e-9,
+        }
+    }
+}
+
+/// Outcome of an alternating fit.
+#[derive(Debug, Clone)]
+pub struct FitResult {
+    /// Standard-normal shape coefficients α (length K).
+    pub coefficients: Vec<f64>,
+    /// Model → target similarity.
+    pub transform: Similarity,
+    /// RMS residual (target units) at the start (α = 0, initial transform) and at the end.
+    pub rms_before: f64,
+    /// RMS residual at the end.
+    pub rms_after: f64,
+    /// Alternations done.
+    pub iterations: usize,
+    /// Vertices used in the last fit.
+    pub vertices_used: usize,
+}
+
+struct Ctx<'a> {
+    fs: &'a FaceSpace,
+    r: DMatrix<f64>, // 3N × K rescaled basis
+    base: Vec<f64>,  // μ + E(β)
+    k: usize,
+}
+
+impl<'a> Ctx<'a> {
+    fn new(fs: &'a FaceSpace, o: &FitOptions) -> Result<Self, FaceSpaceError> {
+        let m = fs.num_components();
+        let k = o.num_coefficients.unwrap_or(m);
+        if k > m {
+            return Err(arg_err(format!("{k} coefficients requested, the model has {m}")));
+        }
+        if !(o.eta >= 0.0 && o.eta.is_finite()) {
+            return Err(arg_err("eta must be finite and ≥ 0"));
+        }
+        if let Some(mask) = &o.vertex_mask
+            && mask.len() != fs.vertex_count()
+        {
+            return Err(arg_err(format!(
+                "vertex mask has {} entries for {} vertices",
+                mask.len(),
+                fs.vertex_count()
+            )));
+        }
+        let base = fs.instance_flat(&[], &o.expression)?;
+        let r = fs.rescaled_basis().columns(0, k).into_owned();
+        Ok(Ctx { fs, r, base, k })
+    }
+    fn vertex(&self, i: usize, a: &[f64]) -> Vector3<f64> {
+        let mut v = Vector3::new(self.base[3 * i], self.base[3 * i + 1], self.base[3 * i + 2]);
+        for (j, &aj) in a.iter().enumerate() {
+            v += Vector3::new(self.r[(3 * i, j)], self.r[(3 * i + 1, j)], self.r[(3 * i + 2, j)]) * aj;
+        }
+        v
+    }
+    fn vertices(&self, a: &[f64]) -> Vec<[f64; 3]> {
+        (0..self.fs.vertex_count()).map(|i| self.vertex(i, a).into()).collect()
+    }
+    /// Rows 3i..3i+3 of R, first K columns, as a 3 × K matrix.
+    fn block(&self, i: usize) -> DMatrix<f64> {
+        self.r.rows(3 * i, 3).into_owned()
+    }
+}
+
+fn solve(mut ata: DMatrix<f64>, atb: DVector<f64>, eta: f64) -> Result<Vec<f64>, FaceSpaceError> {
+    for j in 0..ata.nrows() {
+        ata[(j, j)] += eta;
+    }
+    let ch = ata.cholesky().ok_or_else(|| arg_err("least-squares system is singular (use eta > 0)"))?;
+    Ok(ch.solve(&atb).iter().copied().collect())
+}
+
+fn check_targets(fs: &FaceSpace, targets: &[(usize, [f64; 3])]) -> Result<(), FaceSpaceError> {
+    if let Some((i, _)) = targets.iter().find(|(i, _)| *i >= fs.vertex_count()) {
+        return Err(arg_err(format!("target vertex {i} ≥ vertex count {}", fs.vertex_count())));
+    }
+    if targets.iter().any(|(_, p)| p.iter().any(|x| !x.is_finite())) {
+        return Err(arg_err("target points must be finite"));
+    }
+    Ok(())
+}
+
+fn fit_points_ctx(
+    c: &Ctx,
+    targets: &[(usize, [f64; 3])],
+    t: &Similarity,
+    eta: f64,
+) -> Result<Vec<f64>, FaceSpaceError> {
+    // |T(v) − x|² = s² |v − T⁻¹x|², so in the model frame the prior weight is η / s².
+    let inv = t.inverse();
+    let mut ata = DMatrix::zeros(c.k, c.k);
+    let mut atb = DVector::zeros(c.k);
+    for &(i, x) in targets {
+        let y = Vector3::from(inv.apply(x));
+        let b = y - Vector3::new(c.base[3 * i], c.base[3 * i + 1], c.base[3 * i + 2]);
+        let a = c.block(i);
+        ata += a.transpose() * &a;
+        atb += a.transpose() * DVector::from_column_slice(b.as_slice());
+    }
+    solve(ata, atb, eta / (t.scale * t.scale))
+}
+
+/// Regularised fit of α to 3-D target points in correspondence (`(vertex, point)`), with the
+/// model mapped by the fixed similarity `transform` (use [`Similarity::identity`] for targets
+/// in the model frame). Ignores the alternation settings of `opts`.
+pub fn fit_points(
+    fs: &FaceSpace,
+    targets: &[(usize, [f64; 3])],
+    transform: &Similarity,
+    opts: &FitOptions,
+) -> Result<Vec<f64>, FaceSpaceError> {
+    check_targets(fs, targets)?;
+    let c = Ctx::new(fs, opts)?;
+    fit_points_ctx(&c, targets, transform, opts.eta)
+}
+
+fn rms_points(c: &Ctx, targets: &[(usize, [f64; 3])], t: &Similarity, a: &[f64]) -> f64 {
+    let s: f64 = targets
+        .iter()
+        .map(|&(i, x)| (Vector3::from(t.apply(c.vertex(i, a).into())) - Vector3::from(x)).norm_squared())
+        .sum();
+    (s / targets.len().max(1) as f64).sqrt()
+}
+
+/// Pose-parameter derivatives of a transformed point `p` (about the centre `c`): rotation ω
+/// (3), translation (3), then scale (1) when `with_scale`.
+fn pose_columns(p: &Vector3<f64>, c: &Vector3<f64>, with_scale: bool) -> Vec<Vector3<f64>> {
+    let q = p - c;
+    let mut cols = vec![
+        Vector3::new(0.0, -q.z, q.y),
+        Vector3::new(q.z, 0.0, -q.x),
+        Vector3::new(-q.y, q.x, 0.0),
+        Vector3::x(),
+        Vector3::y(),
+        Vector3::z(),
+    ];
+    if with_scale {
+        cols.push(q);
+    }
+    cols
+}
+
+/// Accumulates one Gauss–Newton step of `min |r + J δ|² + η |α + δα|²` over (α, pose).
+struct Normal {
+    k: usize,
+    np: usize,
+    ata: DMatrix<f64>,
+    atb: DVector<f64>,
+}
+
+impl Normal {
+    fn new(k: usize, np: usize) -> Self {
+        Normal { k, np, ata: DMatrix::zeros(k + np, k + np), atb: DVector::zeros(k + np) }
+    }
+    fn add(&mut self, row: &[f64], r: f64) {
+        let n = self.k + self.np;
+        for a in 0..n {
+            if row[a] == 0.0 {
+                continue;
+            }
+            self.atb[a] -= row[a] * r;
+            for b in a..n {
+                self.ata[(a, b)] += row[a] * row[b];
+            }
+        }
+    }
+    /// Solves; returns (δα, δpose).
+    fn solve(mut self, alpha: &[f64], eta: f64) -> Result<(Vec<f64>, Vec<f64>), FaceSpaceError> {
+        let n = self.k + self.np;
+        for a in 0..n {
+            for b in 0..a {
+                self.ata[(a, b)] = self.ata[(b, a)];
+            }
+        }
+        for (j, &aj) in alpha.iter().enumerate() {
+            self.ata[(j, j)] += eta;
+            self.atb[j] -= eta * aj;
+        }
+        let pose_trace: f64 = (self.k..n).map(|j| self.ata[(j, j)]).sum::<f64>() / self.np.max(1) as f64;
+        for j in self.k..n {
+            self.ata[(j, j)] += 1e-12 * pose_trace;
+        }
+        let d = self
+            .ata
+            .cholesky()
+            .ok_or_else(|| arg_err("least-squares system is singular (use eta > 0)"))?
+            .solve(&self.atb);
+        Ok((d.rows(0, self.k).iter().copied().collect(), d.rows(self.k, self.np).iter().copied().collect()))
+    }
+}
+
+/// The pose update `p ↦ (1 + ds) Rot(ω) (p − c) + c + dt`, applied after `t`.
+fn update_pose(t: &Similarity, d: &[f64], c: &Vector3<f64>) -> Similarity {
+    if d.is_empty() {
+        return *t;
+    }
+    let rot = nalgebra::Rotation3::new(Vector3::new(d[0], d[1], d[2])).into_inner();
+    let ds = if d.len() > 6 { 1.0 + d[6] } else { 1.0 };
+    let dt = Vector3::new(d[3], d[4], d[5]);
+    Similarity { scale: ds, rotation: rot, translation: c + dt - rot * c * ds }.compose(t)
+}
+
+/// Fit to 3-D points in correspondence with an unknown pose: Umeyama alignment of the mean
+/// onto the targets, then joint Gauss–Newton steps on (α, similarity) for the regularised
+/// objective of the module doc, `opts.iterations` times or until the RMS settles. With
+/// `realign = false` the pose stays at the Umeyama start.
+pub fn fit_face_space_points(
+    fs: &FaceSpace,
+    targets: &[(usize, [f64; 3])],
+    opts: &FitOptions,
+) -> Result<FitResult, FaceSpaceError> {
+    check_targets(fs, targets)?;
+    let c = Ctx::new(fs, opts)?;
+    let targets: Vec<(usize, [f64; 3])> = match &opts.vertex_mask {
+        Some(m) => targets.iter().copied().filter(|(i, _)| m[*i]).collect(),
+        None => targets.to_vec(),
+    };
+    let dst: Vec<[f64; 3]> = targets.iter().map(|t| t.1).collect();
+    let src: Vec<[f64; 3]> = targets.iter().map(|&(i, _)| c.vertex(i, &[]).into()).collect();
+    let mut t = umeyama(&src, &dst, None, opts.with_scale)?;
+    let mut a = vec![0.0; c.k];
+    let rms_before = rms_points(&c, &targets, &t, &a);
+    let mut rms = rms_before;
+    let mut iterations = 0;
+    let np = if !opts.realign {
+        0
+    } else if opts.with_scale {
+        7
+    } else {
+        6
+    };
+    for _ in 0..opts.iterations.max(1) {
+        iterations += 1;
+        let ps: Vec<Vector3<f64>> =
+            targets.iter().map(|&(i, _)| Vector3::from(t.apply(c.vertex(i, &a).into()))).collect();
+        let centre = ps.iter().sum::<Vector3<f64>>() / ps.len().max(1) as f64;
+        let sr: Matrix3<f64> = t.rotation * t.scale;
+        let mut ne = Normal::new(c.k, np);
+        let mut row = vec![0.0; c.k + np];
+        for ((&(i, x), p), _) in targets.iter().zip(&ps).zip(0..) {
+            let ja = sr * c.block(i); // 3 × K
+            let pc = if np > 0 { pose_columns(p, &centre, opts.with_scale) } else { Vec::new() };
+            for d in 0..3 {
+                for j in 0..c.k {
+                    row[j] = ja[(d, j)];
+                }
+                for (j, col) in pc.iter().enumerate() {
+                    row[c.k + j] = col[d];
+                }
+                ne.add(&row, p[d] - x[d]);
+            }
+        }
+        let (da, dp) = ne.solve(&a, opts.eta)?;
+        a.iter_mut().zip(&da).for_each(|(a, d)| *a += d);
+        t = update_pose(&t, &dp, &centre);
+        let r = rms_points(&c, &targets, &t, &a);
+        let done = (rms - r).abs() <= opts.tolerance * r.max(f64::MIN_POSITIVE);
+        rms = r;
+        if done {
+            break;
+        }
+    }
+    Ok(FitResult {
+        coefficients: a,
+        transform: t,
+        rms_before,
+        rms_after: rms,
+        iterations,
+        vertices_used: targets.len(),
+    })
+}
+
+/// Area-weighted vertex normals (unnormalised sums of triangle normals).
+pub fn vertex_normals(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> Vec<[f64; 3]> {
+    let mut n = vec![Vector3::zeros(); vertices.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| Vector3::from(vertices[i as usize]));
+        let f = (b - a).cross(&(c - a));
+        for &i in t {
+            n[i as usize] += f;
+        }
+    }
+    n.into_iter().map(|v| v.try_normalize(0.0).unwrap_or_default().into()).collect()
+}
+
+struct Sample {
+    i: usize,
+    p: Vector3<f64>, // transformed vertex
+    h: f64,
+    g: [f64; 2], // height slope
+}
+
+fn sample_heights<F: Fn(f64, f64) -> Option<f64>>(
+    c: &Ctx,
+    height: &F,
+    t: &Similarity,
+    a: &[f64],
+    o: &FitOptions,
+    trim: bool,
+) -> Vec<Sample> {
+    let verts = c.vertices(a);
+    let normals = vertex_normals(&verts, &c.fs.triangles);
+    let e = o.gradient_step;
+    let mut out = Vec::new();
+    for (i, v) in verts.iter().enumerate() {
+        if o.vertex_mask.as_ref().is_some_and(|m| !m[i]) {
+            continue;
+        }
+        let nz = (t.rotation * Vector3::from(normals[i])).z;
+        if nz <= o.min_normal_z {
+            continue;
+        }
+        let p = Vector3::from(t.apply(*v));
+        let Some(h) = height(p.x, p.y).filter(|h| h.is_finite()) else { continue };
+        let d = |dx: f64, dy: f64| {
+            let f = height(p.x + dx, p.y + dy).filter(|h| h.is_finite());
+            let b = height(p.x - dx, p.y - dy).filter(|h| h.is_finite());
+            match (f, b) {
+                (Some(f), Some(b)) => Some((f - b) / (2.0 * e)),
+                (Some(f), None) => Some((f - h) / e),
+                (None, Some(b)) => Some((h - b) / e),
+                (None, None) => None,
+            }
+        };
+        let (Some(gx), Some(gy)) = (d(e, 0.0), d(0.0, e)) else { continue };
+        out.push(Sample { i, p, h, g: [gx, gy] });
+    }
+    if trim && o.trim > 0.0 && out.len() > 8 {
+        let mut r: Vec<f64> = out.iter().map(|s| (s.h - s.p.z).abs()).collect();
+        let m = r.len() / 2;
+        r.select_nth_unstable_by(m, f64::total_cmp);
+        let lim = (o.trim * r[m]).max(o.trim_floor);
+        out.retain(|s| (s.h - s.p.z).abs() <= lim);
+    }
+    out
+}
+
+fn rms_heights(s: &[Sample]) -> f64 {
+    (s.iter().map(|s| (s.h - s.p.z).powi(2)).sum::<f64>() / s.len().max(1) as f64).sqrt()
+}
+
+/// One joint Gauss–Newton step on (α, pose) for the height residuals `r = z − h(x, y)`.
+fn heights_step(
+    c: &Ctx,
+    s: &[Sample],
+    t: &Similarity,
+    a: &[f64],
+    o: &FitOptions,
+) -> Result<(Vec<f64>, Similarity), FaceSpaceError> {
+    let np = if !o.realign {
+        0
+    } else if o.with_scale {
+        7
+    } else {
+        6
+    };
+    let centre = s.iter().fold(Vector3::zeros(), |acc, s| acc + s.p) / s.len().max(1) as f64;
+    let sr: Matrix3<f64> = t.rotation * t.scale;
+    let mut ne = Normal::new(c.k, np);
+    let mut row = vec![0.0; c.k + np];
+    for smp in s {
+        let (gx, gy) = (smp.g[0], smp.g[1]);
+        // d(z − h(x, y))/dp = (−gx, −gy, 1): moving a vertex sideways on a slope changes r too.
+        let w = sr.row(2) - sr.row(0) * gx - sr.row(1) * gy;
+        let j = w * c.block(smp.i); // 1 × K
+        row[..c.k].copy_from_slice(j.as_slice());
+        if np > 0 {
+            for (k, col) in pose_columns(&smp.p, &centre, o.with_scale).iter().enumerate() {
+                row[c.k + k] = col.z - gx * col.x - gy * col.y;
+            }
+        }
+        ne.add(&row, smp.p.z - smp.h);
+    }
+    let (da, dp) = ne.solve(a, o.eta)?;
+    let a2 = a.iter().zip(&da).map(|(a, d)| a + d).collect();
+    Ok((a2, update_pose(t, &dp, &centre)))
+}
+
+/// Fits α (and re-fits the alignment) to a height field `height(x, y)` (in the target frame;
+/// `None` outside its footprint), starting from the model → target similarity `initial`.
+///
+/// Each iteration re-selects the vertices, samples the heights under them and takes one joint
+/// Gauss–Newton step on α and (if `realign`) the similarity, for the regularised objective
+/// `Σ (zᵢ − h(xᵢ, yᵢ))² + η|α|²` over the transformed vertices: the z components of the
+/// model vertices against the heights under their (x, y). The Jacobian includes the height
+/// slope (`∂r/∂θ = ∂z/∂θ − ∇h · ∂(x, y)/∂θ`): with (x, y) frozen, steep regions (nose, cheek
+/// sides) make the z-only iteration diverge. Used vertices: in `vertex_mask`, inside the footprint, normal z
+/// above `min_normal_z`, and (after trimming) residual within `trim ·` median.
+pub fn fit_face_space<F: Fn(f64, f64) -> Option<f64>>(
+    fs: &FaceSpace,
+    height: F,
+    initial: &Similarity,
+    opts: &FitOptions,
+) -> Result<FitResult, FaceSpaceError> {
+    let c = Ctx::new(fs, opts)?;
+    if opts.gradient_step.is_nan() || opts.gradient_step <= 0.0 {
+        return Err(arg_err("gradient_step must be > 0"));
+    }
+    let mut a = vec![0.0; c.k];
+    let mut t = *initial;
+    let first = sample_heights(&c, &height, &t, &a, opts, false);
+    if first.len() < 8 {
+        return Err(arg_err(format!("only {} model vertices fall on the height field", first.len())));
+    }
+    let rms_before = rms_heights(&first);
+    let mut rms = rms_before;
+    let mut iterations = 0;
+    let mut used = first.len();
+    for _ in 0..opts.iterations.max(1) {
+        iterations += 1;
+        let s = sample_heights(&c, &height, &t, &a, opts, true);
+        if s.len() < 8 {
+            return Err(arg_err(format!("only {} usable vertices left", s.len())));
+        }
+        let (a2, t2) = heights_step(&c, &s, &t, &a, opts)?;
+        let step = a.iter().zip(&a2).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        (a, t) = (a2, t2);
+        let s = sample_heights(&c, &height, &t, &a, opts, true);
+        used = s.len();
+        let r = rms_heights(&s);
+        // The trimmed vertex set can flicker between iterations: also stop on a tiny step.
+        let done = (rms - r).abs() <= opts.tolerance * r.max(f64::MIN_POSITIVE) || step < 1e-6;
+        rms = r;
+        if done {
+            break;
+        }
+    }
+    Ok(FitResult {
+        coefficients: a,
+        transform: t,
+        rms_before,
+        rms_after: rms,
+        iterations,
+        vertices_used: used,
+    })
+}
