@@ -107,6 +107,31 @@ pub fn scale_by_lambda(grid: &Grid, g: &mut EdgeField, lambda: &[Real]) {
     }
 }
 
+/// Eq. 11's `g' = (λ / |λ|) g`: each edge keeps its magnitude and takes the sign of its λ (the mean of its
+/// two cells; 0 where that is 0).
+pub fn scale_by_lambda_sign(grid: &Grid, g: &mut EdgeField, lambda: &[Real]) {
+    let sign = |l: Real| {
+        if l > 0.0 {
+            1.0
+        } else if l < 0.0 {
+            -1.0
+        } else {
+            0.0
+        }
+    };
+    for i in 0..grid.height {
+        for j in 0..grid.width {
+            let a = grid.index(i, j);
+            if j + 1 < grid.width {
+                g.gx[a] *= sign(lambda[a] + lambda[a + 1]);
+            }
+            if i + 1 < grid.height {
+                g.gy[a] *= sign(lambda[a] + lambda[a + grid.width]);
+            }
+        }
+    }
+}
+
 /// The right-hand side of the normal equations of eq. 5, in height units:
 /// `b_c = s (Σ_{edges a→c} g − Σ_{edges c→b} g)` on masked cells, 0 elsewhere.
 pub fn divergence(grid: &Grid, mask: &[bool], g: &EdgeField) -> Vec<Real> {

@@ -8,7 +8,10 @@
 //! image editing*, 2003) with `h' = 0` outside the mask.
 
 use crate::error::{Error, ErrorKind, Result};
-use crate::gradient::{GradientOptions, GradientReport, divergence, gradients, scale_by_lambda};
+use crate::face::{FacePrior, PriorReport, apply_face_prior};
+use crate::gradient::{
+    GradientOptions, GradientReport, divergence, gradients, scale_by_lambda, scale_by_lambda_sign,
+};
 use crate::heightfield::HeightField;
 use crate::math::Real;
 use crate::solver::{PoissonOptions, PoissonReport, PoissonSolver};
@@ -55,6 +58,9 @@ pub struct ReliefOptions {
     /// are remapped to `(w − t) / (1 − t)` so λ stays continuous. Default value:
     /// [`ReliefOptions::DEFAULT_WEIGHT_THRESHOLD`].
     pub weight_threshold: Real,
+    /// The face prior (eqs. 6, 7, 10, 11); `None` (the default, and the paper's choice for anything but a
+    /// face) or α = 0 gives exactly the relief without it.
+    pub prior: Option<FacePrior>,
 }
 
 impl ReliefOptions {
@@ -87,6 +93,7 @@ impl Default for ReliefOptions {
             gradient: GradientOptions::default(),
             solver: PoissonOptions::default(),
             weight_threshold: Self::DEFAULT_WEIGHT_THRESHOLD,
+            prior: None,
         }
     }
 }
@@ -165,6 +172,8 @@ pub struct ReliefReport {
     pub gradient: GradientReport,
     /// Iterations and residual of the Poisson solve.
     pub solver: PoissonReport,
+    /// The face prior, when one was applied.
+    pub prior: Option<PriorReport>,
 }
 
 /// λ per cell for a mode (0 outside the mask).
@@ -203,13 +212,50 @@ pub fn make_relief(
     };
     let lambda = lambda_field(field, options.mode);
     let (mut g, gradient_report) = gradients(field, &options.gradient);
-    scale_by_lambda(&grid, &mut g, &lambda);
     let unknown = solve_mask(field, options.mode);
-    let b = divergence(&grid, &unknown, &g);
+    let mut integrate = |g: &crate::gradient::EdgeField, h: &mut Vec<Real>| {
+        let b = divergence(&grid, &unknown, g);
+        let solve = solver.solve(grid.width, grid.height, &unknown, None, &b, h, &options.solver);
+        solve.map_err(|e| Error::with_source(ErrorKind::Solver, "the Poisson integration failed", e))
+    };
     let mut h = vec![0.0; grid.cell_count()];
-    let solve = solver.solve(grid.width, grid.height, &unknown, None, &b, &mut h, &options.solver);
-    let solver_report =
-        solve.map_err(|e| Error::with_source(ErrorKind::Solver, "the Poisson integration failed", e))?;
+    let mut prior_report = None;
+    let solver_report = match options.prior.as_ref().filter(|p| p.alpha > 0.0) {
+        None => {
+            scale_by_lambda(&grid, &mut g, &lambda);
+            integrate(&g, &mut h)?
+        }
+        Some(prior) => {
+            // Eq. 10: the perceived surface Ŝ from |λ| g, with the source's concavity.
+            let magnitude: Vec<Real> = lambda.iter().map(|l| l.abs()).collect();
+            let mut g_abs = g.clone();
+            scale_by_lambda(&grid, &mut g_abs, &magnitude);
+            let mut s_hat = vec![0.0; grid.cell_count()];
+            integrate(&g_abs, &mut s_hat)?;
+            let perceived = HeightField { height: s_hat, ..field.clone() };
+            // Eqs. 6 and 7: pulled towards the closest face.
+            let mut inner = PoissonSolver::new();
+            let (pulled, report) = apply_face_prior(&perceived, prior, &mut inner)?;
+            prior_report = Some(report);
+            // Eq. 11: g' = (λ / |λ|) ∇Ŝ, then eq. 5 as usual.
+            let pulled_field = HeightField { height: pulled, ..field.clone() };
+            let keep_all = GradientOptions::default().with_discontinuity_slope(Real::INFINITY);
+            let (mut g_face, _) = gradients(&pulled_field, &keep_all);
+            for (e, (&a, &b)) in g_face.gx.iter_mut().zip(g.gx.iter().zip(&g_abs.gx)) {
+                // Edges the source flattened (silhouette, occlusion) stay flat.
+                if a == 0.0 && b == 0.0 {
+                    *e = 0.0;
+                }
+            }
+            for (e, (&a, &b)) in g_face.gy.iter_mut().zip(g.gy.iter().zip(&g_abs.gy)) {
+                if a == 0.0 && b == 0.0 {
+                    *e = 0.0;
+                }
+            }
+            scale_by_lambda_sign(&grid, &mut g_face, &lambda);
+            integrate(&g_face, &mut h)?
+        }
+    };
     for (v, &m) in h.iter_mut().zip(&unknown) {
         if !m {
             *v = 0.0;
@@ -230,6 +276,7 @@ pub fn make_relief(
         max_slope: relief_field.max_slope(),
         gradient: gradient_report,
         solver: solver_report,
+        prior: prior_report,
     };
     Ok((Relief { field: relief_field, lambda, mode: options.mode }, report))
 }

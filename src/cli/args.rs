@@ -82,6 +82,15 @@ pub struct ReliefTuning {
     /// Flat mode: weights at or below this count as no motion, so their cells stay exactly on the plane.
     #[arg(long, default_value_t = hollowface::relief::ReliefOptions::DEFAULT_WEIGHT_THRESHOLD)]
     pub weight_threshold: f64,
+    /// A face space (eos/Surrey `.bin` or hollowface's own format): pull the relief towards the closest face (eqs. 6, 7, 10, 11).
+    #[arg(long, value_name = "FILE")]
+    pub face_space: Option<PathBuf>,
+    /// Expression blendshapes of the face space (eos `.bin`), kept with it.
+    #[arg(long, value_name = "FILE", requires = "face_space")]
+    pub blendshapes: Option<PathBuf>,
+    /// How strongly the face space pulls (eq. 7; the paper's range is 0.1 to 0.3; 0 turns the prior off).
+    #[arg(long, default_value_t = hollowface::face::DeformOptions::DEFAULT_ALPHA, requires = "face_space")]
+    pub alpha: f64,
     /// Samples along the longer side of the relief mesh written as OBJ (0 = every cell).
     #[arg(long, default_value_t = hollowface::heightfield::GridMeshOptions::DEFAULT_MAX_RESOLUTION)]
     pub mesh_resolution: usize,

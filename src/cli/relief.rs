@@ -184,6 +184,28 @@ fn build(
         .with_mode(mode)
         .with_tolerance(tuning.tolerance)
         .with_weight_threshold(tuning.weight_threshold);
+    if let Some(path) = &tuning.face_space {
+        if !(tuning.alpha.is_finite() && tuning.alpha >= 0.0) {
+            return Err(Error::new(ErrorKind::InvalidOptions, "--alpha must be 0 or more").into());
+        }
+        let space = hollowface::io::face_space::load_face_space(path, tuning.blendshapes.as_deref())?;
+        // A source that is itself an instance of the face space is placed by its vertices; anything else by ICP.
+        let alignment = if space.vertex_count() == animation.rest().vertex_count() {
+            let placed = animation
+                .rest()
+                .positions()
+                .iter()
+                .map(|v| {
+                    let p = view * v;
+                    [p.x, p.y, p.z - raster_report.base_z]
+                })
+                .collect();
+            hollowface::face::Alignment::Correspondence(placed)
+        } else {
+            hollowface::face::Alignment::Icp
+        };
+        options.prior = Some(hollowface::face::FacePrior::new(space, tuning.alpha, alignment));
+    }
     options.gradient = options.gradient.with_discontinuity_slope(tuning.discontinuity_slope);
     let mut solver = PoissonSolver::new();
     let (relief, relief_report) = make_relief(&field, &options, &mut solver)?;
@@ -207,6 +229,9 @@ fn build(
         "tolerance": tuning.tolerance,
         "discontinuity_slope": tuning.discontinuity_slope,
         "weight_threshold": tuning.weight_threshold,
+        "face_space": tuning.face_space.as_ref().map(|p| p.display().to_string()),
+        "blendshapes": tuning.blendshapes.as_ref().map(|p| p.display().to_string()),
+        "alpha": tuning.face_space.as_ref().map(|_| tuning.alpha),
         "mesh_resolution": tuning.mesh_resolution,
         "yaw_degrees": tuning.yaw,
         "pitch_degrees": tuning.pitch,

@@ -1,19 +1,22 @@
 //! Eq. 7 of the paper: deform a surface towards a face while keeping its Laplacian detail,
 //! `min |L h − L ĥ|² + α |h − h_F|²` over the face's footprint (h = ĥ outside it).
 //!
-//! **Normalisation.** Each term is divided by its value at the other extreme: the detail term by
-//! `|L (h_F − ĥ)|²` (what becoming the face would cost in detail), the distance term by `|h_F − ĥ|²` (what
-//! staying would cost in distance). The problem is then free of units, grid resolution and face size, and
-//! α reads as the price of distance relative to detail: a uniform move `h = ĥ + t (h_F − ĥ)` would settle
-//! at `t = α / (1 + α)` (17 % for α = 0.2), and the optimum moves further in the smooth parts of the face
-//! (where moving costs little detail) and less in its fine detail. So α in the paper's [0.1, 0.3] gives a
-//! visible but not dominating pull.
+//! **Normalisation.** Eq. 7 as written depends on the units, the grid's resolution and the face's size.
+//! With the unit-spaced 5-point Laplacian `L` on the footprint and the difference `e = h_F − ĥ`, we weight
+//! the distance term by `ν²`, where `ν = eᵀ L e / eᵀ e` is the difference's own spatial scale (its Rayleigh
+//! quotient: the eigenvalue of L at the typical wavelength of e). A difference of exactly that scale is then
+//! pulled `α / (1 + α)` of the way (17 % for α = 0.2, 9 % to 23 % over the paper's range [0.1, 0.3]),
+//! smoother parts of it more and finer parts (detail: noses, lips, creases) less. On the Surrey smile
+//! example α = 0.2 halves the distance to the fitted face while the Laplacian changes by less than half of
+//! its own size: visible, not dominating. The weighting is free of units, resolution and face size.
 //!
-//! **Solve.** With `d = h − ĥ` (0 outside the footprint), `e = h_F − ĥ`, the unit-spaced 5-point Laplacian
-//! `L` on the footprint and `β = α |L e|² / |e|²`, the normal equations are `(L² + β) d = β e`. They are
+//! **Solve.** With `d = h − ĥ` (0 outside the footprint) and `β = α ν²`, the normal equations are
+//! `(L² + β) d = β e`. They are
 //! solved by flexible conjugate gradients preconditioned with `(L + √β)⁻²`, which is spectrally within a
 //! factor 2 of the inverse (`(μ² + β) / (μ + √β)² ∈ [½, 1]` for every eigenvalue μ of L); each application
-//! is two screened Poisson solves by the multigrid solver. A handful of outer iterations suffice.
+//! is two screened Poisson solves by the multigrid solver. A handful of outer iterations suffice. Because
+//! only smooth differences move, `d` is smooth: on a fine grid it is solved on a coarser one (at most
+//! [`DeformOptions::max_resolution`] cells along the longer side, block averages in, bilinear `d` out).
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::math::Real;
@@ -30,6 +33,9 @@ pub struct DeformOptions {
     pub tolerance: Real,
     /// Most outer iterations. Default value: 50.
     pub max_iterations: usize,
+    /// Finer grids solve for the (smooth) displacement on a grid this many cells along its longer side.
+    /// Default value: 256.
+    pub max_resolution: usize,
 }
 
 impl DeformOptions {
@@ -44,7 +50,7 @@ impl DeformOptions {
 
 impl Default for DeformOptions {
     fn default() -> Self {
-        DeformOptions { alpha: Self::DEFAULT_ALPHA, tolerance: 1e-6, max_iterations: 50 }
+        DeformOptions { alpha: Self::DEFAULT_ALPHA, tolerance: 1e-6, max_iterations: 50, max_resolution: 256 }
     }
 }
 
@@ -67,8 +73,93 @@ pub struct DeformReport {
     pub relative_laplacian_change: Real,
     /// Outer iterations.
     pub iterations: usize,
+    /// Cells along the longer side of the grid the displacement was solved on.
+    pub solve_resolution: usize,
     /// Final relative residual of the normal equations.
     pub relative_residual: Real,
+}
+
+/// Eq. 7 on a grid coarsened by whole blocks: block means of the surface and the face on the footprint in,
+/// the displacement bilinearly interpolated back to every footprint cell.
+#[allow(clippy::too_many_arguments)]
+fn deform_coarse(
+    width: usize,
+    height: usize,
+    surface: &[Real],
+    face: &[Real],
+    footprint: &[bool],
+    options: &DeformOptions,
+    solver: &mut PoissonSolver,
+    nu: Real,
+) -> Result<(Vec<Real>, DeformReport)> {
+    let f = width.max(height).div_ceil(options.max_resolution.max(8));
+    let (cw, ch) = (width.div_ceil(f), height.div_ceil(f));
+    let mut sum = vec![[0.0; 2]; cw * ch];
+    let mut count = vec![0usize; cw * ch];
+    for i in 0..height {
+        for j in 0..width {
+            let c = i * width + j;
+            if footprint[c] {
+                let k = (i / f) * cw + j / f;
+                sum[k][0] += surface[c];
+                sum[k][1] += face[c];
+                count[k] += 1;
+            }
+        }
+    }
+    let coarse_mask: Vec<bool> = count.iter().map(|&n| 2 * n >= f * f).collect();
+    let mean = |k: usize, which: usize| if count[k] > 0 { sum[k][which] / count[k] as Real } else { 0.0 };
+    let cs: Vec<Real> = (0..cw * ch).map(|k| mean(k, 0)).collect();
+    let cf: Vec<Real> = (0..cw * ch).map(|k| mean(k, 1)).collect();
+    let coarse_options = DeformOptions { max_resolution: usize::MAX, ..options.clone() };
+    // The unit-spaced Laplacian of cells f times larger is f² times the fine one.
+    let coarse_nu = nu * (f * f) as Real;
+    let (moved, coarse_report) =
+        deform_at(cw, ch, &cs, &cf, &coarse_mask, &coarse_options, solver, Some(coarse_nu))?;
+    let d: Vec<Real> = (0..cw * ch).map(|k| if coarse_mask[k] { moved[k] - cs[k] } else { 0.0 }).collect();
+    let mut out = surface.to_vec();
+    for i in 0..height {
+        for j in 0..width {
+            let c = i * width + j;
+            if !footprint[c] {
+                continue;
+            }
+            // Coarse cell centres sit at fine (f − 1) / 2 + f·k.
+            let y = ((i as Real + 0.5) / f as Real - 0.5).clamp(0.0, (ch - 1) as Real);
+            let x = ((j as Real + 0.5) / f as Real - 0.5).clamp(0.0, (cw - 1) as Real);
+            let (y0, x0) = (y.floor() as usize, x.floor() as usize);
+            let (y1, x1) = ((y0 + 1).min(ch - 1), (x0 + 1).min(cw - 1));
+            let (fy, fx) = (y - y0 as Real, x - x0 as Real);
+            out[c] += (1.0 - fy) * ((1.0 - fx) * d[y0 * cw + x0] + fx * d[y0 * cw + x1])
+                + fy * ((1.0 - fx) * d[y1 * cw + x0] + fx * d[y1 * cw + x1]);
+        }
+    }
+    // The figures on the fine grid.
+    let n = width * height;
+    let cells = footprint.iter().filter(|&&m| m).count().max(1) as Real;
+    let rms = |v: &[Real]| (dot(footprint, v, v) / cells).sqrt();
+    let before: Vec<Real> = (0..n).map(|c| face[c] - surface[c]).collect();
+    let after: Vec<Real> = (0..n).map(|c| face[c] - out[c]).collect();
+    let all = vec![true; n];
+    let mut lap = vec![0.0; n];
+    laplacian(width, height, &all, surface, &mut lap);
+    let detail = rms(&lap);
+    let moved_by: Vec<Real> = (0..n).map(|c| out[c] - surface[c]).collect();
+    laplacian(width, height, footprint, &moved_by, &mut lap);
+    let change = rms(&lap);
+    let report = DeformReport {
+        alpha: options.alpha,
+        footprint_cells: cells as usize,
+        distance_before: rms(&before),
+        distance_after: rms(&after),
+        laplacian_rms: detail,
+        laplacian_change_rms: change,
+        relative_laplacian_change: if detail > 0.0 { change / detail } else { 0.0 },
+        iterations: coarse_report.iterations,
+        solve_resolution: coarse_report.solve_resolution,
+        relative_residual: coarse_report.relative_residual,
+    };
+    Ok((out, report))
 }
 
 /// The unit-spaced positive Laplacian `(L x)_c = 4 x_c − Σ x_n` on the footprint, with `x = 0` outside.
@@ -113,6 +204,37 @@ pub fn deform_towards(
     options: &DeformOptions,
     solver: &mut PoissonSolver,
 ) -> Result<(Vec<Real>, DeformReport)> {
+    deform_at(width, height, surface, face, footprint, options, solver, None)
+}
+
+/// The scale ν = eᵀ L e / eᵀ e of the difference on the footprint (0 when there is none).
+fn difference_scale(
+    width: usize,
+    height: usize,
+    surface: &[Real],
+    face: &[Real],
+    footprint: &[bool],
+) -> Real {
+    let n = width * height;
+    let e: Vec<Real> = (0..n).map(|c| if footprint[c] { face[c] - surface[c] } else { 0.0 }).collect();
+    let mut le = vec![0.0; n];
+    laplacian(width, height, footprint, &e, &mut le);
+    let ee = dot(footprint, &e, &e);
+    if ee > 0.0 { dot(footprint, &e, &le) / ee } else { 0.0 }
+}
+
+/// [`deform_towards`] with the difference's scale ν given (measured on a finer grid) or measured here.
+#[allow(clippy::too_many_arguments)]
+fn deform_at(
+    width: usize,
+    height: usize,
+    surface: &[Real],
+    face: &[Real],
+    footprint: &[bool],
+    options: &DeformOptions,
+    solver: &mut PoissonSolver,
+    scale: Option<Real>,
+) -> Result<(Vec<Real>, DeformReport)> {
     let n = width * height;
     if surface.len() != n || face.len() != n || footprint.len() != n {
         return Err(Error::new(ErrorKind::Internal, "deformation grids do not match"));
@@ -123,6 +245,12 @@ pub fn deform_towards(
             ErrorKind::InvalidOptions,
             format!("the face pull α = {alpha} must be 0 or more"),
         ));
+    }
+    let longer = width.max(height);
+    if alpha > 0.0 && longer > options.max_resolution.max(8) {
+        // ν is measured here, where the difference has all its detail.
+        let nu = difference_scale(width, height, surface, face, footprint);
+        return deform_coarse(width, height, surface, face, footprint, options, solver, nu);
     }
     let cells = footprint.iter().filter(|&&m| m).count();
     let e: Vec<Real> = (0..n).map(|c| if footprint[c] { face[c] - surface[c] } else { 0.0 }).collect();
@@ -145,13 +273,12 @@ pub fn deform_towards(
         laplacian_rms: detail,
         ..DeformReport::default()
     };
-    let c_d = dot(footprint, &e, &e);
-    laplacian(width, height, footprint, &e, &mut scratch);
-    let c_l = dot(footprint, &scratch, &scratch);
-    if alpha == 0.0 || cells == 0 || c_d == 0.0 || c_l == 0.0 {
+    report.solve_resolution = longer;
+    if alpha == 0.0 || cells == 0 || dot(footprint, &e, &e) == 0.0 {
         return Ok((surface.to_vec(), report));
     }
-    let beta = alpha * c_l / c_d;
+    let nu = scale.unwrap_or_else(|| difference_scale(width, height, surface, face, footprint));
+    let beta = alpha * nu.powi(2);
     let root = beta.sqrt();
     let screen: Vec<Real> = footprint.iter().map(|&m| if m { root } else { 0.0 }).collect();
     let inner = PoissonOptions { tolerance: 1e-5, ..PoissonOptions::default() };
@@ -283,8 +410,9 @@ mod tests {
             assert!(r.relative_residual <= 1e-6, "{r:?}");
             assert!(r.iterations < 30, "{r:?}");
             let pull = 1.0 - r.distance_after / r.distance_before;
-            // Visible (more than the uniform α / (1 + α)) but not dominating (well short of becoming the face).
-            assert!(pull > alpha / (1.0 + alpha) && pull < 0.9, "α = {alpha}: pull {pull}");
+            // Visible but not dominating: at least the α / (1 + α) of a difference at its own scale, far
+            // from becoming the face.
+            assert!(pull > alpha / (1.0 + alpha) && pull < 0.8, "α = {alpha}: pull {pull}");
             // The detail (the ripples' Laplacian) changes by a bounded fraction.
             assert!(r.relative_laplacian_change < 0.5, "{r:?}");
             if let Some(p) = previous {
@@ -294,6 +422,38 @@ mod tests {
             // Outside the footprint nothing moves.
             assert!((0..w * h).filter(|&c| !m[c]).all(|c| out[c] == s[c]));
         }
+    }
+
+    #[test]
+    fn a_coarse_solve_gives_the_fine_answer() {
+        // 384 × 320: the default solves on 192 × 160 blocks of 2 × 2.
+        let (w, h) = (384, 320);
+        let (mut s, mut f, mut m) = (vec![0.0; w * h], vec![0.0; w * h], vec![false; w * h]);
+        for i in 0..h {
+            for j in 0..w {
+                let (x, y) = ((j as Real - 192.0) / 160.0, (i as Real - 160.0) / 128.0);
+                let c = i * w + j;
+                let r2 = x * x + y * y;
+                m[c] = r2 < 1.0;
+                s[c] = 40.0 * (1.0 - r2).max(0.0) + 0.5 * ((j as Real) * 0.9).sin();
+                f[c] = 50.0 * (1.0 - r2).max(0.0).powf(1.5) + 6.0 * x;
+            }
+        }
+        let mut o = DeformOptions::with_alpha(0.2);
+        o.max_resolution = 192;
+        let (coarse, rc) = deform_towards(w, h, &s, &f, &m, &o, &mut PoissonSolver::new()).unwrap();
+        o.max_resolution = usize::MAX;
+        let (fine, rf) = deform_towards(w, h, &s, &f, &m, &o, &mut PoissonSolver::new()).unwrap();
+        assert_eq!((rc.solve_resolution, rf.solve_resolution), (192, 384));
+        let rms = |v: &dyn Fn(usize) -> Real| {
+            let (sum, n) = (0..w * h).filter(|&c| m[c]).fold((0.0, 0), |(a, n), c| (a + v(c).powi(2), n + 1));
+            (sum / n as Real).sqrt()
+        };
+        let moved = rms(&|c| fine[c] - s[c]);
+        let apart = rms(&|c| fine[c] - coarse[c]);
+        assert!(moved > 0.5, "the pull moves the surface ({moved})");
+        assert!(apart < 0.05 * moved, "coarse and fine differ by {apart} of {moved}");
+        assert!((rc.distance_after - rf.distance_after).abs() < 0.02 * rf.distance_before, "{rc:?} {rf:?}");
     }
 
     #[test]
@@ -311,7 +471,7 @@ mod tests {
         let e: Vec<Real> = (0..n).map(|c| if m[c] { f[c] - s[c] } else { 0.0 }).collect();
         let mut le = vec![0.0; n];
         laplacian(w, h, &m, &e, &mut le);
-        let beta = 0.25 * dot(&m, &le, &le) / dot(&m, &e, &e);
+        let beta = 0.25 * (dot(&m, &e, &le) / dot(&m, &e, &e)).powi(2);
         let (mut t, mut ad) = (vec![0.0; n], vec![0.0; n]);
         laplacian(w, h, &m, &d, &mut t);
         laplacian(w, h, &m, &t, &mut ad);

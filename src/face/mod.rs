@@ -16,11 +16,13 @@ pub mod deform;
 pub mod eos;
 pub mod error;
 pub mod format;
+pub mod prior;
 pub mod project;
 pub mod space;
 
 pub use deform::{DeformOptions, DeformReport, deform_towards};
 pub use error::FaceSpaceError;
+pub use prior::{Alignment, FacePrior, PriorReport, apply_face_prior};
 pub use space::{Blendshape, Expression, FaceSpace, PcaModel};
 
 impl From<FaceSpaceError> for crate::Error {

@@ -7,7 +7,7 @@
 mod raster;
 mod to_mesh;
 
-pub use raster::{RasterOptions, RasterReport, rasterize};
+pub use raster::{RasterOptions, RasterReport, depth_onto, rasterize};
 pub use to_mesh::{GridMeshOptions, grid_to_mesh};
 
 use crate::math::Real;

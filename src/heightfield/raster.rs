@@ -67,6 +67,9 @@ pub struct RasterReport {
     pub depth: Real,
     /// Fraction of the covered cells whose visible triangle faces away from the viewer.
     pub back_facing_fraction: Real,
+    /// The z (after the view rotation) of the background plane: a visible point at z stands `z − base_z`
+    /// above the plane.
+    pub base_z: Real,
 }
 
 /// Rasterizes a mesh with one weight per vertex into a height field.
@@ -129,48 +132,7 @@ pub fn rasterize(
         ..grid
     };
     let n = grid.cell_count();
-    let mut depth = vec![Real::NEG_INFINITY; n];
-    let mut owner = vec![u32::MAX; n];
-    let mut bary = vec![[0.0f32; 2]; n];
-    for (t, tri) in mesh.triangles().iter().enumerate() {
-        let [a, b, c] = tri.map(|i| p[i as usize]);
-        let to = |v: &Vec3| grid.to_cell(v.x, v.y); // (row, col)
-        let (ra, ca) = to(&a);
-        let (rb, cb) = to(&b);
-        let (rc, cc) = to(&c);
-        let area = (cb - ca) * (rc - ra) - (rb - ra) * (cc - ca);
-        if area.abs() < 1e-14 {
-            continue;
-        }
-        let r0 = ra.min(rb).min(rc).ceil().max(0.0) as usize;
-        let r1 = (ra.max(rb).max(rc).floor() as i64).min(grid.height as i64 - 1);
-        let c0 = ca.min(cb).min(cc).ceil().max(0.0) as usize;
-        let c1 = (ca.max(cb).max(cc).floor() as i64).min(grid.width as i64 - 1);
-        if r1 < r0 as i64 || c1 < c0 as i64 {
-            continue;
-        }
-        let inv = 1.0 / area;
-        for row in r0..=r1 as usize {
-            let y = row as Real;
-            for col in c0..=c1 as usize {
-                let x = col as Real;
-                // Barycentric coordinates of the cell centre (signed areas, either orientation).
-                let w0 = ((cb - x) * (rc - y) - (rb - y) * (cc - x)) * inv;
-                let w1 = ((cc - x) * (ra - y) - (rc - y) * (ca - x)) * inv;
-                let w2 = 1.0 - w0 - w1;
-                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
-                    continue;
-                }
-                let z = w0 * a.z + w1 * b.z + w2 * c.z;
-                let k = grid.index(row, col);
-                if z > depth[k] {
-                    depth[k] = z;
-                    owner[k] = t as u32;
-                    bary[k] = [w0 as f32, w1 as f32];
-                }
-            }
-        }
-    }
+    let (depth, owner, bary) = zbuffer(&grid, &p, mesh.triangles());
     let zmin = depth.iter().copied().filter(|z| z.is_finite()).fold(Real::INFINITY, Real::min);
     let mut field = HeightField::empty(grid);
     let mut albedo = mesh.has_albedo().then(|| vec![[0.0f32; 3]; n]);
@@ -223,8 +185,65 @@ pub fn rasterize(
         covered_cells: covered,
         depth: if covered > 0 { zmax - zmin } else { 0.0 },
         back_facing_fraction,
+        base_z: if covered > 0 { zmin } else { 0.0 },
     };
     Ok((field, report, warnings))
+}
+
+/// The front-most z of triangles at every cell centre of a grid (`−∞` where none covers it), with the
+/// triangle seen and its first two barycentric coordinates. Positions are already in the grid's world.
+fn zbuffer(grid: &Grid, p: &[Vec3], triangles: &[[u32; 3]]) -> (Vec<Real>, Vec<u32>, Vec<[f32; 2]>) {
+    let n = grid.cell_count();
+    let mut depth = vec![Real::NEG_INFINITY; n];
+    let mut owner = vec![u32::MAX; n];
+    let mut bary = vec![[0.0f32; 2]; n];
+    for (t, tri) in triangles.iter().enumerate() {
+        let [a, b, c] = tri.map(|i| p[i as usize]);
+        let to = |v: &Vec3| grid.to_cell(v.x, v.y); // (row, col)
+        let (ra, ca) = to(&a);
+        let (rb, cb) = to(&b);
+        let (rc, cc) = to(&c);
+        let area = (cb - ca) * (rc - ra) - (rb - ra) * (cc - ca);
+        if area.abs() < 1e-14 {
+            continue;
+        }
+        let r0 = ra.min(rb).min(rc).ceil().max(0.0) as usize;
+        let r1 = (ra.max(rb).max(rc).floor() as i64).min(grid.height as i64 - 1);
+        let c0 = ca.min(cb).min(cc).ceil().max(0.0) as usize;
+        let c1 = (ca.max(cb).max(cc).floor() as i64).min(grid.width as i64 - 1);
+        if r1 < r0 as i64 || c1 < c0 as i64 {
+            continue;
+        }
+        let inv = 1.0 / area;
+        for row in r0..=r1 as usize {
+            let y = row as Real;
+            for col in c0..=c1 as usize {
+                let x = col as Real;
+                // Barycentric coordinates of the cell centre (signed areas, either orientation).
+                let w0 = ((cb - x) * (rc - y) - (rb - y) * (cc - x)) * inv;
+                let w1 = ((cc - x) * (ra - y) - (rc - y) * (ca - x)) * inv;
+                let w2 = 1.0 - w0 - w1;
+                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                    continue;
+                }
+                let z = w0 * a.z + w1 * b.z + w2 * c.z;
+                let k = grid.index(row, col);
+                if z > depth[k] {
+                    depth[k] = z;
+                    owner[k] = t as u32;
+                    bary[k] = [w0 as f32, w1 as f32];
+                }
+            }
+        }
+    }
+    (depth, owner, bary)
+}
+
+/// Renders triangles orthographically onto a given grid: the front-most z at each cell centre, `None`
+/// where no triangle covers it. Positions are in the grid's world (x, y) with z towards the viewer.
+pub fn depth_onto(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Option<Real>> {
+    let (depth, _, _) = zbuffer(grid, positions, triangles);
+    depth.into_iter().map(|z| z.is_finite().then_some(z)).collect()
 }
 
 #[cfg(test)]

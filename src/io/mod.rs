@@ -1,5 +1,6 @@
 //! Input and output at the edges: codecs (bytes in, bytes out) and thin file helpers.
 
+pub mod face_space;
 pub mod fs;
 pub mod gif;
 pub mod image;

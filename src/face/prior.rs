@@ -1,0 +1,200 @@
+//! The face prior applied to a surface on the relief grid (DESIGN §4.4, steps 2 and 3): align the face
+//! space to the surface, fit its coefficients (eq. 6), render the fitted face `F(Ŝ)` on the grid, and pull
+//! the surface towards it (eq. 7).
+
+use super::align::{IcpOptions, bounding_box_start, icp, umeyama};
+use super::deform::{DeformOptions, DeformReport, deform_towards};
+use super::project::{FitOptions, fit_face_space};
+use super::space::FaceSpace;
+use crate::error::{Error, ErrorKind, Result};
+use crate::heightfield::{HeightField, depth_onto};
+use crate::math::{Real, Vec3};
+use crate::solver::PoissonSolver;
+
+/// How the face space is placed on the surface before the fit.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Alignment {
+    /// The source mesh is an instance of the face space: the position of each face-space vertex in the
+    /// relief's frame (grid x and y, height above the plane as z), in the face space's vertex order.
+    Correspondence(Vec<[Real; 3]>),
+    /// ICP from a bounding-box start, against the surface's cells.
+    Icp,
+}
+
+/// The face prior's options.
+#[derive(Clone, Debug)]
+pub struct FacePrior {
+    /// The face space.
+    pub space: FaceSpace,
+    /// The pull α of eq. 7 (0: no prior).
+    pub alpha: Real,
+    /// How to place the face space.
+    pub alignment: Alignment,
+    /// Shape coefficients fitted (the first ones). Default value: all.
+    pub coefficients: Option<usize>,
+}
+
+impl FacePrior {
+    /// A prior with a face space, α and an alignment.
+    pub fn new(space: FaceSpace, alpha: Real, alignment: Alignment) -> FacePrior {
+        FacePrior { space, alpha, alignment, coefficients: None }
+    }
+}
+
+/// What the prior measured.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PriorReport {
+    /// `correspondence` or `icp`.
+    pub alignment: &'static str,
+    /// RMS distance after the alignment alone (the surface's units).
+    pub alignment_rms: Real,
+    /// The similarity's scale (face space → relief).
+    pub scale: Real,
+    /// RMS height residual of the fit before and after it.
+    pub fit_rms: [Real; 2],
+    /// Fit iterations.
+    pub fit_iterations: usize,
+    /// Face-space vertices used by the fit.
+    pub fit_vertices: usize,
+    /// The first (up to ten) fitted coefficients, in standard deviations.
+    pub coefficients: Vec<Real>,
+    /// The deformation towards the face: distances before and after, the change of the Laplacian detail.
+    pub deform: DeformReport,
+}
+
+/// Bilinear sample of a field's heights at world `(x, y)`, `None` off the mask.
+fn sample(field: &HeightField, x: Real, y: Real) -> Option<Real> {
+    let g = &field.grid;
+    let (r, c) = g.to_cell(x, y);
+    if !(r >= 0.0 && c >= 0.0 && r <= (g.height - 1) as Real && c <= (g.width - 1) as Real) {
+        return None;
+    }
+    let (r0, c0) = (r.floor() as usize, c.floor() as usize);
+    let (r1, c1) = ((r0 + 1).min(g.height - 1), (c0 + 1).min(g.width - 1));
+    let (fr, fc) = (r - r0 as Real, c - c0 as Real);
+    let mut total = 0.0;
+    for (rr, cc, w) in [
+        (r0, c0, (1.0 - fr) * (1.0 - fc)),
+        (r0, c1, (1.0 - fr) * fc),
+        (r1, c0, fr * (1.0 - fc)),
+        (r1, c1, fr * fc),
+    ] {
+        let k = g.index(rr, cc);
+        if !field.mask[k] {
+            if w > 1e-12 {
+                return None;
+            }
+            continue;
+        }
+        total += w * field.height[k];
+    }
+    Some(total)
+}
+
+/// Pulls the surface `field` (Ŝ, heights on the relief grid) towards the closest face of the face space.
+/// Returns the new heights (equal to Ŝ outside the face's footprint) and the figures.
+pub fn apply_face_prior(
+    field: &HeightField,
+    prior: &FacePrior,
+    solver: &mut PoissonSolver,
+) -> Result<(Vec<Real>, PriorReport)> {
+    let fs = &prior.space;
+    let face_err =
+        |what: &str, e: super::FaceSpaceError| Error::new(ErrorKind::InvalidMesh, format!("{what}: {e}"));
+    let g = field.grid;
+    // The surface as points, for ICP and for its size.
+    let stride = ((field.masked_count() as Real / 40_000.0).sqrt().ceil() as usize).max(1);
+    let mut points = Vec::new();
+    for i in (0..g.height).step_by(stride) {
+        for j in (0..g.width).step_by(stride) {
+            let k = g.index(i, j);
+            if field.mask[k] {
+                let (x, y) = g.center(i, j);
+                points.push([x, y, field.height[k]]);
+            }
+        }
+    }
+    if points.len() < 3 {
+        return Err(Error::new(ErrorKind::InvalidMesh, "the relief is too small for a face prior"));
+    }
+    let mean = fs.mean_vertices();
+    let (alignment, initial, alignment_rms) = match &prior.alignment {
+        Alignment::Correspondence(target) => {
+            if target.len() != mean.len() {
+                return Err(Error::new(
+                    ErrorKind::InvalidOptions,
+                    format!(
+                        "{} corresponding points for a face space of {} vertices",
+                        target.len(),
+                        mean.len()
+                    ),
+                ));
+            }
+            let t = umeyama(&mean, target, None, true).map_err(|e| face_err("aligning the face space", e))?;
+            let rms = (mean.iter().zip(target).map(|(m, p)| dist2(&t.apply(*m), p)).sum::<Real>()
+                / mean.len() as Real)
+                .sqrt();
+            ("correspondence", t, rms)
+        }
+        Alignment::Icp => {
+            let start =
+                bounding_box_start(&mean, &points).map_err(|e| face_err("aligning the face space", e))?;
+            let options = IcpOptions { initial: Some(start), ..IcpOptions::default() };
+            let r =
+                icp(&mean, &points, &options).map_err(|e| face_err("aligning the face space by ICP", e))?;
+            ("icp", r.transform, r.rms)
+        }
+    };
+    // Tolerances in the surface's units, from its size (the face space's defaults are for millimetres).
+    let (lo, hi) = points.iter().fold(([Real::INFINITY; 3], [Real::NEG_INFINITY; 3]), |(lo, hi), p| {
+        (
+            [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+            [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+        )
+    });
+    let diagonal = dist2(&lo, &hi).sqrt();
+    let fit_options = FitOptions {
+        eta: (0.005 * diagonal).powi(2),
+        num_coefficients: prior.coefficients,
+        trim_floor: 0.0025 * diagonal,
+        gradient_step: (0.0025 * diagonal).max(g.cell_size),
+        ..FitOptions::default()
+    };
+    let fit = fit_face_space(fs, |x, y| sample(field, x, y), &initial, &fit_options)
+        .map_err(|e| face_err("fitting the face space", e))?;
+    let face = fs.instance(&fit.coefficients, &[]).map_err(|e| face_err("the fitted face", e))?;
+    let placed: Vec<Vec3> = face
+        .iter()
+        .map(|v| {
+            let p = fit.transform.apply(*v);
+            Vec3::new(p[0], p[1], p[2])
+        })
+        .collect();
+    let rendered = depth_onto(&g, &placed, &fs.triangles);
+    let footprint: Vec<bool> = rendered.iter().zip(&field.mask).map(|(z, &m)| m && z.is_some()).collect();
+    let h_face: Vec<Real> = rendered.iter().zip(&field.height).map(|(z, &h)| z.unwrap_or(h)).collect();
+    let (heights, deform) = deform_towards(
+        g.width,
+        g.height,
+        &field.height,
+        &h_face,
+        &footprint,
+        &DeformOptions::with_alpha(prior.alpha),
+        solver,
+    )?;
+    let report = PriorReport {
+        alignment,
+        alignment_rms,
+        scale: fit.transform.scale,
+        fit_rms: [fit.rms_before, fit.rms_after],
+        fit_iterations: fit.iterations,
+        fit_vertices: fit.vertices_used,
+        coefficients: fit.coefficients.iter().take(10).copied().collect(),
+        deform,
+    };
+    Ok((heights, report))
+}
+
+fn dist2(a: &[Real; 3], b: &[Real; 3]) -> Real {
+    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
+}
