@@ -25,6 +25,7 @@ fn main() -> ExitCode {
         Command::Profiles(args) => cli::profiles::run_profiles(args, &ui),
         Command::Print(args) => cli::print::run_print(args, &ui),
         Command::Flat(args) => cli::flat::run_flat(args, &ui),
+        Command::Papercraft(args) => cli::papercraft::run_papercraft(args, &ui),
     };
     match result {
         Ok(report) => {

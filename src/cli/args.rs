@@ -41,6 +41,11 @@ pub enum Command {
         after_help = "Example:\n  hollowface relief --mesh face.obj --pose smile.obj --mode flat -o face-relief\n  hollowface flat face-relief --paper a4 --height-mm 250 -o face-flat"
     )]
     Flat(FlatArgs),
+    /// Unfold a relief or a mesh into papercraft nets: SVG pages with cut, fold and label layers, and a JSON net.
+    #[command(
+        after_help = "Example:\n  hollowface papercraft bunny-relief --paper a4 --faces 500 --size-mm 150 -o bunny-paper\n  hollowface papercraft model.obj --paper letter --size-mm 120 -o model-paper"
+    )]
+    Papercraft(PapercraftArgs),
     /// List the shipped printer and surface profiles (or check a profile file of your own).
     #[command(after_help = "Example:\n  hollowface profiles\n  hollowface profiles --check my-printer.toml")]
     Profiles(ProfilesArgs),
@@ -252,6 +257,40 @@ pub struct FlatTuning {
     /// Overlap between the sheets of a tiled poster, mm.
     #[arg(long, value_name = "MM", default_value_t = 10.0)]
     pub overlap_mm: f64,
+}
+
+/// `hollowface papercraft`.
+#[derive(Debug, Args)]
+pub struct PapercraftArgs {
+    /// A relief folder written by `hollowface relief`, or a mesh (OBJ or STL).
+    #[arg(value_name = "RELIEF_DIR|MESH")]
+    pub input: PathBuf,
+    /// The output folder.
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    /// Papercraft options.
+    #[command(flatten)]
+    pub tuning: PapercraftTuning,
+}
+
+/// Options of the papercraft nets.
+#[derive(Debug, Args)]
+pub struct PapercraftTuning {
+    /// The paper: a shipped paper profile's id (a4, letter, a3) or a .toml file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "a4")]
+    pub paper: String,
+    /// Simplify to at most this many faces (default: 500 for a relief; a mesh is kept as it is).
+    #[arg(long, value_name = "N")]
+    pub faces: Option<usize>,
+    /// The model's longest side in mm (default: a relief 150 mm; a mesh keeps its units as mm).
+    #[arg(long, value_name = "MM")]
+    pub size_mm: Option<f64>,
+    /// Height of the glue tabs in mm.
+    #[arg(long, value_name = "MM", default_value_t = 5.0)]
+    pub tab_mm: f64,
+    /// Folds flatter than this many degrees are not drawn.
+    #[arg(long, value_name = "DEG", default_value_t = 1.0)]
+    pub fold_threshold_deg: f64,
 }
 
 /// `hollowface profiles`.

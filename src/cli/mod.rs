@@ -2,6 +2,7 @@
 
 pub mod args;
 pub mod flat;
+pub mod papercraft;
 pub mod preview;
 pub mod print;
 pub mod profiles;

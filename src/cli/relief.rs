@@ -259,6 +259,7 @@ fn build(
     let mut preview_report = Value::Null;
     let mut print_report = Value::Null;
     let mut flat_report = Value::Null;
+    let mut papercraft_report = Value::Null;
     let flat_relief_options = options.clone().with_mode(ReliefMode::Flat);
     if let Some((options, frame_ms)) = preview {
         let stage = ui.stage("preview", "rendering the preview");
@@ -298,6 +299,28 @@ fn build(
             files.push((format!("flat/{name}"), bytes));
         }
         flat_report = serde_json::to_value(&flat.report)?;
+        // And papercraft: the relief made low-poly (500 faces), 150 mm wide, unfolded on A4.
+        let stage = ui.stage("papercraft", "unfolding the relief into nets on A4");
+        let paper = super::papercraft::paper("a4")?;
+        let tuning = super::args::PapercraftTuning {
+            paper: "a4".into(),
+            faces: None,
+            size_mm: None,
+            tab_mm: 5.0,
+            fold_threshold_deg: 1.0,
+        };
+        let (positions, triangles, mapping, texture) = super::papercraft::relief_mesh(&relief)?;
+        let craft = hollowface::papercraft::make_papercraft(
+            &positions,
+            &triangles,
+            &mapping,
+            &super::papercraft::options(&tuning, &paper, true)?,
+        )?;
+        stage.done(super::papercraft::summary(&craft));
+        for (name, bytes) in super::papercraft::papercraft_files(&craft, texture.as_ref())? {
+            files.push((format!("papercraft/{name}"), bytes));
+        }
+        papercraft_report = serde_json::to_value(&craft.report)?;
     }
     let mut names: Vec<String> = files.iter().map(|(n, _)| n.clone()).collect();
     names.push("report.json".into());
@@ -326,6 +349,7 @@ fn build(
         "preview": preview_report,
         "print": print_report,
         "flat": flat_report,
+        "papercraft": papercraft_report,
         "timings_s": timings,
         "warnings": all_warnings,
         "output": out.path().display().to_string(),

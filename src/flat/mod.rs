@@ -9,10 +9,9 @@
 //! exactly where its hole is.
 
 mod poster;
-mod regions;
 
+pub use crate::heightfield::{RegionCells, find_regions, polygon_area, region_label};
 pub use poster::{Sheet, crop_mm, draw_poster, draw_sheet, plan_sheets, sample_rect};
-pub use regions::{RegionCells, find_regions, polygon_area, region_label};
 
 use crate::compress::{CompressOptions, CompressReport, compress_to_depth};
 use crate::error::{Error, ErrorKind, Result};

@@ -5,9 +5,11 @@
 //! Heights stand on the background plane: `h = 0` outside the mask.
 
 mod raster;
+mod regions;
 mod to_mesh;
 
 pub use raster::{RasterOptions, RasterReport, depth_onto, rasterize};
+pub use regions::{RegionCells, find_regions, polygon_area, region_label};
 pub use to_mesh::{GridMeshOptions, grid_to_mesh};
 
 use crate::math::Real;

@@ -5,6 +5,7 @@ mod face;
 mod flat;
 mod golden;
 mod obj;
+mod papercraft;
 mod preview;
 mod print;
 mod relief;

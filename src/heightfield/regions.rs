@@ -1,4 +1,5 @@
-//! The raised regions of a flat print: the connected parts of the relief that leave the plane.
+//! Connected regions of a mask (the raised regions of a flat print, the parts of a relief): 4-connected,
+//! holes filled, with their traced outlines.
 
 use crate::heightfield::HeightField;
 use crate::math::Real;

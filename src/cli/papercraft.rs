@@ -1,0 +1,199 @@
+//! `hollowface papercraft`: a relief folder or a mesh in, SVG pages of nets and the net as JSON out.
+
+use super::args::{PapercraftArgs, PapercraftTuning};
+use super::ui::Ui;
+use anyhow::Result;
+use hollowface::io::fs::OutputDir;
+use hollowface::io::image::{RgbImage, encode_rgb8};
+use hollowface::io::net_svg::page_svg;
+use hollowface::io::profile::find_profile;
+use hollowface::io::relief_dir::load_relief;
+use hollowface::mesh::Mesh;
+use hollowface::papercraft::{Papercraft, PapercraftOptions, TextureMapping, make_papercraft};
+use hollowface::profile::{PaperProfile, Profile};
+use hollowface::relief::Relief;
+use hollowface::{Error, ErrorKind};
+use serde_json::{Value, json};
+use std::path::Path;
+use std::time::Instant;
+
+/// What is unfolded: positions, triangles, their texture mapping and the texture's picture.
+pub type Source = (Vec<[f64; 3]>, Vec<[u32; 3]>, TextureMapping, Option<RgbImage>);
+
+/// The paper profile of `--paper`.
+pub fn paper(name: &str) -> Result<PaperProfile> {
+    match find_profile(name)? {
+        Profile::Paper(p) => Ok(p),
+        other => Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!(
+                "--paper `{}` is a {} profile: give a paper (a4, letter, a3 or a .toml file)",
+                other.id(),
+                other.kind()
+            ),
+        )
+        .into()),
+    }
+}
+
+/// The options of the flags for a paper; `relief` picks the defaults for a relief.
+pub fn options(tuning: &PapercraftTuning, paper: &PaperProfile, relief: bool) -> Result<PapercraftOptions> {
+    let [top, right, bottom, left] = paper.margins_mm;
+    let mut options = PapercraftOptions::new(paper.size_mm, top.max(right).max(bottom).max(left));
+    options.faces = tuning.faces.or(relief.then_some(500));
+    options.size_mm = tuning.size_mm.or(relief.then_some(150.0));
+    if !(tuning.tab_mm.is_finite() && tuning.tab_mm > 0.0) {
+        return Err(Error::new(ErrorKind::InvalidOptions, "--tab-mm must be a positive length").into());
+    }
+    options.net.tab_mm = tuning.tab_mm;
+    options.net.fold_threshold_deg = tuning.fold_threshold_deg;
+    Ok(options)
+}
+
+/// A relief's surface as a mesh and its albedo as a texture seen from +Z.
+pub fn relief_mesh(
+    relief: &Relief,
+) -> Result<Source> {
+    let g = relief.field.grid;
+    let (lo, hi) = relief.field.height_range();
+    // Faithful to a thousandth of the relief's size before the face budget simplifies it.
+    let size = (g.width.max(g.height) as f64 * g.cell_size).max(hi - lo);
+    let (positions, triangles) = hollowface::papercraft::relief_surface(&relief.field, 1e-3 * size)?;
+    let (w, h) = (g.width as f64 * g.cell_size, g.height as f64 * g.cell_size);
+    let image = relief.field.albedo.as_ref().map(|a| RgbImage {
+        width: g.width,
+        height: g.height,
+        pixels: a.iter().map(|c| c.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)).collect(),
+    });
+    let mapping = if image.is_some() {
+        TextureMapping::Planar([g.origin_x, g.origin_y, w, h])
+    } else {
+        TextureMapping::None
+    };
+    Ok((positions, triangles, mapping, image))
+}
+
+/// A mesh's positions, triangles and (a single) texture.
+fn mesh_parts(mesh: &Mesh) -> Source {
+    let positions = mesh.positions().iter().map(|p| [p.x, p.y, p.z]).collect();
+    let textures: Vec<_> = mesh.materials().iter().filter_map(|m| m.texture.as_ref()).collect();
+    let (mapping, image) = match (mesh.corner_uv(), textures.as_slice()) {
+        (Some(uv), [t]) => (
+            TextureMapping::Corners(uv.to_vec()),
+            Some(RgbImage { width: t.width(), height: t.height(), pixels: t.pixels().to_vec() }),
+        ),
+        _ => (TextureMapping::None, None),
+    };
+    (positions, mesh.triangles().to_vec(), mapping, image)
+}
+
+/// The one-line summary.
+pub fn summary(p: &Papercraft) -> String {
+    let r = &p.report;
+    let n = &r.net;
+    let simplified = match (&r.simplify, r.hausdorff_relative) {
+        (Some(s), Some(h)) => format!(
+            "{} → {} faces (Hausdorff {:.3} % of the diagonal), ",
+            s.input_faces,
+            s.output_faces,
+            100.0 * h
+        ),
+        _ => String::new(),
+    };
+    format!(
+        "{simplified}{:.0} × {:.0} × {:.0} mm; {} pieces on {} page{}, {} tabs, {} marks, {} folds, {} overlaps",
+        r.size_mm[0],
+        r.size_mm[1],
+        r.size_mm[2],
+        n.pieces,
+        n.pages,
+        if n.pages == 1 { "" } else { "s" },
+        n.tabs,
+        n.marks,
+        n.folds_drawn,
+        n.overlaps
+    )
+}
+
+/// The files of a papercraft: one SVG per page, the net as JSON.
+pub fn papercraft_files(p: &Papercraft, texture: Option<&RgbImage>) -> Result<Vec<(String, Vec<u8>)>> {
+    let png = texture.map(encode_rgb8).transpose()?;
+    let tex = match (&png, texture) {
+        (Some(bytes), Some(t)) if !p.report.texture_dropped => {
+            Some((bytes.as_slice(), t.width as u32, t.height as u32))
+        }
+        _ => None,
+    };
+    let mut files = Vec::new();
+    for page in 0..p.net.pages {
+        files.push((format!("page-{}.svg", page + 1), page_svg(&p.net, page, tex).into_bytes()));
+    }
+    let net = json!({
+        "format": "hollowface-net",
+        "version": 1,
+        "units": "mm",
+        "mesh": { "positions": p.positions, "triangles": p.triangles },
+        "net": p.net,
+    });
+    files.push(("net.json".into(), serde_json::to_vec(&net)?));
+    Ok(files)
+}
+
+pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
+    let started = Instant::now();
+    let paper = paper(&args.tuning.paper)?;
+    let input = &args.input;
+    let stage = ui.stage("load", "reading the input");
+    let is_relief = input.is_dir();
+    let (positions, triangles, mapping, texture) = if is_relief {
+        relief_mesh(&load_relief(input)?.0)?
+    } else {
+        let name = input.display().to_string();
+        let lower = name.to_ascii_lowercase();
+        let mesh = if lower.ends_with(".stl") {
+            hollowface::io::stl::decode_stl(&hollowface::io::fs::read(input)?, &name)?
+        } else if lower.ends_with(".obj") {
+            let (mesh, warnings) = hollowface::io::obj::load_obj(input)?;
+            ui.warnings(&warnings);
+            mesh
+        } else {
+            return Err(Error::new(
+                ErrorKind::Io,
+                format!("cannot read {name}: give a relief folder, an .obj or an .stl file"),
+            )
+            .into());
+        };
+        mesh_parts(&mesh)
+    };
+    stage.done(format!("{}: {} triangles; paper {}", input.display(), triangles.len(), paper.name));
+    let stage = ui.stage("papercraft", "simplifying, unfolding and laying out the nets");
+    let options = options(&args.tuning, &paper, is_relief)?;
+    let craft = make_papercraft(&positions, &triangles, &mapping, &options)
+        .map_err(|e| e.context(input.display()))?;
+    stage.done(summary(&craft));
+    if craft.report.texture_dropped && !ui.quiet {
+        eprintln!(
+            "note: the simplification drops the mesh's texture coordinates, so the nets are not textured (keep every face with a larger --faces to keep the texture)"
+        );
+    }
+    let stage = ui.stage("write", "writing the pages");
+    let mut out = OutputDir::create(&args.output)?;
+    let mut files = Vec::new();
+    for (name, bytes) in papercraft_files(&craft, texture.as_ref())? {
+        out.write(&name, &bytes)?;
+        files.push(name);
+    }
+    let report = json!({
+        "hollowface": env!("CARGO_PKG_VERSION"),
+        "command": "papercraft",
+        "input": input.display().to_string(),
+        "paper": paper.id,
+        "papercraft": craft.report,
+        "files": files.clone(),
+        "timings_s": { "total": started.elapsed().as_secs_f64() },
+    });
+    out.write("report.json", &serde_json::to_vec_pretty(&report)?)?;
+    out.commit();
+    stage.done(format!("{} ({} pages)", Path::new(&args.output).display(), craft.net.pages));
+    Ok(report)
+}

@@ -1,0 +1,307 @@
+//! The net: pieces of faces placed on pages, cut edges with tabs and labels, folds; its options, report
+//! and errors.
+//!
+//! Page coordinates are millimetres with y pointing down (as in SVG). The
+//! printed side is the outside of the model; faces keep their orientation
+//! (they appear counter-clockwise on the page, as seen from outside).
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Options for [`unfold`].
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct NetOptions {
+    /// Page size `[width, height]` in mm.
+    pub page_mm: [f64; 2],
+    /// Unprintable margin on every side, mm.
+    pub margin_mm: f64,
+    /// Nominal glue tab height, mm.
+    pub tab_mm: f64,
+    /// Folds flatter than this (degrees) are not drawn.
+    pub fold_threshold_deg: f64,
+    /// Label text height, mm (shrunk on small faces).
+    pub label_mm: f64,
+    /// Gap between pieces, mm.
+    pub spacing_mm: f64,
+    /// 0 = off (fewest pieces). When > 0, no piece may contain the whole
+    /// ring of faces around a vertex whose angle defect is below this many
+    /// degrees: such vertices leave slits too narrow for a glue tab. Larger
+    /// values give (almost) every cut edge a tab, at the cost of more pieces.
+    #[serde(default)]
+    pub slit_guard_deg: f64,
+}
+
+impl Default for NetOptions {
+    fn default() -> Self {
+        NetOptions {
+            page_mm: [210.0, 297.0],
+            margin_mm: 10.0,
+            tab_mm: 5.0,
+            fold_threshold_deg: 1.0,
+            label_mm: 2.5,
+            spacing_mm: 1.0,
+            slit_guard_deg: 0.0,
+        }
+    }
+}
+
+/// One triangle of a piece, placed on its page.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct NetFace {
+    /// Index of the input triangle.
+    pub source_face: usize,
+    /// Corners in the input corner order, page mm (y down).
+    pub corners: [[f64; 2]; 3],
+    /// Per-corner texture coordinates, when given.
+    pub uv: Option<[[f32; 2]; 3]>,
+}
+
+/// A folded edge inside a piece (between two faces of the piece).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Hinge {
+    /// Indices into [`Piece::faces`]; `faces[0]` is the parent in the flattening tree.
+    pub faces: [usize; 2],
+    /// Mesh vertex indices of the hinge edge.
+    pub vertices: [usize; 2],
+    /// Signed dihedral deviation from flat in degrees: positive = convex
+    /// (mountain seen from the printed side), negative = concave (valley).
+    pub angle_deg: f64,
+}
+
+/// A connected piece of the net.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Piece {
+    /// The page it lies on (0-based).
+    pub page: usize,
+    /// Its faces.
+    pub faces: Vec<NetFace>,
+    /// Hinges in flattening order (a spanning tree of the piece's faces).
+    pub hinges: Vec<Hinge>,
+    /// Boundary loops of the faces (first = outer, largest area), page mm.
+    pub outline: Vec<Vec<[f64; 2]>>,
+}
+
+/// A text label.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Label {
+    /// The cut edge's number.
+    pub number: usize,
+    /// Text centre, page mm.
+    pub pos: [f64; 2],
+    /// SVG rotation in degrees (clockwise on the page).
+    pub rotation_deg: f64,
+    /// Text height, mm.
+    pub size: f64,
+}
+
+/// One of the two 2-D occurrences of a cut edge.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct EdgeSide {
+    /// Index of the piece.
+    pub piece: usize,
+    /// Index into the piece's faces.
+    pub face: usize,
+    /// Segment endpoints, page mm, in the face's corner order.
+    pub a: [f64; 2],
+    /// Second endpoint.
+    pub b: [f64; 2],
+    /// The matching number printed beside this side.
+    pub label: Label,
+}
+
+/// Glue tab polygon (trapezoid: base a, b then the two top corners), page mm.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Tab {
+    /// Corners, page mm.
+    pub polygon: Vec<[f64; 2]>,
+    /// Its height (shrunk where the full height does not fit), mm.
+    pub height_mm: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+/// An edge of the mesh cut open: it appears on two sides of the net, glued by one tab.
+pub struct CutEdge {
+    /// The number printed on both sides.
+    pub number: usize,
+    /// Mesh vertex indices of the edge.
+    pub vertices: [usize; 2],
+    /// Its two occurrences on the pages.
+    pub sides: [EdgeSide; 2],
+    /// Which side carries the tab (index into `sides`), if any.
+    pub tab_side: Option<usize>,
+    /// The tab, on `sides[tab_side]`.
+    pub tab: Option<Tab>,
+    /// True when no tab fits: both sides get a small mark instead.
+    pub mark: bool,
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+/// How a fold is made, seen from the printed side.
+pub enum FoldKind {
+    /// The crease points towards the viewer (convex edge).
+    Mountain,
+    /// The crease points away from the viewer (concave edge).
+    Valley,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+/// A fold line drawn on a piece.
+pub struct Fold {
+    /// Index of the piece.
+    pub piece: usize,
+    /// First endpoint, page mm.
+    pub a: [f64; 2],
+    /// Second endpoint, page mm.
+    pub b: [f64; 2],
+    /// Mountain or valley.
+    pub kind: FoldKind,
+    /// Unsigned dihedral deviation from flat, degrees.
+    pub angle_deg: f64,
+}
+
+/// The whole unfolded net.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Net {
+    /// The options it was made with.
+    pub options: NetOptions,
+    /// Number of pages.
+    pub pages: usize,
+    /// The pieces.
+    pub pieces: Vec<Piece>,
+    /// The cut edges.
+    pub cut_edges: Vec<CutEdge>,
+    /// The fold lines drawn (sharper than the threshold).
+    pub folds: Vec<Fold>,
+    /// Mesh boundary edges (open meshes / holes): cut lines without partner.
+    pub boundary_edges: usize,
+}
+
+/// Summary figures.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct NetReport {
+    /// Pieces.
+    pub pieces: usize,
+    /// Pages.
+    pub pages: usize,
+    /// Faces (each appears once).
+    pub faces: usize,
+    /// Cut edges (each glued by a tab or marked).
+    pub cut_edges: usize,
+    /// Tabs drawn.
+    pub tabs: usize,
+    /// Tabs lower than `tab_mm` (by face geometry or conflicts).
+    pub tabs_shrunk: usize,
+    /// Tabs put on the other side of their edge because the first side had no room.
+    pub tabs_moved_to_other_side: usize,
+    /// Cut edges without tab (a mark is drawn instead).
+    pub marks: usize,
+    /// Fold lines drawn.
+    pub folds_drawn: usize,
+    /// Face area / (pages x printable area).
+    pub paper_use: f64,
+    /// Overlapping polygon pairs found by the internal self-check (must be 0).
+    pub overlaps: usize,
+    /// Elements outside the printable area found by the self-check.
+    pub out_of_bounds: usize,
+    /// Faces of the largest piece.
+    pub largest_piece_faces: usize,
+    /// Bounding box of the largest piece on its page, mm.
+    pub largest_piece_mm: [f64; 2],
+    /// Edges shared by faces of inconsistent orientation (cut, not folded).
+    pub inconsistent_edges: usize,
+}
+
+/// Errors of [`unfold`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum UnfoldError {
+    /// The mesh has no triangles.
+    EmptyMesh,
+    /// The options are impossible.
+    BadOptions(String),
+    /// A face names a vertex that does not exist.
+    VertexIndexOutOfRange {
+        /// The face.
+        face: usize,
+        /// The missing vertex.
+        index: u32,
+    },
+    /// A vertex has a NaN or infinite coordinate.
+    NonFinitePosition {
+        /// The vertex.
+        vertex: usize,
+    },
+    /// A face has no area.
+    DegenerateFace {
+        /// The face.
+        face: usize,
+    },
+    /// An edge shared by more than two faces.
+    NonManifoldEdge {
+        /// The edge's vertices.
+        vertices: [usize; 2],
+        /// How many faces share it.
+        faces: usize,
+    },
+    /// The texture coordinates do not match the faces.
+    UvCountMismatch {
+        /// Three per face.
+        expected: usize,
+        /// Given.
+        got: usize,
+    },
+    /// Some face cannot fit the printable area even with a tab around it.
+    FaceTooLarge {
+        /// The face.
+        face: usize,
+        /// The largest scale of the model at which every face fits.
+        max_scale: f64,
+    },
+}
+
+impl fmt::Display for UnfoldError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            UnfoldError::EmptyMesh => write!(f, "the mesh has no triangles"),
+            UnfoldError::BadOptions(s) => write!(f, "bad options: {s}"),
+            UnfoldError::VertexIndexOutOfRange { face, index } => {
+                write!(f, "face {face} refers to missing vertex {index}")
+            }
+            UnfoldError::NonFinitePosition { vertex } => {
+                write!(f, "vertex {vertex} has a non-finite coordinate")
+            }
+            UnfoldError::DegenerateFace { face } => {
+                write!(f, "face {face} is degenerate (zero area or repeated vertex)")
+            }
+            UnfoldError::NonManifoldEdge { vertices, faces } => write!(
+                f,
+                "edge {}-{} is shared by {faces} faces (non-manifold); split it first",
+                vertices[0], vertices[1]
+            ),
+            UnfoldError::UvCountMismatch { expected, got } => {
+                write!(f, "expected {expected} texture coordinates (3 per face), got {got}")
+            }
+            UnfoldError::FaceTooLarge { face, max_scale } => write!(
+                f,
+                "face {face} does not fit the printable area; the largest model scale that fits is {max_scale:.4}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for UnfoldError {}
+
+/// Unfold a triangle mesh (positions in mm) into printable nets.
+pub fn unfold(
+    positions: &[[f64; 3]],
+    triangles: &[[u32; 3]],
+    uv: Option<&[[f32; 2]]>,
+    options: &NetOptions,
+) -> Result<(Net, NetReport), UnfoldError> {
+    super::unfold::run(positions, triangles, uv, options)
+}
+
+/// Internal self-check: overlapping pairs among faces and tabs per page
+/// (separating-axis test), and elements outside the printable area.
+pub fn self_check(net: &Net) -> (usize, usize) {
+    super::unfold::self_check(net)
+}
