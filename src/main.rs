@@ -26,6 +26,7 @@ fn main() -> ExitCode {
         Command::Print(args) => cli::print::run_print(args, &ui),
         Command::Flat(args) => cli::flat::run_flat(args, &ui),
         Command::Papercraft(args) => cli::papercraft::run_papercraft(args, &ui),
+        Command::FaceSpace(args) => cli::face_space::run_face_space(args, &ui),
     };
     match result {
         Ok(report) => {

@@ -46,6 +46,12 @@ pub enum Command {
         after_help = "Example:\n  hollowface papercraft bunny-relief --paper a4 --faces 500 --size-mm 150 -o bunny-paper\n  hollowface papercraft model.obj --paper letter --size-mm 120 -o model-paper"
     )]
     Papercraft(PapercraftArgs),
+    /// Inspect a face space, convert it between the eos `.bin` format and hollowface's own, or write a face of it as OBJ.
+    #[command(
+        name = "face-space",
+        after_help = "Example:\n  hollowface face-space sfm_shape_3448.bin --blendshapes expression_blendshapes_3448.bin -o sfm.hfs\n  hollowface face-space sfm.hfs --obj mean.obj\n  hollowface face-space sfm.hfs --expression happiness=1 --obj smile.obj"
+    )]
+    FaceSpace(FaceSpaceArgs),
     /// List the shipped printer and surface profiles (or check a profile file of your own).
     #[command(after_help = "Example:\n  hollowface profiles\n  hollowface profiles --check my-printer.toml")]
     Profiles(ProfilesArgs),
@@ -291,6 +297,29 @@ pub struct PapercraftTuning {
     /// Folds flatter than this many degrees are not drawn.
     #[arg(long, value_name = "DEG", default_value_t = 1.0)]
     pub fold_threshold_deg: f64,
+}
+
+/// `hollowface face-space`.
+#[derive(Debug, Args)]
+pub struct FaceSpaceArgs {
+    /// The face space: an eos/Surrey `.bin` model or a hollowface face-space file.
+    #[arg(value_name = "MODEL")]
+    pub input: PathBuf,
+    /// Expression blendshapes (eos `.bin`) to keep with it.
+    #[arg(long, value_name = "FILE")]
+    pub blendshapes: Option<PathBuf>,
+    /// Write the face space here: eos format for a `.bin` name, hollowface's own format otherwise (`.hfs`).
+    #[arg(short, long, value_name = "OUT")]
+    pub output: Option<PathBuf>,
+    /// Write a face of the space as OBJ: the mean, plus --coefficient and --expression.
+    #[arg(long, value_name = "FACE.obj")]
+    pub obj: Option<PathBuf>,
+    /// A shape coefficient in standard deviations, K=VALUE (K from 0); repeat for several.
+    #[arg(long = "coefficient", value_name = "K=VALUE", allow_hyphen_values = true)]
+    pub coefficients: Vec<String>,
+    /// An expression by name (or index) and weight, NAME=WEIGHT (1 = the full expression); repeat for several.
+    #[arg(long = "expression", value_name = "NAME=WEIGHT", allow_hyphen_values = true)]
+    pub expressions: Vec<String>,
 }
 
 /// `hollowface profiles`.

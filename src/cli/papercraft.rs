@@ -51,9 +51,7 @@ pub fn options(tuning: &PapercraftTuning, paper: &PaperProfile, relief: bool) ->
 }
 
 /// A relief's surface as a mesh and its albedo as a texture seen from +Z.
-pub fn relief_mesh(
-    relief: &Relief,
-) -> Result<Source> {
+pub fn relief_mesh(relief: &Relief) -> Result<Source> {
     let g = relief.field.grid;
     let (lo, hi) = relief.field.height_range();
     // Faithful to a thousandth of the relief's size before the face budget simplifies it.

@@ -228,10 +228,7 @@ pub fn make_papercraft(
 /// A relief's surface as a clean mesh for papercraft: each part of the mask (holes filled) outlined by a
 /// simplified polygon on the background plane (height 0), its inside meshed adaptively to `max_error` (the
 /// relief's units). A raster outline would be a staircase of locked corners; this one is a smooth cut line.
-pub fn relief_surface(
-    field: &crate::heightfield::HeightField,
-    max_error: Real,
-) -> Result<TriangleMesh> {
+pub fn relief_surface(field: &crate::heightfield::HeightField, max_error: Real) -> Result<TriangleMesh> {
     use crate::solid::{inside_cells, simplify as simplify_polygon, triangulate_polygon};
     let g = &field.grid;
     let (w, h) = (g.width, g.height);

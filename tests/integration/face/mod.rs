@@ -6,4 +6,5 @@ mod common;
 mod eos_reader;
 mod facespace;
 mod format;
+mod prior;
 mod project;
