@@ -159,6 +159,136 @@ fn solid() {
     }
 }
 
+fn shared(relative: &str) -> Option<std::path::PathBuf> {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(relative);
+    if p.exists() {
+        Some(p)
+    } else {
+        println!("({relative} is absent: skipped)");
+        None
+    }
+}
+
+fn papercraft() {
+    use hollowface::papercraft::{PapercraftOptions, TextureMapping, make_papercraft};
+    println!("== papercraft: simplification, unfolding on A4 (5 mm margins, 5 mm tabs)");
+    // The simplification benchmark of issue 5: the full grid of hm1024 (1024² samples over a unit square,
+    // height 5 % of the width) to 20,931 faces; meshoptimizer 0.2.30 takes 2.45 s here at 0.027 %.
+    if let Some(path) = shared("relief/hm1024.png") {
+        let image = hollowface::io::image::decode_grey(&std::fs::read(path).expect("read")).expect("png");
+        let (w, h) = (image.width, image.height);
+        let positions: Vec<[f64; 3]> = (0..h)
+            .flat_map(|i| (0..w).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let z = image.samples[i * w + j] as f64 / 65535.0 * 0.05;
+                [j as f64 / (w - 1) as f64, 1.0 - i as f64 / (h - 1) as f64, z]
+            })
+            .collect();
+        let mut triangles = Vec::with_capacity(2 * (w - 1) * (h - 1));
+        for i in 0..h - 1 {
+            for j in 0..w - 1 {
+                let a = (i * w + j) as u32;
+                let (b, c, d) = (a + 1, a + w as u32, a + w as u32 + 1);
+                triangles.push([a, c, b]);
+                triangles.push([b, c, d]);
+            }
+        }
+        let options = hollowface::simplify::SimplifyOptions {
+            target_faces: Some(20_931),
+            ..hollowface::simplify::SimplifyOptions::default()
+        };
+        let (p, t, _) = hollowface::simplify::simplify(&positions, &triangles, &options).expect("simplify");
+        let hd = hollowface::simplify::hausdorff((&positions, &triangles), (&p, &t), 2_000_000);
+        let diagonal = (1.0f64 + 1.0 + 0.05f64.powi(2)).sqrt();
+        bench(
+            &format!(
+                "simplify hm1024 {} → {} faces, Hausdorff {:.4} % of the diagonal (meshoptimizer: 2.45 s, 0.027 %)",
+                triangles.len(),
+                t.len(),
+                100.0 * hd.symmetric / diagonal
+            ),
+            3,
+            || hollowface::simplify::simplify(&positions, &triangles, &options).expect("simplify"),
+        );
+    }
+    let mut options = PapercraftOptions::new([210.0, 297.0], 5.0);
+    for (file, size) in [
+        ("papercraft/bunny500_mm.obj", None),
+        ("papercraft/icosphere2_r50mm.obj", None),
+        ("papercraft/icosphere3_r50mm.obj", None),
+        ("bunny/bunny.obj", Some(100.0)),
+    ] {
+        let Some(path) = shared(file) else { continue };
+        let (mesh, _) = hollowface::io::obj::load_obj(&path).expect("obj");
+        let positions: Vec<[f64; 3]> = mesh.positions().iter().map(|v| [v.x, v.y, v.z]).collect();
+        options.size_mm = size;
+        let run =
+            || make_papercraft(&positions, mesh.triangles(), &TextureMapping::None, &options).expect("net");
+        let r = run().report.net;
+        bench(
+            &format!(
+                "{file}: {} pieces, {} pages, {} tabs, {} marks, {} overlaps, paper use {:.2}",
+                r.pieces, r.pages, r.tabs, r.marks, r.overlaps, r.paper_use
+            ),
+            3,
+            run,
+        );
+    }
+}
+
+fn face_prior() {
+    use hollowface::face::{Alignment, FacePrior};
+    println!(
+        "== face prior on the Surrey smile example (the model's mean, mean + happiness, mean + sadness), 1024"
+    );
+    let Some(dir) = shared("sfm/sfm_shape_3448.bin").and_then(|p| p.parent().map(|d| d.to_path_buf())) else {
+        return;
+    };
+    let fs = hollowface::io::face_space::load_face_space(
+        &dir.join("sfm_shape_3448.bin"),
+        Some(&dir.join("expression_blendshapes_3448.bin")),
+    )
+    .expect("face space");
+    let Some(hollowface::face::Expression::Blendshapes(shapes)) = &fs.expression else { return };
+    let vec3 = |v: Vec<[f64; 3]>| {
+        v.into_iter().map(|p| hollowface::math::Vec3::new(p[0], p[1], p[2])).collect::<Vec<_>>()
+    };
+    let rest = hollowface::mesh::Mesh::new(hollowface::mesh::MeshParts {
+        positions: vec3(fs.instance(&[], &[]).expect("mean")),
+        triangles: fs.triangles.clone(),
+        ..Default::default()
+    })
+    .expect("mesh");
+    let poses = ["happiness", "sadness"]
+        .iter()
+        .map(|n| {
+            let beta: Vec<f64> = shapes.iter().map(|s| if s.name == *n { 1.0 } else { 0.0 }).collect();
+            hollowface::mesh::Pose {
+                name: n.to_string(),
+                positions: vec3(fs.instance(&[], &beta).expect("pose")),
+            }
+        })
+        .collect();
+    let animation = hollowface::mesh::Animation::new(rest.clone(), poses).expect("animation");
+    let w = solve_weights(&animation, &WeightsOptions::default()).expect("weights").values;
+    let (field, raster, _) = rasterize(&rest, &w, &RasterOptions::default()).expect("raster");
+    let mut solver = PoissonSolver::new();
+    let plain = ReliefOptions::default();
+    let base = bench("relief 1024 without the prior", 5, || {
+        make_relief(&field, &plain, &mut solver).expect("relief")
+    });
+    let placed = rest.positions().iter().map(|p| [p.x, p.y, p.z - raster.base_z]).collect();
+    let mut with = ReliefOptions::default();
+    with.prior = Some(FacePrior::new(fs.clone(), 0.2, Alignment::Correspondence(placed)));
+    let prior = bench("relief 1024 with the prior (α = 0.2)", 5, || {
+        make_relief(&field, &with, &mut solver).expect("relief")
+    });
+    println!(
+        "the prior adds {:.0} % to the relief stage",
+        100.0 * (prior.as_secs_f64() / base.as_secs_f64() - 1.0)
+    );
+}
+
 fn whole_command() {
     println!("== the whole command (the built binary, writing every output)");
     let dir = std::env::temp_dir().join(format!("hollowface-bench-{}", std::process::id()));
@@ -231,6 +361,12 @@ fn main() {
     }
     if wanted("solid") {
         solid();
+    }
+    if wanted("papercraft") {
+        papercraft();
+    }
+    if wanted("face") {
+        face_prior();
     }
     if wanted("command") {
         whole_command();

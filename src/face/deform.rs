@@ -34,7 +34,7 @@ pub struct DeformOptions {
     /// Most outer iterations. Default value: 50.
     pub max_iterations: usize,
     /// Finer grids solve for the (smooth) displacement on a grid this many cells along its longer side.
-    /// Default value: 256.
+    /// Default value: 128.
     pub max_resolution: usize,
 }
 
@@ -50,7 +50,7 @@ impl DeformOptions {
 
 impl Default for DeformOptions {
     fn default() -> Self {
-        DeformOptions { alpha: Self::DEFAULT_ALPHA, tolerance: 1e-6, max_iterations: 50, max_resolution: 256 }
+        DeformOptions { alpha: Self::DEFAULT_ALPHA, tolerance: 1e-6, max_iterations: 50, max_resolution: 128 }
     }
 }
 
