@@ -62,6 +62,7 @@ pub mod io;
 pub mod math;
 pub mod mesh;
 pub mod papercraft;
+pub mod portrait;
 pub mod preview;
 pub mod print;
 pub mod profile;
