@@ -27,6 +27,7 @@ fn main() -> ExitCode {
         Command::Flat(args) => cli::flat::run_flat(args, &ui),
         Command::Papercraft(args) => cli::papercraft::run_papercraft(args, &ui),
         Command::FaceSpace(args) => cli::face_space::run_face_space(args, &ui),
+        Command::Portrait(args) => cli::portrait::run_portrait(args, &ui),
     };
     match result {
         Ok(report) => {

@@ -6,8 +6,129 @@
 //! bottom edge, z towards the viewer; the picture itself is the background plane.
 
 use crate::error::{Error, ErrorKind, Result};
+use crate::face::align::LandmarkMap;
+use crate::face::eyes::eye_poses;
+use crate::face::fit2d::{LandmarkFit, LandmarkFitOptions, fit_landmarks};
+use crate::face::{Expression, FaceSpace};
 use crate::math::{Real, Vec3};
 use crate::mesh::{Animation, Material, Mesh, MeshParts, Pose, Texture};
+
+/// Which example poses a portrait gets.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PortraitPoses {
+    /// Expressions added to the fitted face, each a pose: `(name, weight)` (the smile is `happiness`).
+    pub expressions: Vec<(String, Real)>,
+    /// Eyes that follow you: two poses with the eyes turned by ± this angle about their centres, degrees.
+    pub eye_angle_deg: Option<Real>,
+}
+
+/// A face space fitted to a picture and placed in its frame.
+#[derive(Clone, Debug)]
+pub struct PortraitFit {
+    /// The landmark fit (camera, coefficients, reprojection errors in pixels).
+    pub fit: LandmarkFit,
+    /// The fitted face's vertices in the picture's frame (pixels, y up, z towards the viewer).
+    pub face: Vec<Vec3>,
+    /// The poses' faces in the same frame, with their names.
+    pub poses: Vec<(String, Vec<Vec3>)>,
+    /// The eye poses alone (for a flat print with only the eyes raised), when asked for.
+    pub eye_poses: Vec<(String, Vec<Vec3>)>,
+    /// Distance between the eye centres (iBUG 37–42 and 43–48) in the picture, pixels.
+    pub inter_ocular_px: Real,
+    /// Millimetres of the face space per picture pixel.
+    pub mm_per_px: Real,
+}
+
+/// Fits the face space to 68 iBUG landmarks of a `width × height` picture (pixels, y down) and builds the
+/// poses' faces in the picture's frame.
+#[allow(clippy::too_many_arguments)]
+pub fn fit_portrait(
+    space: &FaceSpace,
+    map: &LandmarkMap,
+    contours: Option<(&[u32], &[u32])>,
+    points: &[[Real; 2]],
+    height: usize,
+    poses: &PortraitPoses,
+    options: &LandmarkFitOptions,
+) -> Result<PortraitFit> {
+    let face_err = |what: &str, e: crate::face::FaceSpaceError| {
+        Error::new(ErrorKind::InvalidOptions, format!("{what}: {e}"))
+    };
+    let fit = fit_landmarks(space, map, contours, points, options)
+        .map_err(|e| face_err("fitting the face to the landmarks", e))?;
+    let cam = &fit.camera;
+    let h = height as Real;
+    // Image u = s (R p).x + tx, v = ty − s (R p).y; the frame has y up from the bottom edge: y = h − v.
+    let place = |p: &[Real; 3]| {
+        let q = cam.rotation * nalgebra::Vector3::new(p[0], p[1], p[2]) * cam.scale;
+        Vec3::new(q.x + cam.tx, q.y + h - cam.ty, q.z)
+    };
+    let instance =
+        |beta: &[Real]| space.instance(&fit.shape, beta).map_err(|e| face_err("the fitted face", e));
+    let base = instance(&fit.expression)?;
+    let face: Vec<Vec3> = base.iter().map(place).collect();
+    let names: Vec<String> = match &space.expression {
+        Some(Expression::Blendshapes(b)) => b.iter().map(|s| s.name.clone()).collect(),
+        Some(Expression::Pca(p)) => (0..p.num_components()).map(|k| k.to_string()).collect(),
+        None => Vec::new(),
+    };
+    let mut out = Vec::new();
+    for (name, weight) in &poses.expressions {
+        let k = names.iter().position(|n| n == name).ok_or_else(|| {
+            Error::new(
+                ErrorKind::InvalidOptions,
+                if names.is_empty() {
+                    format!(
+                        "the expression `{name}` needs a face space with expressions (give --blendshapes)"
+                    )
+                } else {
+                    format!("the face space has no expression `{name}`: use one of {}", names.join(", "))
+                },
+            )
+        })?;
+        let mut beta = fit.expression.clone();
+        beta.resize(names.len(), 0.0);
+        beta[k] += weight;
+        out.push((format!("{name} {weight:+}"), instance(&beta)?.iter().map(place).collect()));
+    }
+    let mut eyes = Vec::new();
+    if let Some(angle) = poses.eye_angle_deg {
+        let vertex = |ib: usize| {
+            fit.landmark_vertices.get(ib - 1).copied().flatten().map(|v| v as usize).ok_or_else(|| {
+                Error::new(
+                    ErrorKind::InvalidOptions,
+                    format!("the landmark map has no vertex for eye landmark {ib}"),
+                )
+            })
+        };
+        let mut right = [0usize; 6];
+        let mut left = [0usize; 6];
+        for k in 0..6 {
+            right[k] = vertex(37 + k)?;
+            left[k] = vertex(43 + k)?;
+        }
+        let e = eye_poses(&base, (right, left), angle).map_err(|e| face_err("turning the eyes", e))?;
+        for (name, v) in
+            [(format!("eyes {angle:+}°"), e.positive), (format!("eyes {:+}°", -angle), e.negative)]
+        {
+            eyes.push((name, v.iter().map(place).collect::<Vec<Vec3>>()));
+        }
+        out.extend(eyes.iter().cloned());
+    }
+    if out.is_empty() {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            "a portrait needs at least one pose: the smile (--smile), another expression, or the eyes (--eyes)",
+        ));
+    }
+    let centre = |r: std::ops::Range<usize>| {
+        let n = r.len() as Real;
+        r.fold([0.0, 0.0], |a, k| [a[0] + points[k][0] / n, a[1] + points[k][1] / n])
+    };
+    let (a, b) = (centre(36..42), centre(42..48));
+    let inter_ocular_px = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+    Ok(PortraitFit { mm_per_px: 1.0 / cam.scale, fit, face, poses: out, eye_poses: eyes, inter_ocular_px })
+}
 
 /// A portrait's scene: the textured face on the picture's plane, and its poses.
 #[derive(Clone, Debug)]

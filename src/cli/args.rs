@@ -46,6 +46,11 @@ pub enum Command {
         after_help = "Example:\n  hollowface papercraft bunny-relief --paper a4 --faces 500 --size-mm 150 -o bunny-paper\n  hollowface papercraft model.obj --paper letter --size-mm 120 -o model-paper"
     )]
     Papercraft(PapercraftArgs),
+    /// Make a self-moving relief from a painted portrait: a face space fitted to its landmarks, its smile and eyes as poses.
+    #[command(
+        after_help = "Example:\n  hollowface portrait monalisa.jpg --landmarks monalisa.pts --face-space sfm_shape_3448.bin \\\n      --blendshapes expression_blendshapes_3448.bin --landmark-map ibug_to_sfm.txt \\\n      --contours sfm_model_contours.json --smile --eyes -o monalisa"
+    )]
+    Portrait(PortraitArgs),
     /// Inspect a face space, convert it between the eos `.bin` format and hollowface's own, or write a face of it as OBJ.
     #[command(
         name = "face-space",
@@ -99,6 +104,12 @@ pub struct ReliefTuning {
     /// Expression blendshapes of the face space (eos `.bin`), kept with it.
     #[arg(long, value_name = "FILE", requires = "face_space")]
     pub blendshapes: Option<PathBuf>,
+    /// Landmarks of the rest mesh for placing the face space: `IBUG VERTEX` per line (default: by vertex correspondence when the mesh is an instance of the face space, else ICP).
+    #[arg(long, value_name = "FILE", requires = "landmark_map")]
+    pub face_landmarks: Option<PathBuf>,
+    /// The face space's iBUG-68 landmark map (eos' `ibug_to_sfm.txt` for the Surrey model).
+    #[arg(long, value_name = "FILE", requires = "face_space")]
+    pub landmark_map: Option<PathBuf>,
     /// How strongly the face space pulls (eq. 7; the paper's range is 0.1 to 0.3; 0 turns the prior off).
     #[arg(long, default_value_t = hollowface::face::DeformOptions::DEFAULT_ALPHA, requires = "face_space")]
     pub alpha: f64,
@@ -320,6 +331,59 @@ pub struct FaceSpaceArgs {
     /// An expression by name (or index) and weight, NAME=WEIGHT (1 = the full expression); repeat for several.
     #[arg(long = "expression", value_name = "NAME=WEIGHT", allow_hyphen_values = true)]
     pub expressions: Vec<String>,
+}
+
+/// `hollowface portrait`.
+#[derive(Debug, Args)]
+pub struct PortraitArgs {
+    /// The picture (JPEG or PNG).
+    #[arg(value_name = "IMAGE")]
+    pub image: PathBuf,
+    /// Its 68 iBUG face landmarks: a `.pts` file (x y in pixels) or a JSON list of [x, y].
+    #[arg(long, value_name = "FILE.pts")]
+    pub landmarks: PathBuf,
+    /// The face space (eos/Surrey `.bin` or hollowface's own format).
+    #[arg(long, value_name = "FILE")]
+    pub face_space: PathBuf,
+    /// Its expression blendshapes (eos `.bin`): needed for --smile and --expression.
+    #[arg(long, value_name = "FILE")]
+    pub blendshapes: Option<PathBuf>,
+    /// The face space's iBUG-68 landmark map (eos' `ibug_to_sfm.txt` for the Surrey model).
+    #[arg(long, value_name = "FILE")]
+    pub landmark_map: PathBuf,
+    /// The face space's outline vertices for the jaw landmarks (eos' `sfm_model_contours.json`).
+    #[arg(long, value_name = "FILE")]
+    pub contours: Option<PathBuf>,
+    /// A pose with the smile (the `happiness` expression) added (the default when no other pose is asked for).
+    #[arg(long)]
+    pub smile: bool,
+    /// A pose with another expression, NAME=WEIGHT (e.g. sadness=1); repeat for several.
+    #[arg(long = "expression", value_name = "NAME=WEIGHT")]
+    pub expressions: Vec<String>,
+    /// Eyes that follow you: two poses with the eyes turned left and right about their centres.
+    #[arg(long)]
+    pub eyes: bool,
+    /// How far the eyes turn in those poses, degrees.
+    #[arg(long, value_name = "DEG", default_value_t = 15.0)]
+    pub eye_angle: f64,
+    /// The face prior's pull (eq. 7; 0 turns it off).
+    #[arg(long, default_value_t = hollowface::face::DeformOptions::DEFAULT_ALPHA)]
+    pub alpha: f64,
+    /// Grid cells along the picture's longer side.
+    #[arg(long, default_value_t = hollowface::heightfield::RasterOptions::DEFAULT_RESOLUTION)]
+    pub resolution: usize,
+    /// The surface the painting's relief is made for (its size and depth ratio).
+    #[arg(long, value_name = "NAME|FILE", default_value = "canvas-oil")]
+    pub canvas: String,
+    /// The paper of the flat print (with --eyes: a poster with only the eyes raised).
+    #[arg(long, value_name = "NAME|FILE", default_value = "a4")]
+    pub paper: String,
+    /// The printer of the flat print's inserts.
+    #[arg(long, value_name = "NAME|FILE", default_value = "prusa-mk4")]
+    pub printer: String,
+    /// The output folder.
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
 }
 
 /// `hollowface profiles`.

@@ -4,6 +4,7 @@ pub mod args;
 pub mod face_space;
 pub mod flat;
 pub mod papercraft;
+pub mod portrait;
 pub mod preview;
 pub mod print;
 pub mod profiles;

@@ -190,7 +190,29 @@ fn build(
         }
         let space = hollowface::io::face_space::load_face_space(path, tuning.blendshapes.as_deref())?;
         // A source that is itself an instance of the face space is placed by its vertices; anything else by ICP.
-        let alignment = if space.vertex_count() == animation.rest().vertex_count() {
+        let placed_vertex = |k: usize| {
+            let p = view * animation.rest().positions()[k];
+            [p.x, p.y, p.z - raster_report.base_z]
+        };
+        let alignment = if let (Some(file), Some(map_file)) = (&tuning.face_landmarks, &tuning.landmark_map) {
+            let name = file.display().to_string();
+            let pairs = hollowface::io::landmarks::decode_vertex_landmarks(
+                &hollowface::io::fs::read_text(file)?,
+                &name,
+            )?;
+            let map = hollowface::face::align::parse_landmark_map(&hollowface::io::fs::read_text(map_file)?)
+                .map_err(|e| Error::new(ErrorKind::Parse, format!("{}: {e}", map_file.display())))?;
+            let n = animation.rest().vertex_count();
+            if let Some((ib, v)) = pairs.iter().find(|(_, v)| *v >= n) {
+                return Err(Error::new(
+                    ErrorKind::Parse,
+                    format!("{name}: landmark {ib} names vertex {v}, but the mesh has {n} vertices"),
+                )
+                .into());
+            }
+            let points = pairs.iter().map(|&(ib, v)| (ib, placed_vertex(v))).collect();
+            hollowface::face::Alignment::Landmarks { map, points }
+        } else if space.vertex_count() == animation.rest().vertex_count() {
             let placed = animation
                 .rest()
                 .positions()

@@ -15,6 +15,8 @@ pub mod align;
 pub mod deform;
 pub mod eos;
 pub mod error;
+pub mod eyes;
+pub mod fit2d;
 pub mod format;
 pub mod prior;
 pub mod project;

@@ -2,7 +2,7 @@
 //! space to the surface, fit its coefficients (eq. 6), render the fitted face `F(Ŝ)` on the grid, and pull
 //! the surface towards it (eq. 7).
 
-use super::align::{IcpOptions, bounding_box_start, icp, umeyama};
+use super::align::{IcpOptions, LandmarkMap, align_landmarks, bounding_box_start, icp, umeyama};
 use super::deform::{DeformOptions, DeformReport, deform_towards};
 use super::project::{FitOptions, fit_face_space};
 use super::space::FaceSpace;
@@ -17,6 +17,14 @@ pub enum Alignment {
     /// The source mesh is an instance of the face space: the position of each face-space vertex in the
     /// relief's frame (grid x and y, height above the plane as z), in the face space's vertex order.
     Correspondence(Vec<[Real; 3]>),
+    /// Landmarks: iBUG numbers with their points in the relief's frame, and the map from iBUG numbers to
+    /// the face space's vertices (`ibug_to_sfm.txt` for the Surrey model).
+    Landmarks {
+        /// The face space's landmark vertices.
+        map: LandmarkMap,
+        /// `(iBUG number, point)` on the source.
+        points: Vec<(u32, [Real; 3])>,
+    },
     /// ICP from a bounding-box start, against the surface's cells.
     Icp,
 }
@@ -135,6 +143,24 @@ pub fn apply_face_prior(
                 / mean.len() as Real)
                 .sqrt();
             ("correspondence", t, rms)
+        }
+        Alignment::Landmarks { map, points } => {
+            let t = align_landmarks(&mean, map, points, true)
+                .map_err(|e| face_err("aligning the face space by landmarks", e))?;
+            let pairs: Vec<([Real; 3], [Real; 3])> = points
+                .iter()
+                .filter_map(|(ib, p)| {
+                    map.vertex(*ib).and_then(|v| mean.get(v as usize)).map(|m| (t.apply(*m), *p))
+                })
+                .collect();
+            if pairs.len() < 4 {
+                return Err(Error::new(
+                    ErrorKind::InvalidOptions,
+                    format!("only {} landmarks are on the face space's map: give at least 4", pairs.len()),
+                ));
+            }
+            let rms = (pairs.iter().map(|(a, b)| dist2(a, b)).sum::<Real>() / pairs.len() as Real).sqrt();
+            ("landmarks", t, rms)
         }
         Alignment::Icp => {
             let start =

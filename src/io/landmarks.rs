@@ -114,6 +114,35 @@ fn decode_pts(text: &str, name: &str) -> Result<Vec<[f64; 2]>> {
     Ok(points)
 }
 
+/// Parses landmarks on a mesh: one `IBUG VERTEX` pair per line (the iBUG number 1 to 68 and the 0-based
+/// index of the mesh vertex at that landmark), `#` comments; `name` names the file in messages.
+pub fn decode_vertex_landmarks(text: &str, name: &str) -> Result<Vec<(u32, usize)>> {
+    let mut out = Vec::new();
+    for (k, raw) in text.lines().enumerate() {
+        let line = raw.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let mut it = line.split_whitespace();
+        match (it.next().map(str::parse::<u32>), it.next().map(str::parse::<usize>), it.next()) {
+            (Some(Ok(n)), Some(Ok(v)), None) if (1..=68).contains(&n) => out.push((n, v)),
+            _ => {
+                return Err(Error::new(
+                    ErrorKind::Parse,
+                    format!(
+                        "{name}: line {}: expected `IBUG VERTEX` (an iBUG number 1 to 68 and a vertex index), found `{line}`",
+                        k + 1
+                    ),
+                ));
+            }
+        }
+    }
+    if out.is_empty() {
+        return Err(Error::new(ErrorKind::Parse, format!("{name}: no landmarks")));
+    }
+    Ok(out)
+}
+
 /// Writes landmarks in the `.pts` format.
 pub fn encode_pts(points: &[[f64; 2]]) -> String {
     let mut s = format!("version: 1\nn_points: {}\n{{\n", points.len());
@@ -136,6 +165,15 @@ mod tests {
         assert_eq!(decode_landmarks("[[1.5, 2], [3, 4.25], [5, 6]]", "a.json").unwrap(), a);
         assert_eq!(decode_landmarks("{\"points\": [[1.5, 2], [3, 4.25], [5, 6]]}", "a.json").unwrap(), a);
         assert_eq!(decode_landmarks(&encode_pts(&a), "b.pts").unwrap(), a);
+    }
+
+    #[test]
+    fn vertex_landmarks_pair_ibug_numbers_with_vertices() {
+        let l = decode_vertex_landmarks("# nose tip\n31 114\n 9 33 \n", "l.txt").unwrap();
+        assert_eq!(l, vec![(31, 114), (9, 33)]);
+        let e = decode_vertex_landmarks("69 1\n", "l.txt").unwrap_err().to_string();
+        assert!(e.contains("l.txt: line 1"), "{e}");
+        assert!(decode_vertex_landmarks("# nothing\n", "l.txt").is_err());
     }
 
     #[test]

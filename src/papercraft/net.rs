@@ -29,6 +29,14 @@ pub struct NetOptions {
     /// values give (almost) every cut edge a tab, at the cost of more pieces.
     #[serde(default)]
     pub slit_guard_deg: f64,
+    /// Slit leaves: a cut edge that ends inside a piece (the whole ring of
+    /// faces around its end vertex is in the piece) opens by the vertex's
+    /// angle defect only, too little for a tab when the defect is small.
+    /// Pieces are first grown without such leaves at vertices whose defect
+    /// is below this many degrees, then joined with as few and as wide
+    /// leaves as possible. `None` = default (10°), `Some(0.0)` = off.
+    #[serde(default)]
+    pub slit_leaf_deg: Option<f64>,
 }
 
 impl Default for NetOptions {
@@ -41,6 +49,7 @@ impl Default for NetOptions {
             label_mm: 2.5,
             spacing_mm: 1.0,
             slit_guard_deg: 0.0,
+            slit_leaf_deg: None,
         }
     }
 }

@@ -7,6 +7,12 @@ use crate::papercraft::topology::{self as mesh, Topo};
 use std::collections::HashMap;
 
 const EPS_OVERLAP: f64 = 1e-7;
+/// Default of [`NetOptions::slit_leaf_deg`].
+const DEFAULT_SLIT_LEAF_DEG: f64 = 10.0;
+/// Variant choice: one more piece is worth this many cut edges without tab.
+const MARKS_PER_PIECE: usize = 20;
+/// Guarded BFS variants only run up to this many faces (time).
+const GUARDED_BFS_MAX_FACES: usize = 2000;
 
 pub(crate) struct Ctx<'a> {
     pub pos: &'a [[f64; 3]],
@@ -64,6 +70,12 @@ struct Islands {
     /// Joins may not close the star of a vertex whose defect is below this
     /// (radians): such a vertex would leave a slit too narrow for a tab.
     guard: f64,
+    /// Joins may not leave a slit leaf (a vertex whose whole ring is in one
+    /// piece with a single cut edge) at a vertex whose defect is below this
+    /// (radians): the two sides of that cut meet at the defect angle.
+    leaf_guard: f64,
+    /// Per mesh edge: currently a hinge of some island.
+    hinge: Vec<bool>,
 }
 
 impl Islands {
@@ -79,6 +91,8 @@ impl Islands {
             anchor: Vec::with_capacity(n),
             dirty: Vec::with_capacity(n),
             guard: 0.0,
+            leaf_guard: 0.0,
+            hinge: vec![false; ctx.topo.edges.len()],
         };
         for f in 0..n as u32 {
             s.pos2.push([[0.0; 2]; 3]);
@@ -147,6 +161,9 @@ impl Islands {
                 }
             }
         }
+        if self.leaf_guard > 0.0 && self.slit_leaves(ctx, e, self.leaf_guard).0 > 0 {
+            return false;
+        }
         let grid = &self.grid[stay as usize];
         let mut moved: Vec<[P2; 3]> = Vec::with_capacity(self.faces[mover as usize].len());
         for &h in &self.faces[mover as usize] {
@@ -180,15 +197,65 @@ impl Islands {
         let mh = std::mem::take(&mut self.hinges[mover as usize]);
         self.hinges[stay as usize].extend(mh);
         self.hinges[stay as usize].push(e);
+        self.hinge[e as usize] = true;
         let anch = self.anchor[stay as usize] || self.anchor[mover as usize];
         self.anchor[stay as usize] = anch;
         self.dirty[stay as usize] = true;
         true
     }
 
+    /// Slit leaves that folding `e` would create: vertices of `e` whose ring
+    /// becomes whole in one piece around a single cut edge, with a defect
+    /// below `guard` (the two sides of that cut meet at the defect angle).
+    /// Returns their count and the smallest defect among them.
+    fn slit_leaves(&self, ctx: &Ctx, e: u32, guard: f64) -> (usize, f64) {
+        let ed = &ctx.topo.edges[e as usize];
+        let (ia, ib) = (self.of[ed.occ[0].0 as usize], self.of[ed.occ[1].0 as usize]);
+        let leaf = |v: u32| -> bool {
+            if ctx.vdefect[v as usize] >= guard {
+                return false;
+            }
+            let star = &ctx.vstar[v as usize];
+            if !star.iter().all(|&q| {
+                let o = self.of[q as usize];
+                o == ia || o == ib
+            }) {
+                return false;
+            }
+            // cut edges of the ring after the join (each ring edge seen twice)
+            let mut hinge2 = 0usize;
+            for &q in star {
+                let t = ctx.tris[q as usize];
+                for k in 0..3 {
+                    if t[k] == v || t[(k + 1) % 3] == v {
+                        let g = ctx.topo.face_edges[q as usize][k];
+                        if g == e || self.hinge[g as usize] {
+                            hinge2 += 1;
+                        }
+                    }
+                }
+            }
+            star.len() - hinge2 / 2 <= 1
+        };
+        // a ring can only close around a single cut at a vertex of `e`:
+        // elsewhere a newly closed ring has at least two seams between the islands
+        let mut n = 0;
+        let mut m = f64::INFINITY;
+        for v in ed.v {
+            if leaf(v) {
+                n += 1;
+                m = m.min(ctx.vdefect[v as usize]);
+            }
+        }
+        (n, m)
+    }
+
     /// Dissolve island `i` into single faces.
     fn dissolve(&mut self, ctx: &Ctx, i: u32) -> Vec<u32> {
         let fs = std::mem::take(&mut self.faces[i as usize]);
+        for &e in &self.hinges[i as usize] {
+            self.hinge[e as usize] = false;
+        }
         self.hinges[i as usize].clear();
         self.hull[i as usize].clear();
         self.grid[i as usize] = Grid::default();
@@ -223,6 +290,7 @@ impl Islands {
             let o = &ctx.topo.edges[e as usize].occ;
             let (a, b) = (o[0].0, o[1].0);
             if removed.contains(&a) || removed.contains(&b) {
+                self.hinge[e as usize] = false;
                 continue;
             }
             let (ra, rb) = (find(&mut uf, idx[&a]), find(&mut uf, idx[&b]));
@@ -339,9 +407,17 @@ enum Growth {
     Bfs { compact: f64, seed_by_area: bool },
 }
 
-fn grow_islands(ctx: &Ctx, order: &[u32], growth: Growth, guard: f64, small_frac: f64) -> Islands {
+fn grow_islands(
+    ctx: &Ctx,
+    order: &[u32],
+    growth: Growth,
+    guard: f64,
+    leaf_guard: f64,
+    small_frac: f64,
+) -> Islands {
     let mut isl = Islands::new(ctx);
     isl.guard = guard;
+    isl.leaf_guard = leaf_guard;
     match growth {
         Growth::Kruskal => {}
         Growth::Bfs { compact, seed_by_area } => {
@@ -404,11 +480,81 @@ fn grow_islands(ctx: &Ctx, order: &[u32], growth: Growth, guard: f64, small_frac
             }
         }
     }
+    let dbg = std::env::var_os("UNFOLD_DEBUG").is_some();
+    let t0 = std::time::Instant::now();
     for &e in order {
         isl.try_join(ctx, e);
     }
+    let t1 = t0.elapsed().as_secs_f64();
+    let n1 = isl.count();
+    if isl.leaf_guard > 0.0 {
+        // small pieces first go into neighbours without new slits, then
+        // the rest is joined with as few (and as wide) slit leaves as possible
+        repair(ctx, &mut isl, order, small_frac);
+        merge_slits(ctx, &mut isl, order, 2);
+        isl.leaf_guard = 0.0;
+        for &e in order {
+            isl.try_join(ctx, e);
+        }
+    }
+    let t2 = t0.elapsed().as_secs_f64();
+    let n2 = isl.count();
     repair(ctx, &mut isl, order, small_frac);
+    if dbg {
+        eprintln!(
+            "grow {growth:?}: {n1} pieces {t1:.3}s, merged {n2} {t2:.3}s, repaired {} {:.3}s",
+            isl.count(),
+            t0.elapsed().as_secs_f64()
+        );
+    }
     isl
+}
+
+/// Join pieces whose growth stopped at the slit guard, accepting joins that
+/// create at most `max_leaves` slit leaves, fewest (and widest) first.
+fn merge_slits(ctx: &Ctx, isl: &mut Islands, order: &[u32], max_leaves: usize) {
+    let guard = isl.leaf_guard;
+    for level in 1..=max_leaves {
+        loop {
+            let mut cands: Vec<(usize, std::cmp::Reverse<u64>, usize, u32)> = Vec::new();
+            for (r, &e) in order.iter().enumerate() {
+                let o = &ctx.topo.edges[e as usize].occ;
+                if isl.of[o[0].0 as usize] == isl.of[o[1].0 as usize] {
+                    continue;
+                }
+                let (n, m) = isl.slit_leaves(ctx, e, guard);
+                if n <= level {
+                    let m = if m.is_finite() { (m * 1e9) as u64 } else { u64::MAX };
+                    cands.push((n, std::cmp::Reverse(m), r, e));
+                }
+            }
+            cands.sort_unstable();
+            let before = isl.count();
+            // at most a few (best) tries per pair of pieces and round
+            let mut tried: FastMap<(u32, u32), u8> = FastMap::default();
+            for &(_, _, _, e) in &cands {
+                let o = &ctx.topo.edges[e as usize].occ;
+                let (a, b) = (isl.of[o[0].0 as usize], isl.of[o[1].0 as usize]);
+                if a == b || isl.slit_leaves(ctx, e, guard).0 > level {
+                    continue;
+                }
+                let c = tried.entry((a.min(b), a.max(b))).or_insert(0);
+                if *c >= 3 {
+                    continue;
+                }
+                *c += 1;
+                isl.leaf_guard = 0.0;
+                isl.try_join(ctx, e);
+                isl.leaf_guard = guard;
+            }
+            if std::env::var_os("UNFOLD_DEBUG").is_some() {
+                eprintln!("merge level {level}: {} -> {}", before, isl.count());
+            }
+            if isl.count() == before {
+                break;
+            }
+        }
+    }
 }
 
 /// Local search: a small piece is dissolved, one of its faces is attached to a
@@ -702,11 +848,9 @@ fn assemble(ctx: &Ctx, isl: &Islands) -> (Net, TabStats) {
         'sides: for s in [pref, 1 - pref] {
             let (p, a, b, ta, tb, h0) = cand[s];
             let hmin = (0.2 * opts.tab_mm).min(1.0);
-            for fac in [1.0, 0.75, 0.5, 0.35, 0.25] {
-                let h = h0 * fac;
-                if h < hmin && fac < 1.0 {
-                    break;
-                }
+            // shrink until it fits (the full height first, then by 0.75 steps)
+            let mut h = h0;
+            loop {
                 if h < 0.25 * hmin {
                     break;
                 }
@@ -722,6 +866,7 @@ fn assemble(ctx: &Ctx, isl: &Islands) -> (Net, TabStats) {
                     chosen = Some((s, poly, h));
                     break 'sides;
                 }
+                h *= 0.75;
             }
         }
         let sides: [EdgeSide; 2] = [sides[0].clone(), sides[1].clone()];
@@ -898,7 +1043,9 @@ pub(crate) fn run(
         opts.label_mm,
         opts.spacing_mm,
     ];
-    if vals.iter().any(|v| !v.is_finite() || *v < 0.0) {
+    if vals.iter().any(|v| !v.is_finite() || *v < 0.0)
+        || opts.slit_leaf_deg.is_some_and(|v| !v.is_finite() || v < 0.0)
+    {
         return bad("all sizes must be finite and non-negative");
     }
     let area_w = opts.page_mm[0] - 2.0 * opts.margin_mm;
@@ -979,7 +1126,7 @@ pub(crate) fn run(
     }
 
     // several deterministic weightings; keep the best net
-    let variants: Vec<((f64, f64, f64), Growth)> = vec![
+    let mut variants: Vec<((f64, f64, f64), Growth)> = vec![
         ((1.0, 1.0, 0.0), Growth::Kruskal),
         ((1.0, 1.0, -0.05), Growth::Kruskal),
         ((1.0, 1.0, 0.1), Growth::Kruskal),
@@ -988,16 +1135,31 @@ pub(crate) fn run(
         ((1.0, 1.0, 0.05), Growth::Bfs { compact: 0.05, seed_by_area: true }),
         ((1.0, 1.0, 0.0), Growth::Bfs { compact: 0.2, seed_by_area: true }),
     ];
+    // the slit-leaf guard pays off with Kruskal growth (many small islands
+    // to choose from); BFS variants run unguarded, and on smaller meshes
+    // (where the extra time is small) also guarded
+    let leaf_deg = opts.slit_leaf_deg.unwrap_or(DEFAULT_SLIT_LEAF_DEG);
+    let nplain = variants.len();
+    if leaf_deg > 0.0 && triangles.len() <= GUARDED_BFS_MAX_FACES {
+        let bfs: Vec<_> = variants.iter().filter(|v| matches!(v.1, Growth::Bfs { .. })).copied().collect();
+        variants.extend(bfs);
+    }
     let nvar = variants.len();
     let variants = &variants;
     let run_variant = |i: usize| {
         let ((wc, wv, wl), growth) = variants[i];
         let guard = opts.slit_guard_deg.to_radians();
         let order = edge_order(&ctx, wc, wv, wl);
-        let isl = grow_islands(&ctx, &order, growth, guard, 0.02);
+        let leaf_guard = match growth {
+            Growth::Kruskal => leaf_deg,
+            Growth::Bfs { .. } if i >= nplain => leaf_deg,
+            Growth::Bfs { .. } => 0.0,
+        };
+        let isl = grow_islands(&ctx, &order, growth, guard, leaf_guard.to_radians(), 0.02);
         let (net, st) = assemble(&ctx, &isl);
         let (ov, oob) = self_check(&net);
-        let score = (ov + oob, net.pieces.len(), net.pages, st.marks, i);
+        // a piece costs as much as MARK_PER_PIECE marks (cut edges without tab)
+        let score = (ov + oob, net.pages, MARKS_PER_PIECE * net.pieces.len() + st.marks, net.pieces.len(), i);
         if std::env::var_os("UNFOLD_DEBUG").is_some() {
             let sizes: Vec<usize> = net.pieces.iter().map(|p| p.faces.len()).collect();
             eprintln!("variant {i} {growth:?}: score {score:?} {:?}", &sizes[..sizes.len().min(6)]);

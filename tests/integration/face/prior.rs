@@ -112,3 +112,26 @@ fn the_prior_pulls_towards_the_face_and_keeps_the_smile() {
     println!("hollow mouth edges {total}: sign kept {kept:.3}, slope correlation {correlation:.3}");
     assert!(kept > 0.8 && correlation > 0.8, "{kept} {correlation}");
 }
+
+#[test]
+fn landmarks_place_the_face_space_like_the_correspondence() {
+    let Some(ex) = example(128) else { return };
+    let Some(dir) = sfm_dir() else { return };
+    let map = hollowface::face::align::parse_landmark_map(
+        &std::fs::read_to_string(dir.join("ibug_to_sfm.txt")).unwrap(),
+    )
+    .unwrap();
+    let placed: Vec<[f64; 3]> =
+        ex.rest.positions().iter().map(|p| [p.x, p.y, p.z - ex.raster.base_z]).collect();
+    let points: Vec<(u32, [f64; 3])> =
+        (1..=68).filter_map(|ib| map.vertex(ib).map(|v| (ib, placed[v as usize]))).collect();
+    assert!(points.len() >= 40, "{} mapped landmarks", points.len());
+    let mut options = ReliefOptions::default();
+    options.prior = Some(FacePrior::new(ex.fs.clone(), 0.2, Alignment::Landmarks { map, points }));
+    let (_, report) = make_relief(&ex.field, &options, &mut PoissonSolver::new()).unwrap();
+    let prior = report.prior.unwrap();
+    assert_eq!(prior.alignment, "landmarks");
+    assert!(prior.alignment_rms < 1e-6, "{}", prior.alignment_rms);
+    assert!((prior.scale - 1.0).abs() < 0.1, "{}", prior.scale);
+    assert!(prior.deform.distance_after < prior.deform.distance_before);
+}

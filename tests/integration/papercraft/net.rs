@@ -229,3 +229,40 @@ fn slit_guard_trades_pieces_for_tabs() {
     assert!(g.marks < plain.marks.max(1), "{} vs {}", g.marks, plain.marks);
     assert!(g.pieces >= plain.pieces);
 }
+
+/// Every cut edge is glued by hand: a mark (no tab) is a defect. Bounds are
+/// set a little above the measured fractions (see the bench example).
+#[test]
+fn reference_meshes_few_marks() {
+    let cases = [
+        ("papercraft/bunny500_mm.obj", None, 0.06),
+        ("papercraft/icosphere2_r50mm.obj", None, 0.02),
+        ("papercraft/icosphere3_r50mm.obj", None, 0.50),
+        ("bunny/bunny.obj", Some(100.0), 0.16),
+    ];
+    for (path, h, max_frac) in cases {
+        let Some(m) = load(path, h) else { continue };
+        let (net, rep) = unfold(&m.0, &m.1, None, &a4()).unwrap();
+        assert_eq!(rep.overlaps, 0, "{path}");
+        assert_eq!(geo_overlaps(&net), 0, "{path}");
+        let frac = rep.marks as f64 / rep.cut_edges.max(1) as f64;
+        println!("{path}: {} marks / {} cut edges", rep.marks, rep.cut_edges);
+        assert!(frac <= max_frac, "{path}: mark fraction {frac:.3}");
+    }
+}
+
+#[test]
+fn slit_leaf_guard_removes_marks() {
+    let off = NetOptions { slit_leaf_deg: Some(0.0), ..a4() };
+    let m = icosphere(3, 50.0);
+    let (_, plain) = check_all(&m, &off);
+    let (_, guarded) = check_all(&m, &a4());
+    assert!(guarded.marks <= plain.marks, "{guarded:?} vs {plain:?}");
+    let Some(m) = load("papercraft/icosphere3_r50mm.obj", None) else {
+        return;
+    };
+    let (_, plain) = check_all(&m, &off);
+    let (_, guarded) = check_all(&m, &a4());
+    assert!(guarded.marks < plain.marks, "{} vs {}", guarded.marks, plain.marks);
+    assert!(guarded.pieces <= 6, "{guarded:?}");
+}
