@@ -143,8 +143,8 @@ pub struct PortraitScene {
 
 /// Builds the scene: `face` and each pose's face are the face space's vertices already placed in the
 /// picture's frame (pixels, y up, z towards the viewer), `triangles` the face space's. The picture is a
-/// rectangle behind the face at the height of the face's rim, so the face rises from the painting; both are
-/// textured with the picture by projection (the face is seen exactly as the camera saw it).
+/// rectangle just behind the face, so the face rises from the painting; both are textured with the picture
+/// by projection (the face is seen exactly as the camera saw it).
 pub fn portrait_scene(
     picture: &Texture,
     face: &[Vec3],
@@ -156,24 +156,9 @@ pub fn portrait_scene(
     if triangles.iter().any(|t| t.iter().any(|&i| i as usize >= n)) {
         return Err(Error::new(ErrorKind::InvalidMesh, "the face's triangles name missing vertices"));
     }
-    // The rim: vertices on edges used by one triangle.
-    let mut count = std::collections::HashMap::new();
-    for t in triangles {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            *count.entry((a.min(b), a.max(b))).or_insert(0u32) += 1;
-        }
-    }
-    let mut rim: Vec<Real> = count
-        .iter()
-        .filter(|(_, c)| **c == 1)
-        .flat_map(|((a, b), _)| [face[*a as usize].z, face[*b as usize].z])
-        .collect();
-    if rim.is_empty() {
-        rim = face.iter().map(|p| p.z).collect();
-    }
-    rim.sort_by(|a, b| a.total_cmp(b));
-    let plane_z = rim[rim.len() / 2];
+    // The picture lies just behind the whole face, so that no part of the face sinks into it (a turned or
+    // tilted face reaches further back at its rim on one side).
+    let plane_z = face.iter().map(|p| p.z).fold(Real::INFINITY, Real::min);
     let mut positions = face.to_vec();
     positions.extend([
         Vec3::new(0.0, 0.0, plane_z),
@@ -268,6 +253,11 @@ mod tests {
         let moved: Vec<Vec3> = face.iter().map(|p| p + Vec3::new(0.0, 0.0, 0.1)).collect();
         let scene = portrait_scene(&picture, &face, &tris, vec![("up".into(), moved)]).unwrap();
         assert_eq!(scene.plane_z, 1.0);
+        let lower: Vec<Vec3> = face.iter().map(|p| p - Vec3::new(0.0, 0.0, 0.5 * (p.x - 1.0))).collect();
+        // A tilted face: the picture goes behind its lowest point, so no part of the face sinks into it.
+        let tilted = portrait_scene(&picture, &lower, &tris, vec![]).unwrap();
+        assert_eq!(tilted.plane_z, 0.0);
+        assert!(lower.iter().all(|p| p.z >= tilted.plane_z));
         let rest = scene.animation.rest();
         assert_eq!(rest.vertex_count(), 8);
         assert_eq!(rest.triangle_count(), 5);

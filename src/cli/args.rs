@@ -354,7 +354,7 @@ pub struct PortraitArgs {
     /// The face space's outline vertices for the jaw landmarks (eos' `sfm_model_contours.json`).
     #[arg(long, value_name = "FILE")]
     pub contours: Option<PathBuf>,
-    /// A pose with the smile (the `happiness` expression) added (the default when no other pose is asked for).
+    /// The smile that comes and goes: poses with the `happiness` and the `sadness` expressions added (the default when no other pose is asked for).
     #[arg(long)]
     pub smile: bool,
     /// A pose with another expression, NAME=WEIGHT (e.g. sadness=1); repeat for several.

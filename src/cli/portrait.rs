@@ -67,7 +67,9 @@ pub fn run_portrait(args: &PortraitArgs, ui: &Ui) -> Result<Value> {
     let stage = ui.stage("fit", "fitting the face space to the landmarks");
     let mut expressions = Vec::new();
     if args.smile || (args.expressions.is_empty() && !args.eyes) {
+        // The smile that comes and goes: the face smiling and the face sad, as the paper's Fig. 9.
         expressions.push(("happiness".to_string(), 1.0));
+        expressions.push(("sadness".to_string(), 1.0));
     }
     for e in &args.expressions {
         let (name, v) = e.split_once('=').ok_or_else(|| {

@@ -6,6 +6,7 @@ mod flat;
 mod golden;
 mod obj;
 mod papercraft;
+mod portrait;
 mod preview;
 mod print;
 mod relief;
