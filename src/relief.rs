@@ -176,6 +176,9 @@ pub struct ReliefReport {
     pub prior: Option<PriorReport>,
 }
 
+/// Relative residual of the perceived surface Ŝ of eq. 10 (the face prior's input).
+const PERCEIVED_TOLERANCE: Real = 1e-5;
+
 /// λ per cell for a mode (0 outside the mask).
 pub fn lambda_field(field: &HeightField, mode: ReliefMode) -> Vec<Real> {
     field.weight.iter().zip(&field.mask).map(|(&w, &m)| if m { mode.lambda(w) } else { 0.0 }).collect()
@@ -213,9 +216,11 @@ pub fn make_relief(
     let lambda = lambda_field(field, options.mode);
     let (mut g, gradient_report) = gradients(field, &options.gradient);
     let unknown = solve_mask(field, options.mode);
-    let mut integrate = |g: &crate::gradient::EdgeField, h: &mut Vec<Real>| {
+    let mut integrate = |g: &crate::gradient::EdgeField, h: &mut Vec<Real>, tolerance: Real| {
         let b = divergence(&grid, &unknown, g);
-        let solve = solver.solve(grid.width, grid.height, &unknown, None, &b, h, &options.solver);
+        let o =
+            PoissonOptions { tolerance: tolerance.max(options.solver.tolerance), ..options.solver.clone() };
+        let solve = solver.solve(grid.width, grid.height, &unknown, None, &b, h, &o);
         solve.map_err(|e| Error::with_source(ErrorKind::Solver, "the Poisson integration failed", e))
     };
     let mut h = vec![0.0; grid.cell_count()];
@@ -223,7 +228,7 @@ pub fn make_relief(
     let solver_report = match options.prior.as_ref().filter(|p| p.alpha > 0.0) {
         None => {
             scale_by_lambda(&grid, &mut g, &lambda);
-            integrate(&g, &mut h)?
+            integrate(&g, &mut h, 0.0)?
         }
         Some(prior) => {
             // Eq. 10: the perceived surface Ŝ from |λ| g, with the source's concavity.
@@ -231,7 +236,8 @@ pub fn make_relief(
             let mut g_abs = g.clone();
             scale_by_lambda(&grid, &mut g_abs, &magnitude);
             let mut s_hat = vec![0.0; grid.cell_count()];
-            integrate(&g_abs, &mut s_hat)?;
+            // Ŝ only feeds the fit and the pull, whose own tolerances are far coarser than 1e-5.
+            integrate(&g_abs, &mut s_hat, PERCEIVED_TOLERANCE)?;
             let perceived = HeightField { height: s_hat, ..field.clone() };
             // Eqs. 6 and 7: pulled towards the closest face.
             let mut inner = PoissonSolver::new();
@@ -253,7 +259,7 @@ pub fn make_relief(
                 }
             }
             scale_by_lambda_sign(&grid, &mut g_face, &lambda);
-            integrate(&g_face, &mut h)?
+            integrate(&g_face, &mut h, 0.0)?
         }
     };
     for (v, &m) in h.iter_mut().zip(&unknown) {
