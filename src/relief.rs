@@ -218,8 +218,7 @@ pub fn make_relief(
     let unknown = solve_mask(field, options.mode);
     let mut integrate = |g: &crate::gradient::EdgeField, h: &mut Vec<Real>, tolerance: Real| {
         let b = divergence(&grid, &unknown, g);
-        let o =
-            PoissonOptions { tolerance: tolerance.max(options.solver.tolerance), ..options.solver.clone() };
+        let o = PoissonOptions { tolerance: tolerance.max(options.solver.tolerance), ..options.solver };
         let solve = solver.solve(grid.width, grid.height, &unknown, None, &b, h, &o);
         solve.map_err(|e| Error::with_source(ErrorKind::Solver, "the Poisson integration failed", e))
     };
