@@ -276,6 +276,23 @@ pub struct FlatTuning {
     pub overlap_mm: f64,
 }
 
+impl FlatTuning {
+    /// The flags' defaults with a paper and a printer (for commands that make a flat print on the side).
+    pub fn with_profiles(paper: &str, printer: &str) -> FlatTuning {
+        FlatTuning {
+            paper: paper.into(),
+            printer: printer.into(),
+            height_mm: None,
+            width_mm: None,
+            depth_mm: None,
+            depth_ratio: None,
+            flange_mm: 5.0,
+            plate_mm: None,
+            overlap_mm: 10.0,
+        }
+    }
+}
+
 /// `hollowface papercraft`.
 #[derive(Debug, Args)]
 pub struct PapercraftArgs {

@@ -46,17 +46,8 @@ pub fn run_portrait(args: &PortraitArgs, ui: &Ui) -> Result<Value> {
         None => None,
     };
     let (canvas, depth_ratio) = super::print::printer_of(find_profile(&args.canvas)?)?;
-    let (paper, printer) = super::flat::profiles(&super::args::FlatTuning {
-        paper: args.paper.clone(),
-        printer: args.printer.clone(),
-        height_mm: None,
-        width_mm: None,
-        depth_mm: None,
-        depth_ratio: None,
-        flange_mm: 5.0,
-        plate_mm: None,
-        overlap_mm: 10.0,
-    })?;
+    let (paper, printer) =
+        super::flat::profiles(&super::args::FlatTuning::with_profiles(&args.paper, &args.printer))?;
     stage.done(format!(
         "{image_name}: {w}×{h}; {} landmarks; face space {} vertices, {} components",
         points.len(),

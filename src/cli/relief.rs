@@ -304,17 +304,7 @@ fn build(
         // And a flat print on A4: the same bunny with λ = −w, only the turning head raised.
         let stage = ui.stage("flat", "making the flat print on A4");
         let (flat_relief, _) = make_relief(&field, &flat_relief_options, &mut solver)?;
-        let flat_tuning = super::args::FlatTuning {
-            paper: "a4".into(),
-            printer: "prusa-mk4".into(),
-            height_mm: None,
-            width_mm: None,
-            depth_mm: None,
-            depth_ratio: None,
-            flange_mm: 5.0,
-            plate_mm: None,
-            overlap_mm: 10.0,
-        };
+        let flat_tuning = super::args::FlatTuning::with_profiles("a4", "prusa-mk4");
         let flat = super::flat::flat_of(&flat_relief, &flat_tuning)?;
         stage.done(super::flat::summary(&flat));
         for (name, bytes) in super::flat::flat_files(&flat)? {
