@@ -316,6 +316,9 @@ pub struct PapercraftTuning {
     /// Simplify to at most this many faces (default: 500 for a relief; a mesh is kept as it is).
     #[arg(long, value_name = "N")]
     pub faces: Option<usize>,
+    /// Simplify as far as the surface moves by at most this many mm (with or instead of --faces).
+    #[arg(long, value_name = "MM")]
+    pub max_error_mm: Option<f64>,
     /// The model's longest side in mm (default: a relief 150 mm; a mesh keeps its units as mm).
     #[arg(long, value_name = "MM")]
     pub size_mm: Option<f64>,

@@ -40,7 +40,8 @@ pub fn paper(name: &str) -> Result<PaperProfile> {
 pub fn options(tuning: &PapercraftTuning, paper: &PaperProfile, relief: bool) -> Result<PapercraftOptions> {
     let [top, right, bottom, left] = paper.margins_mm;
     let mut options = PapercraftOptions::new(paper.size_mm, top.max(right).max(bottom).max(left));
-    options.faces = tuning.faces.or(relief.then_some(500));
+    options.faces = tuning.faces.or((relief && tuning.max_error_mm.is_none()).then_some(500));
+    options.max_error_mm = tuning.max_error_mm;
     options.size_mm = tuning.size_mm.or(relief.then_some(150.0));
     if !(tuning.tab_mm.is_finite() && tuning.tab_mm > 0.0) {
         return Err(Error::new(ErrorKind::InvalidOptions, "--tab-mm must be a positive length").into());

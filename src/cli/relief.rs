@@ -317,6 +317,7 @@ fn build(
         let tuning = super::args::PapercraftTuning {
             paper: "a4".into(),
             faces: None,
+            max_error_mm: None,
             size_mm: None,
             tab_mm: 5.0,
             fold_threshold_deg: 1.0,

@@ -42,8 +42,11 @@ pub enum TextureMapping {
 #[non_exhaustive]
 #[derive(Clone, Debug)]
 pub struct PapercraftOptions {
-    /// Simplify to at most this many faces (quadric edge collapse). `None`: keep the mesh.
+    /// Simplify to at most this many faces (quadric edge collapse). `None`: no face budget.
     pub faces: Option<usize>,
+    /// Simplify as far as no collapse moves the surface by more than this (the quadric error, in mm of the
+    /// model at its final size). `None`: no error bound. With neither bound the mesh is kept.
+    pub max_error_mm: Option<Real>,
     /// The model's longest side in mm. `None`: the input is already in mm.
     pub size_mm: Option<Real>,
     /// The net's options (page, margins, tabs, labels).
@@ -57,6 +60,7 @@ impl PapercraftOptions {
     pub fn new(page_mm: [Real; 2], margin_mm: Real) -> PapercraftOptions {
         PapercraftOptions {
             faces: None,
+            max_error_mm: None,
             size_mm: None,
             net: NetOptions { page_mm, margin_mm, ..NetOptions::default() },
             hausdorff_samples: 200_000,
@@ -152,21 +156,34 @@ pub fn make_papercraft(
         _ => None,
     };
     let budget = options.faces.filter(|&f| f < tris.len());
-    let (pos, tris, simplify_report, hd) = match budget {
-        Some(faces) => {
-            if faces < 4 {
-                return Err(Error::new(
-                    ErrorKind::InvalidOptions,
-                    format!("a budget of {faces} faces is too small (at least 4)"),
-                ));
-            }
-            let o = SimplifyOptions { target_faces: Some(faces), ..SimplifyOptions::default() };
+    if let Some(faces) = budget.filter(|&f| f < 4) {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!("a budget of {faces} faces is too small (at least 4)"),
+        ));
+    }
+    // The error bound is in mm of the final model: in the input's units it is divided by the scale.
+    let input_longest = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, Real::max);
+    let input_scale = options.size_mm.map_or(1.0, |mm| mm / input_longest.max(Real::MIN_POSITIVE));
+    let max_error = match options.max_error_mm {
+        Some(e) if e.is_finite() && e > 0.0 => Some(e / input_scale),
+        Some(e) => {
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!("the maximum error {e} mm must be positive"),
+            ));
+        }
+        None => None,
+    };
+    let (pos, tris, simplify_report, hd) = match (budget, max_error) {
+        (None, None) => (positions.to_vec(), tris, None, None),
+        (faces, max_error) => {
+            let o = SimplifyOptions { target_faces: faces, max_error, ..SimplifyOptions::default() };
             let (p, t, r) =
                 simplify(positions, &tris, &o).map_err(|e| bad(format!("cannot simplify the mesh: {e}")))?;
             let h = hausdorff((positions, &tris), (&p, &t), options.hausdorff_samples);
             (p, t, Some(r), Some(h))
         }
-        None => (positions.to_vec(), tris, None, None),
     };
     let texture_dropped = corner_uv.is_some() && simplify_report.is_some();
     let uv: Option<Vec<[f32; 2]>> = match texture {

@@ -149,3 +149,23 @@ fn bad_meshes_and_sizes_are_clear_errors() {
     assert_eq!(report["papercraft"]["removed_degenerate_faces"], 1);
     assert!(!tmp.join("x").exists(), "no half-written output");
 }
+
+#[test]
+fn an_error_bound_simplifies_as_far_as_it_allows() {
+    let relief = bunny_relief();
+    let g = relief.field.grid;
+    let (p, t) = relief_surface(&relief.field, 1e-3 * g.width as f64 * g.cell_size).unwrap();
+    let faces = |error_mm: f64| {
+        let mut options = PapercraftOptions::new([297.0, 420.0], 5.0);
+        options.max_error_mm = Some(error_mm);
+        options.size_mm = Some(150.0);
+        let craft = make_papercraft(&p, &t, &TextureMapping::None, &options).unwrap();
+        let r = craft.report.simplify.expect("simplified");
+        assert!(r.max_collapse_error * craft.report.scale <= error_mm * (1.0 + 1e-9), "{r:?}");
+        assert_eq!(craft.report.net.overlaps, 0);
+        craft.triangles.len()
+    };
+    let (fine, coarse) = (faces(0.2), faces(2.0));
+    println!("{} faces in, {fine} at 0.2 mm, {coarse} at 2 mm", t.len());
+    assert!(coarse < fine && fine < t.len(), "{coarse} {fine} {}", t.len());
+}
