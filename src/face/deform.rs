@@ -134,32 +134,47 @@ fn deform_coarse(
                 + fy * ((1.0 - fx) * d[y1 * cw + x0] + fx * d[y1 * cw + x1]);
         }
     }
-    // The figures on the fine grid.
+    let report = DeformReport {
+        iterations: coarse_report.iterations,
+        solve_resolution: coarse_report.solve_resolution,
+        relative_residual: coarse_report.relative_residual,
+        ..measure(width, height, surface, face, &out, footprint, options.alpha)
+    };
+    Ok((out, report))
+}
+
+/// The figures of a deformation `surface → out` on the footprint: distances to the face before and after,
+/// the surface's detail (its Laplacian, with its real neighbours) and how much the Laplacian changed.
+fn measure(
+    width: usize,
+    height: usize,
+    surface: &[Real],
+    face: &[Real],
+    out: &[Real],
+    footprint: &[bool],
+    alpha: Real,
+) -> DeformReport {
     let n = width * height;
-    let cells = footprint.iter().filter(|&&m| m).count().max(1) as Real;
-    let rms = |v: &[Real]| (dot(footprint, v, v) / cells).sqrt();
+    let cells = footprint.iter().filter(|&&m| m).count();
+    let rms = |v: &[Real]| (dot(footprint, v, v) / cells.max(1) as Real).sqrt();
     let before: Vec<Real> = (0..n).map(|c| face[c] - surface[c]).collect();
     let after: Vec<Real> = (0..n).map(|c| face[c] - out[c]).collect();
-    let all = vec![true; n];
     let mut lap = vec![0.0; n];
-    laplacian(width, height, &all, surface, &mut lap);
+    laplacian(width, height, &vec![true; n], surface, &mut lap);
     let detail = rms(&lap);
     let moved_by: Vec<Real> = (0..n).map(|c| out[c] - surface[c]).collect();
     laplacian(width, height, footprint, &moved_by, &mut lap);
     let change = rms(&lap);
-    let report = DeformReport {
-        alpha: options.alpha,
-        footprint_cells: cells as usize,
+    DeformReport {
+        alpha,
+        footprint_cells: cells,
         distance_before: rms(&before),
         distance_after: rms(&after),
         laplacian_rms: detail,
         laplacian_change_rms: change,
         relative_laplacian_change: if detail > 0.0 { change / detail } else { 0.0 },
-        iterations: coarse_report.iterations,
-        solve_resolution: coarse_report.solve_resolution,
-        relative_residual: coarse_report.relative_residual,
-    };
-    Ok((out, report))
+        ..DeformReport::default()
+    }
 }
 
 /// The unit-spaced positive Laplacian `(L x)_c = 4 x_c − Σ x_n` on the footprint, with `x = 0` outside.
@@ -255,25 +270,10 @@ fn deform_at(
     let cells = footprint.iter().filter(|&&m| m).count();
     let e: Vec<Real> = (0..n).map(|c| if footprint[c] { face[c] - surface[c] } else { 0.0 }).collect();
     let mut scratch = vec![0.0; n];
-    // The surface's own detail: its Laplacian with its real neighbours (outside values included).
-    let detail = {
-        let mut lap = vec![0.0; n];
-        let all = vec![true; n];
-        laplacian(width, height, &all, surface, &mut lap);
-        let s: Real = (0..n).filter(|&c| footprint[c]).map(|c| lap[c] * lap[c]).sum();
-        (s / cells.max(1) as Real).sqrt()
+    let report = DeformReport {
+        solve_resolution: longer,
+        ..measure(width, height, surface, face, surface, footprint, alpha)
     };
-    let rms = |v: &[Real]| (dot(footprint, v, v) / cells.max(1) as Real).sqrt();
-    let distance_before = rms(&e);
-    let mut report = DeformReport {
-        alpha,
-        footprint_cells: cells,
-        distance_before,
-        distance_after: distance_before,
-        laplacian_rms: detail,
-        ..DeformReport::default()
-    };
-    report.solve_resolution = longer;
     if alpha == 0.0 || cells == 0 || dot(footprint, &e, &e) == 0.0 {
         return Ok((surface.to_vec(), report));
     }
@@ -346,14 +346,12 @@ fn deform_at(
         }
     }
     let out: Vec<Real> = (0..n).map(|c| if footprint[c] { surface[c] + d[c] } else { surface[c] }).collect();
-    let after: Vec<Real> = (0..n).map(|c| if footprint[c] { face[c] - out[c] } else { 0.0 }).collect();
-    laplacian(width, height, footprint, &d, &mut scratch);
-    let change = rms(&scratch);
-    report.distance_after = rms(&after);
-    report.laplacian_change_rms = change;
-    report.relative_laplacian_change = if detail > 0.0 { change / detail } else { 0.0 };
-    report.iterations = iterations;
-    report.relative_residual = residual;
+    let report = DeformReport {
+        iterations,
+        relative_residual: residual,
+        solve_resolution: longer,
+        ..measure(width, height, surface, face, &out, footprint, alpha)
+    };
     Ok((out, report))
 }
 
