@@ -47,39 +47,42 @@ fn find(parent: &mut [usize], mut x: usize) -> usize {
     x
 }
 
+/// Counts `(open, bad, undirected)` edges: every directed edge gets a key that sorts the two directions of
+/// an edge next to each other; a closed, oriented 2-manifold has each edge once in each direction.
+fn count_edges<K: Ord + Copy + Send>(
+    triangles: &[[u32; 3]],
+    key: impl Fn(u32, u32) -> K + Sync,
+    edge: impl Fn(K) -> K,
+    reversed: impl Fn(K) -> bool,
+) -> (usize, usize, usize) {
+    use rayon::prelude::*;
+    let mut keys: Vec<K> =
+        triangles.par_iter().flat_map_iter(|t| (0..3).map(|k| key(t[k], t[(k + 1) % 3]))).collect();
+    keys.par_sort_unstable();
+    let (mut open, mut bad, mut edges) = (0, 0, 0);
+    for group in keys.chunk_by(|&a, &b| edge(a) == edge(b)) {
+        edges += 1;
+        let backward = group.iter().filter(|&&k| reversed(k)).count();
+        match (group.len() - backward, backward) {
+            (1, 1) => {}
+            (1, 0) | (0, 1) => open += 1,
+            _ => bad += 1,
+        }
+    }
+    (open, bad, edges)
+}
+
 /// Checks a triangle soup over shared vertices. `area_epsilon` is the smallest area (in squared units) that
 /// does not count as degenerate.
 pub fn check_solid(positions: &[Vec3], triangles: &[[u32; 3]], area_epsilon: Real) -> SolidChecks {
-    // Directed edges as sorted keys: each must appear once, with its reverse once.
-    let mut directed: Vec<u64> = triangles
-        .iter()
-        .flat_map(|t| (0..3).map(move |k| ((t[k] as u64) << 32) | t[(k + 1) % 3] as u64))
-        .collect();
-    directed.sort_unstable();
-    let (mut open, mut bad, mut edges) = (0, 0, 0);
-    let mut k = 0;
-    while k < directed.len() {
-        let key = directed[k];
-        let mut n = 1;
-        while k + n < directed.len() && directed[k + n] == key {
-            n += 1;
-        }
-        let (a, b) = ((key >> 32) as u32, key as u32);
-        let reverse = ((b as u64) << 32) | a as u64;
-        let back = directed.partition_point(|&e| e < reverse);
-        let back_count = directed[back..].iter().take_while(|&&e| e == reverse).count();
-        if a < b || back_count == 0 {
-            edges += 1;
-        }
-        if n != 1 {
-            bad += 1;
-        } else if back_count == 0 {
-            open += 1;
-        } else if back_count != 1 {
-            bad += 1;
-        }
-        k += n;
-    }
+    let (open, bad, edges) = if positions.len() <= 1 << 31 {
+        // (smaller vertex, larger vertex, whether the edge runs from the larger): 31 + 32 + 1 bits.
+        let key = |a: u32, b: u32| ((a.min(b) as u64) << 33) | ((a.max(b) as u64) << 1) | (a > b) as u64;
+        count_edges(triangles, key, |k| k >> 1, |k| k & 1 == 1)
+    } else {
+        let key = |a: u32, b: u32| ((a.min(b) as u128) << 33) | ((a.max(b) as u128) << 1) | (a > b) as u128;
+        count_edges(triangles, key, |k| k >> 1, |k| k & 1 == 1)
+    };
     let degenerate = triangles
         .iter()
         .filter(|t| {

@@ -12,7 +12,6 @@ use rayon::prelude::*;
 use spade::handles::FixedVertexHandle;
 use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
 use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 
 /// A sample of the grid: position in cell coordinates (x = column, y = row) and height.
 #[derive(Clone, Copy, Debug)]
@@ -40,27 +39,145 @@ pub struct Tin {
     pub max_error: Real,
 }
 
-#[derive(PartialEq)]
+/// The worst sample of a face: its error and where it is (column, row).
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct Candidate {
     error: f64,
-    face: usize,
-    version: u32,
     at: (u32, u32),
-    /// A corner of the face: where the point location of the insertion starts.
-    hint: FixedVertexHandle,
 }
 
-impl Eq for Candidate {}
-
-impl PartialOrd for Candidate {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
+impl Candidate {
+    /// Whether `self` comes before `other`: the larger error first, then the smaller `(column, row)`, so
+    /// that the order, and with it the triangulation, never depends on how faces are numbered.
+    fn before(&self, other: &Candidate) -> bool {
+        match self.error.total_cmp(&other.error) {
+            Ordering::Greater => true,
+            Ordering::Less => false,
+            Ordering::Equal => self.at < other.at,
+        }
     }
 }
 
-impl Ord for Candidate {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.error.total_cmp(&other.error).then_with(|| other.at.cmp(&self.at))
+/// Sentinel position of a face that is not in the queue.
+const ABSENT: u32 = u32::MAX;
+
+/// One queued face: its candidate and its index (kept together so that sifting reads contiguous memory).
+#[derive(Clone, Copy, Debug)]
+struct Entry {
+    candidate: Candidate,
+    face: u32,
+}
+
+/// A priority queue of faces keyed by their worst sample, which can change or remove a face's entry in
+/// place: a binary heap plus each face's position in it (as in fogleman/hmm). Unlike a heap with stale
+/// entries, it never holds more entries than faces, and every pop is a live face.
+#[derive(Default)]
+struct FaceQueue {
+    /// Heap-ordered entries, the first candidate on top.
+    heap: Vec<Entry>,
+    /// Position of each face in `heap`, or [`ABSENT`].
+    position: Vec<u32>,
+    /// A corner of each face: where the point location of an insertion starts.
+    hint: Vec<FixedVertexHandle>,
+    /// The corners of each face, for prefetching its samples before an insertion splits it.
+    corners: Vec<[Sample; 3]>,
+}
+
+impl FaceQueue {
+    /// Sets face `f`'s candidate (`None`: it has no sample and leaves the queue).
+    fn set(&mut self, f: usize, candidate: Option<Candidate>, hint: FixedVertexHandle, corners: [Sample; 3]) {
+        if self.position.len() <= f {
+            self.position.resize(f + 1, ABSENT);
+            self.hint.resize(f + 1, hint);
+            self.corners.resize(f + 1, corners);
+        }
+        let at = self.position[f];
+        match candidate {
+            None => {
+                if at != ABSENT {
+                    self.remove_at(at as usize);
+                }
+            }
+            Some(c) => {
+                self.hint[f] = hint;
+                self.corners[f] = corners;
+                let entry = Entry { candidate: c, face: f as u32 };
+                if at == ABSENT {
+                    self.heap.push(entry);
+                    let i = self.heap.len() - 1;
+                    self.position[f] = i as u32;
+                    self.up(i);
+                } else {
+                    let i = at as usize;
+                    let old = self.heap[i].candidate;
+                    self.heap[i] = entry;
+                    if c.before(&old) {
+                        self.up(i);
+                    } else {
+                        self.down(i);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The face at the top of the queue, its candidate and its hint.
+    fn peek(&self) -> Option<(usize, Candidate, FixedVertexHandle, [Sample; 3])> {
+        self.heap.first().map(|e| {
+            let f = e.face as usize;
+            (f, e.candidate, self.hint[f], self.corners[f])
+        })
+    }
+
+    /// Removes the entry at heap position `i`.
+    fn remove_at(&mut self, i: usize) {
+        let last = self.heap.len() - 1;
+        self.heap.swap(i, last);
+        let removed = self.heap.pop().expect("non-empty");
+        self.position[removed.face as usize] = ABSENT;
+        if i < last {
+            self.position[self.heap[i].face as usize] = i as u32;
+            self.down(i);
+            self.up(i);
+        }
+    }
+
+    /// Moves the entry at `i` up to its place (a hole moves, the entry is written once).
+    fn up(&mut self, mut i: usize) {
+        let entry = self.heap[i];
+        while i > 0 {
+            let parent = (i - 1) / 2;
+            if !entry.candidate.before(&self.heap[parent].candidate) {
+                break;
+            }
+            self.heap[i] = self.heap[parent];
+            self.position[self.heap[i].face as usize] = i as u32;
+            i = parent;
+        }
+        self.heap[i] = entry;
+        self.position[entry.face as usize] = i as u32;
+    }
+
+    /// Moves the entry at `i` down to its place.
+    fn down(&mut self, mut i: usize) {
+        let n = self.heap.len();
+        let entry = self.heap[i];
+        loop {
+            let l = 2 * i + 1;
+            if l >= n {
+                break;
+            }
+            let r = l + 1;
+            let child = if r < n && self.heap[r].candidate.before(&self.heap[l].candidate) { r } else { l };
+            if !self.heap[child].candidate.before(&entry.candidate) {
+                break;
+            }
+            self.heap[i] = self.heap[child];
+            self.position[self.heap[i].face as usize] = i as u32;
+            i = child;
+        }
+        self.heap[i] = entry;
+        self.position[entry.face as usize] = i as u32;
     }
 }
 
@@ -117,6 +234,49 @@ fn row_max_error(row: &[f64], start: f64, slope: f64) -> (f64, usize) {
 /// Twice the area of a triangle, in cells.
 fn area2(t: &[Sample; 3]) -> f64 {
     ((t[1].p.x - t[0].p.x) * (t[2].p.y - t[0].p.y) - (t[1].p.y - t[0].p.y) * (t[2].p.x - t[0].p.x)).abs()
+}
+
+/// Triangles whose bounding box has at most this many cells have their samples prefetched.
+const PREFETCH_CELLS: f64 = 4096.0;
+
+/// Asks the processor to start loading the samples of a small triangle's bounding box into the cache.
+///
+/// The insertion order jumps across the grid, so almost every row a scan reads is a cache miss, and the
+/// scan waits on them one after the other. Prefetching a whole star of triangles before scanning it (and
+/// the face about to be split before the insertion) lets those misses overlap.
+fn prefetch_triangle(tri: &[Sample; 3], width: usize, height: usize, z: &[f64]) {
+    let (mut lo, mut hi) = (tri[0].p, tri[0].p);
+    for v in &tri[1..] {
+        lo = Point2::new(lo.x.min(v.p.x), lo.y.min(v.p.y));
+        hi = Point2::new(hi.x.max(v.p.x), hi.y.max(v.p.y));
+    }
+    if (hi.x - lo.x + 1.0) * (hi.y - lo.y + 1.0) > PREFETCH_CELLS {
+        return;
+    }
+    let (x0, x1) = (ceil_index(lo.x), (floor_index(hi.x).max(0) as usize).min(width - 1));
+    let (y0, y1) = (ceil_index(lo.y), (floor_index(hi.y).max(0) as usize).min(height - 1));
+    // Eight f64 samples per 64-byte line.
+    for y in y0..=y1 {
+        let row = y * width;
+        let mut x = x0;
+        while x <= x1 {
+            prefetch(&z[row + x]);
+            x += 8;
+        }
+        prefetch(&z[row + x1]);
+    }
+}
+
+/// A prefetch hint for the cache line holding `v`; it changes no value and never faults.
+#[inline(always)]
+fn prefetch(v: &f64) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: `_mm_prefetch` is a hint: it reads no memory architecturally, and `v` is a valid reference.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>((v as *const f64).cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = v;
 }
 
 /// Twice the total area (in cells) above which the triangles around a new point are scanned in parallel.
@@ -198,53 +358,46 @@ where
 {
     let internal =
         |e: spade::InsertionError| Error::new(ErrorKind::Internal, format!("triangulation failed: {e:?}"));
-    let mut versions: Vec<u32> = Vec::new();
-    let mut heap = BinaryHeap::new();
+    let mut queue = FaceQueue::default();
     // Scratch buffers, reused by every rescan.
     let mut jobs: Vec<(usize, [Sample; 3], FixedVertexHandle)> = Vec::new();
     let mut results: Vec<Option<(f64, u32, u32)>> = Vec::new();
-    let mut rescan =
-        |t: &T, v: Option<FixedVertexHandle>, versions: &mut Vec<u32>, heap: &mut BinaryHeap<Candidate>| {
-            jobs.clear();
-            let mut push = |f: spade::handles::FixedFaceHandle<spade::handles::InnerTag>| {
-                let corners = t.face(f).vertices();
-                jobs.push((f.index(), corners.map(|v| *v.data()), corners[0].fix()));
-            };
-            match v {
-                Some(v) => t
-                    .vertex(v)
-                    .out_edges()
-                    .filter_map(|e| e.face().as_inner())
-                    .filter(|f| keep(f.data()))
-                    .for_each(|f| push(f.fix())),
-                None => t.inner_faces().filter(|f| keep(f.data())).for_each(|f| push(f.fix())),
-            }
-            // Large triangles (the first insertions) are scanned in parallel.
-            let area: f64 = jobs.iter().map(|(_, tri, _)| area2(tri)).sum();
-            results.clear();
-            if area > PARALLEL_AREA {
-                jobs.par_iter()
-                    .map(|(_, tri, _)| scan(*tri, width, height, scan_z))
-                    .collect_into_vec(&mut results);
-            } else {
-                results.extend(jobs.iter().map(|(_, tri, _)| scan(*tri, width, height, scan_z)));
-            }
-            for (&(index, _, hint), result) in jobs.iter().zip(&results) {
-                if versions.len() <= index {
-                    versions.resize(index + 1, 0);
-                }
-                versions[index] = versions[index].wrapping_add(1);
-                if let Some((error, x, y)) = *result {
-                    heap.push(Candidate { error, face: index, version: versions[index], at: (x, y), hint });
-                }
-            }
+    let mut rescan = |t: &T, v: Option<FixedVertexHandle>, queue: &mut FaceQueue| {
+        jobs.clear();
+        let mut push = |f: spade::handles::FixedFaceHandle<spade::handles::InnerTag>| {
+            let corners = t.face(f).vertices();
+            jobs.push((f.index(), corners.map(|v| *v.data()), corners[0].fix()));
         };
-    rescan(t, None, &mut versions, &mut heap);
-    let mut skipped_error: f64 = 0.0;
-    while let Some(c) = heap.pop() {
-        if versions.get(c.face) != Some(&c.version) {
-            continue;
+        match v {
+            Some(v) => t
+                .vertex(v)
+                .out_edges()
+                .filter_map(|e| e.face().as_inner())
+                .filter(|f| keep(f.data()))
+                .for_each(|f| push(f.fix())),
+            None => t.inner_faces().filter(|f| keep(f.data())).for_each(|f| push(f.fix())),
         }
+        // Large triangles (the first insertions) are scanned in parallel.
+        let area: f64 = jobs.iter().map(|(_, tri, _)| area2(tri)).sum();
+        results.clear();
+        if area > PARALLEL_AREA {
+            jobs.par_iter()
+                .map(|(_, tri, _)| scan(*tri, width, height, scan_z))
+                .collect_into_vec(&mut results);
+        } else {
+            for (_, tri, _) in &jobs {
+                prefetch_triangle(tri, width, height, scan_z);
+            }
+            results.extend(jobs.iter().map(|(_, tri, _)| scan(*tri, width, height, scan_z)));
+        }
+        for (&(index, tri, hint), result) in jobs.iter().zip(&results) {
+            let candidate = result.map(|(error, x, y)| Candidate { error, at: (x, y) });
+            queue.set(index, candidate, hint, tri);
+        }
+    };
+    rescan(t, None, &mut queue);
+    let mut skipped_error: f64 = 0.0;
+    while let Some((face, c, hint, corners)) = queue.peek() {
         if c.error <= max_error {
             return Ok(c.error.max(skipped_error));
         }
@@ -257,16 +410,19 @@ where
             ));
         }
         let (x, y) = (c.at.0 as usize, c.at.1 as usize);
+        // The split face is most of the new star: its samples load while the insertion runs.
+        prefetch_triangle(&corners, width, height, scan_z);
         let before = t.num_vertices();
         let v = t
-            .insert_with_hint(Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] }, c.hint)
+            .insert_with_hint(Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] }, hint)
             .map_err(internal)?;
         if t.num_vertices() == before {
             // Already a vertex (cannot happen with exact arithmetic): keep its error, never loop on it.
             skipped_error = skipped_error.max(c.error);
+            queue.set(face, None, hint, corners);
             continue;
         }
-        rescan(t, Some(v), &mut versions, &mut heap);
+        rescan(t, Some(v), &mut queue);
     }
     Ok(skipped_error)
 }
@@ -400,6 +556,40 @@ mod tests {
             }
         }
         panic!("({x}, {y}) is outside the triangulation");
+    }
+
+    #[test]
+    fn the_face_queue_always_tops_with_the_best_live_face() {
+        let mut queue = FaceQueue::default();
+        let mut model: Vec<Option<Candidate>> = vec![None; 64];
+        let corner = Sample { p: Point2::new(0.0, 0.0), z: 0.0 };
+        let hint = FixedVertexHandle::from_index(0);
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        for step in 0..5000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let f = (state % 64) as usize;
+            // Few distinct errors, so ties on the error are common and the position decides.
+            let c = !(state >> 8).is_multiple_of(5);
+            let candidate = c.then_some(Candidate {
+                error: ((state >> 16) % 7) as f64,
+                at: (((state >> 24) % 3) as u32, ((state >> 32) % 3) as u32),
+            });
+            queue.set(f, candidate, hint, [corner; 3]);
+            model[f] = candidate;
+            let best = model
+                .iter()
+                .enumerate()
+                .filter_map(|(f, c)| c.map(|c| (f, c)))
+                .reduce(|a, b| if b.1.before(&a.1) { b } else { a });
+            let top = queue.peek().map(|(f, c, _, _)| (f, c));
+            assert_eq!(top.map(|t| t.1), best.map(|b| b.1), "step {step}");
+            assert_eq!(queue.heap.len(), model.iter().flatten().count());
+            for (i, e) in queue.heap.iter().enumerate() {
+                assert_eq!(queue.position[e.face as usize] as usize, i);
+            }
+        }
     }
 
     #[test]
