@@ -196,39 +196,46 @@ fn floor_index(v: f64) -> i64 {
     if (t as f64) > v { t - 1 } else { t }
 }
 
-/// The largest `|z[k] − (start + slope k)|` of a row and its index, in four independent lanes.
-fn row_max_error(row: &[f64], start: f64, slope: f64) -> (f64, usize) {
-    let mut m = [f64::NEG_INFINITY; 4];
-    let mut at = [0usize; 4];
+/// The errors `|z[k] − (start + slope k)|` of a row, in four independent lanes (the plane stepped per lane,
+/// so that both passes below compute exactly the same values), passed to `f` with their index.
+#[inline(always)]
+fn row_errors(row: &[f64], start: f64, slope: f64, mut f: impl FnMut(usize, f64)) {
     let mut plane = [start, start + slope, start + 2.0 * slope, start + 3.0 * slope];
     let step = 4.0 * slope;
     let mut chunks = row.chunks_exact(4);
     let mut base = 0;
     for c in &mut chunks {
         for l in 0..4 {
-            let e = (c[l] - plane[l]).abs();
-            if e > m[l] {
-                m[l] = e;
-                at[l] = base + l;
-            }
+            f(base + l, (c[l] - plane[l]).abs());
             plane[l] += step;
         }
         base += 4;
     }
     for (l, &zv) in chunks.remainder().iter().enumerate() {
-        let e = (zv - plane[l]).abs();
-        if e > m[l] {
-            m[l] = e;
-            at[l] = base + l;
-        }
+        f(base + l, (zv - plane[l]).abs());
     }
-    let mut best = (m[0], at[0]);
-    for l in 1..4 {
-        if m[l] > best.0 || (m[l] == best.0 && at[l] < best.1) {
-            best = (m[l], at[l]);
+}
+
+/// The largest error of a row (see [`row_errors`]): a branch-free maximum the compiler vectorises. NaN
+/// samples (not samples) never win.
+fn row_max_error(row: &[f64], start: f64, slope: f64) -> f64 {
+    let mut m = [f64::NEG_INFINITY; 4];
+    row_errors(row, start, slope, |k, e| {
+        let l = k & 3;
+        m[l] = if e > m[l] { e } else { m[l] };
+    });
+    m[0].max(m[1]).max(m[2].max(m[3]))
+}
+
+/// The first index of a row where the error is `max` (the value [`row_max_error`] returned for it).
+fn row_argmax(row: &[f64], start: f64, slope: f64, max: f64) -> Option<usize> {
+    let mut at = None;
+    row_errors(row, start, slope, |k, e| {
+        if e == max && at.is_none() {
+            at = Some(k);
         }
-    }
-    best
+    });
+    at
 }
 
 /// Twice the area of a triangle, in cells.
@@ -237,7 +244,7 @@ fn area2(t: &[Sample; 3]) -> f64 {
 }
 
 /// Triangles whose bounding box has at most this many cells have their samples prefetched.
-const PREFETCH_CELLS: f64 = 4096.0;
+const PREFETCH_CELLS: f64 = 256.0;
 
 /// Asks the processor to start loading the samples of a small triangle's bounding box into the cache.
 ///
@@ -307,7 +314,8 @@ fn scan(tri: [Sample; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64
     let inv_12 = if v2.y > v1.y { (v2.x - v1.x) / (v2.y - v1.y) } else { 0.0 };
     let y0 = ceil_index(v0.y);
     let y1 = (floor_index(v2.y).max(0) as usize).min(height - 1);
-    let mut best: Option<(f64, u32, u32)> = None;
+    // The best row so far: (its largest error, row, first and last column, plane height at the first).
+    let mut best: Option<(f64, usize, usize, usize, f64)> = None;
     for y in y0..=y1 {
         let yf = y as f64;
         if yf > v2.y {
@@ -328,15 +336,22 @@ fn scan(tri: [Sample; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64
         }
         let row = &z[y * width + x0..=y * width + x1];
         let base = q * yf + r;
-        // First the row's largest error (a branch-free reduction the compiler vectorises), then, only
-        // when it beats the best so far, where it is.
+        // Each row's largest error is a branch-free reduction the compiler vectorises; where it lies is
+        // looked up once, in the best row (the first of equal rows, the first column of equal errors).
         let start = p * x0 as f64 + base;
-        let (row_best, at) = row_max_error(row, start, p);
-        if best.is_none_or(|(b, _, _)| row_best > b) {
-            best = Some((row_best, (x0 + at) as u32, y as u32));
+        let row_best = row_max_error(row, start, p);
+        if best.is_none_or(|(b, ..)| row_best > b) {
+            best = Some((row_best, y, x0, x1, start));
         }
     }
-    best
+    let (error, y, x0, x1, start) = best?;
+    if error == f64::NEG_INFINITY {
+        // No sample in the triangle (all NaN).
+        return None;
+    }
+    let row = &z[y * width + x0..=y * width + x1];
+    let at = row_argmax(row, start, p, error)?;
+    Some((error, (x0 + at) as u32, y as u32))
 }
 
 /// The greedy refinement shared by both triangulations: insert the worst sample until every sample of the
