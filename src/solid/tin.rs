@@ -244,7 +244,7 @@ fn area2(t: &[Sample; 3]) -> f64 {
 }
 
 /// Triangles whose bounding box has at most this many cells have their samples prefetched.
-const PREFETCH_CELLS: f64 = 256.0;
+const PREFETCH_CELLS: f64 = 4096.0;
 
 /// Asks the processor to start loading the samples of a small triangle's bounding box into the cache.
 ///

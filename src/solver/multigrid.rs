@@ -53,11 +53,17 @@ const TASK_MIN_CELLS: usize = 1 << 13;
 
 /// Distance in cells (Chebyshev) from a non-unknown within which an unknown belongs to
 /// the boundary band that gets extra smoothing.
-const BAND_WIDTH: usize = 2;
+///
+/// The aggregated coarse operators are least accurate next to the mask's boundary, so the
+/// error the V-cycle leaves is concentrated there. A band of 4 cells smoothed 4 times (against
+/// 2 and 2) takes conjugate gradients from 8 to 7 iterations on the 1024² ellipse benchmark,
+/// from 9 to 8 at 2048², and from 11 to 9 on the bunny relief; the band is a thin strip, so
+/// its sweeps cost a few per cent of a cycle.
+const BAND_WIDTH: usize = 4;
 
 /// Extra red-black sweeps on the boundary band after the pre-smoothing (and, mirrored,
 /// before the post-smoothing).
-const BAND_SWEEPS: usize = 2;
+const BAND_SWEEPS: usize = 4;
 
 /// Factor applied to the summed screening (mass) term of the children of a coarse cell.
 const MASS_SCALE: f32 = 1.0;
