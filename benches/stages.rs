@@ -123,7 +123,7 @@ fn solid() {
     println!(
         "== adaptive solid (TIN top + walls + plate) on the shared height maps, error as a fraction of the depth"
     );
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/relief");
+    let dir = shared_dir().join("relief");
     // fogleman/hmm with a base on this machine class (../shared/data/README.md).
     for (file, fraction, hmm) in [
         ("hm1024.png", 1e-3, "30,460 tri, 0.13 s"),
@@ -159,8 +159,16 @@ fn solid() {
     }
 }
 
+/// The shared test data: `$HOLLOWFACE_SHARED_DATA` when set (as for the tests), else `../shared/data` beside
+/// the repository.
+fn shared_dir() -> std::path::PathBuf {
+    std::env::var_os("HOLLOWFACE_SHARED_DATA")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
+}
+
 fn shared(relative: &str) -> Option<std::path::PathBuf> {
-    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(relative);
+    let p = shared_dir().join(relative);
     if p.exists() {
         Some(p)
     } else {
@@ -293,7 +301,7 @@ fn whole_command() {
     println!("== the whole command (the built binary, writing every output)");
     let dir = std::env::temp_dir().join(format!("hollowface-bench-{}", std::process::id()));
     let exe = env!("CARGO_BIN_EXE_hollowface");
-    let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/bunny");
+    let shared = shared_dir().join("bunny");
     if shared.join("bunny.obj").is_file() {
         let arg = |n: &str| shared.join(n).display().to_string();
         let args = [
