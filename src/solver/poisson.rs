@@ -231,7 +231,8 @@ pub struct PoissonReport {
 /// A reusable masked Poisson solver.
 ///
 /// It keeps its multigrid hierarchy and vectors between calls, so solving many systems
-/// of similar size allocates only once.
+/// of similar size allocates only once, and solving the same system (same mask and
+/// screening) for another right-hand side reuses the hierarchy without setting it up again.
 #[derive(Default)]
 pub struct PoissonSolver {
     /// Multigrid preconditioner.
@@ -252,6 +253,25 @@ pub struct PoissonSolver {
     partials: Vec<[f64; 2]>,
     /// Whether the initial guess is zero on every masked cell.
     zero_guess: bool,
+    /// What the hierarchy was last set up for, `None` when it is not set up.
+    setup: Option<SetupKey>,
+    /// The diagonal the hierarchy was last set up from.
+    setup_diag: Vec<f64>,
+}
+
+/// The settings a multigrid hierarchy is built from, besides the diagonal: a solve whose
+/// settings and diagonal (the same mask and screening, placed the same way in its bounding
+/// box) equal the last set-up's reuses the hierarchy as it is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct SetupKey {
+    /// Padded local grid.
+    shape: Shape,
+    /// Number of unknowns.
+    unknown_count: usize,
+    /// Grid transfer operators.
+    transfer: Transfer,
+    /// Smoothing sweeps.
+    sweeps: usize,
 }
 
 /// Placement of the padded bounding-box grid inside the user's grid.
@@ -372,9 +392,22 @@ impl PoissonSolver {
         };
         self.screened = screen.is_some();
         self.load(&frame, mask, screen, x);
-        self.hierarchy
-            .setup(frame.shape, &self.diag, unknown_count, options.transfer, options.smoothing_sweeps)
-            .map_err(|reason| SolverError::Internal { reason })?;
+        let key = SetupKey {
+            shape: frame.shape,
+            unknown_count,
+            transfer: options.transfer,
+            sweeps: options.smoothing_sweeps,
+        };
+        // The set-up (coarsening and the coarsest factor) depends on nothing else, so a
+        // solve of the same system with another right-hand side skips it.
+        if self.setup != Some(key) || self.setup_diag != self.diag {
+            self.setup = None;
+            self.hierarchy
+                .setup(frame.shape, &self.diag, unknown_count, options.transfer, options.smoothing_sweeps)
+                .map_err(|reason| SolverError::Internal { reason })?;
+            self.setup_diag.clone_from(&self.diag);
+            self.setup = Some(key);
+        }
         let result = self.iterate(&frame, b, b_norm, options);
         self.store(&frame, mask, x);
         let (iterations, relative_residual, converged) = result?;
@@ -847,6 +880,7 @@ mod tests {
     use super::*;
 
     /// A test problem: grid size, mask, optional screen and the exact solution.
+    #[derive(Clone)]
     struct Case {
         /// Grid width.
         width: usize,
@@ -1072,6 +1106,46 @@ mod tests {
         assert_eq!(a1, a0);
         assert_eq!(a2, a0);
         assert_eq!(b1, b0);
+    }
+
+    /// Solving the same system again (another right-hand side) reuses the hierarchy, and
+    /// a change of mask, screening or options in between sets it up again: every result
+    /// is the fresh solver's, bit for bit.
+    #[test]
+    fn reuse_of_the_same_system() {
+        let c = case(130, 110, |i, j| {
+            let (x, y) = ((j as f64 - 65.0) / 60.0, (i as f64 - 55.0) / 50.0);
+            x * x + y * y < 1.0
+        });
+        let mut other = case(130, 110, |i, j| {
+            let (x, y) = ((j as f64 - 65.0) / 60.0, (i as f64 - 55.0) / 50.0);
+            x * x + y * y < 1.0
+        });
+        let mut next = rng(11);
+        other.x_true.iter_mut().zip(&other.mask).for_each(|(v, &m)| *v = if m { next() } else { 0.0 });
+        let mut screened = c.clone();
+        screened.screen = Some(vec![0.3; c.mask.len()]);
+        let mut shifted = c.clone();
+        shifted.mask[c.width * 55 + 65] = false;
+        shifted.x_true[c.width * 55 + 65] = 0.0;
+        let options = PoissonOptions::default();
+        let bilinear = options.with_transfer(Transfer::Bilinear);
+        let mut solver = PoissonSolver::new();
+        for (case, o) in [
+            (&c, &options),
+            (&other, &options),
+            (&c, &options),
+            (&screened, &options),
+            (&c, &options),
+            (&shifted, &options),
+            (&c, &bilinear),
+            (&other, &options),
+        ] {
+            let (reused, r1) = check_with(case, o, &mut solver);
+            let (fresh, r0) = check_with(case, o, &mut PoissonSolver::new());
+            assert_eq!(reused, fresh);
+            assert_eq!(r1, r0);
+        }
     }
 
     /// A non-zero initial guess is used and the result still meets the tolerance.
