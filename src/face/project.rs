@@ -127,8 +127,13 @@ impl<'a> Ctx<'a> {
         }
         v
     }
+    /// Every vertex of the instance α: `base + R α`, one matrix–vector product.
     fn vertices(&self, a: &[f64]) -> Vec<[f64; 3]> {
-        (0..self.fs.vertex_count()).map(|i| self.vertex(i, a).into()).collect()
+        let mut flat = DVector::from_column_slice(&self.base);
+        if !a.is_empty() {
+            flat.gemv(1.0, &self.r.columns(0, a.len()), &DVector::from_column_slice(a), 1.0);
+        }
+        flat.as_slice().chunks_exact(3).map(|v| [v[0], v[1], v[2]]).collect()
     }
     /// Rows 3i..3i+3 of R, first K columns, as a 3 × K matrix.
     fn block(&self, i: usize) -> DMatrix<f64> {
@@ -225,6 +230,12 @@ struct Normal {
 impl Normal {
     fn new(k: usize, np: usize) -> Self {
         Normal { k, np, ata: DMatrix::zeros(k + np, k + np), atb: DVector::zeros(k + np) }
+    }
+    /// Adds the rows of a Jacobian `j` (one per residual) and their residuals `r`:
+    /// `AᵀA += jᵀj`, `Aᵀb −= jᵀr`, by matrix products.
+    fn add_rows(&mut self, j: &DMatrix<f64>, r: &DVector<f64>) {
+        self.ata.gemm_tr(1.0, j, j, 1.0);
+        self.atb.gemv_tr(-1.0, j, r, 1.0);
     }
     fn add(&mut self, row: &[f64], r: f64) {
         let n = self.k + self.np;
@@ -431,20 +442,25 @@ fn heights_step(
     let centre = s.iter().fold(Vector3::zeros(), |acc, s| acc + s.p) / s.len().max(1) as f64;
     let sr: Matrix3<f64> = t.rotation * t.scale;
     let mut ne = Normal::new(c.k, np);
-    let mut row = vec![0.0; c.k + np];
-    for smp in s {
+    // The Jacobian, one row per sample, and the residuals.
+    let mut jac = DMatrix::zeros(s.len(), c.k + np);
+    let mut res = DVector::zeros(s.len());
+    for (n, smp) in s.iter().enumerate() {
         let (gx, gy) = (smp.g[0], smp.g[1]);
         // d(z − h(x, y))/dp = (−gx, −gy, 1): moving a vertex sideways on a slope changes r too.
         let w = sr.row(2) - sr.row(0) * gx - sr.row(1) * gy;
-        let j = w * c.block(smp.i); // 1 × K
-        row[..c.k].copy_from_slice(j.as_slice());
+        for j in 0..c.k {
+            jac[(n, j)] =
+                w[0] * c.r[(3 * smp.i, j)] + w[1] * c.r[(3 * smp.i + 1, j)] + w[2] * c.r[(3 * smp.i + 2, j)];
+        }
         if np > 0 {
             for (k, col) in pose_columns(&smp.p, &centre, o.with_scale).iter().enumerate() {
-                row[c.k + k] = col.z - gx * col.x - gy * col.y;
+                jac[(n, c.k + k)] = col.z - gx * col.x - gy * col.y;
             }
         }
-        ne.add(&row, smp.p.z - smp.h);
+        res[n] = smp.p.z - smp.h;
     }
+    ne.add_rows(&jac, &res);
     let (da, dp) = ne.solve(a, o.eta)?;
     let a2 = a.iter().zip(&da).map(|(a, d)| a + d).collect();
     Ok((a2, update_pose(t, &dp, &centre)))
@@ -480,16 +496,17 @@ pub fn fit_face_space<F: Fn(f64, f64) -> Option<f64>>(
     let mut rms = rms_before;
     let mut iterations = 0;
     let mut used = first.len();
+    let mut s = sample_heights(&c, &height, &t, &a, opts, true);
     for _ in 0..opts.iterations.max(1) {
         iterations += 1;
-        let s = sample_heights(&c, &height, &t, &a, opts, true);
         if s.len() < 8 {
             return Err(arg_err(format!("only {} usable vertices left", s.len())));
         }
         let (a2, t2) = heights_step(&c, &s, &t, &a, opts)?;
         let step = a.iter().zip(&a2).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
         (a, t) = (a2, t2);
-        let s = sample_heights(&c, &height, &t, &a, opts, true);
+        // These samples also start the next iteration.
+        s = sample_heights(&c, &height, &t, &a, opts, true);
         used = s.len();
         let r = rms_heights(&s);
         // The trimmed vertex set can flicker between iterations: also stop on a tiny step.
