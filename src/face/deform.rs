@@ -18,6 +18,8 @@
 //! only smooth differences move, `d` is smooth: on a fine grid it is solved on a coarser one (at most
 //! [`DeformOptions::max_resolution`] cells along the longer side, block averages in, bilinear `d` out).
 
+use rayon::prelude::*;
+
 use crate::error::{Error, ErrorKind, Result};
 use crate::math::Real;
 use crate::solver::{PoissonOptions, PoissonSolver};
@@ -96,17 +98,19 @@ fn deform_coarse(
     let (cw, ch) = (width.div_ceil(f), height.div_ceil(f));
     let mut sum = vec![[0.0; 2]; cw * ch];
     let mut count = vec![0usize; cw * ch];
-    for i in 0..height {
-        for j in 0..width {
-            let c = i * width + j;
-            if footprint[c] {
-                let k = (i / f) * cw + j / f;
-                sum[k][0] += surface[c];
-                sum[k][1] += face[c];
-                count[k] += 1;
+    // One coarse row (f fine rows) per task.
+    sum.par_chunks_mut(cw).zip(count.par_chunks_mut(cw)).enumerate().for_each(|(ci, (sum, count))| {
+        for i in ci * f..((ci + 1) * f).min(height) {
+            for j in 0..width {
+                let c = i * width + j;
+                if footprint[c] {
+                    sum[j / f][0] += surface[c];
+                    sum[j / f][1] += face[c];
+                    count[j / f] += 1;
+                }
             }
         }
-    }
+    });
     let coarse_mask: Vec<bool> = count.iter().map(|&n| 2 * n >= f * f).collect();
     let mean = |k: usize, which: usize| if count[k] > 0 { sum[k][which] / count[k] as Real } else { 0.0 };
     let cs: Vec<Real> = (0..cw * ch).map(|k| mean(k, 0)).collect();
@@ -118,22 +122,22 @@ fn deform_coarse(
         deform_at(cw, ch, &cs, &cf, &coarse_mask, &coarse_options, solver, Some(coarse_nu))?;
     let d: Vec<Real> = (0..cw * ch).map(|k| if coarse_mask[k] { moved[k] - cs[k] } else { 0.0 }).collect();
     let mut out = surface.to_vec();
-    for i in 0..height {
-        for j in 0..width {
-            let c = i * width + j;
-            if !footprint[c] {
+    out.par_chunks_mut(width).enumerate().for_each(|(i, row)| {
+        // Coarse cell centres sit at fine (f − 1) / 2 + f·k.
+        let y = ((i as Real + 0.5) / f as Real - 0.5).clamp(0.0, (ch - 1) as Real);
+        let y0 = y.floor() as usize;
+        let (y1, fy) = ((y0 + 1).min(ch - 1), y - y0 as Real);
+        for (j, v) in row.iter_mut().enumerate() {
+            if !footprint[i * width + j] {
                 continue;
             }
-            // Coarse cell centres sit at fine (f − 1) / 2 + f·k.
-            let y = ((i as Real + 0.5) / f as Real - 0.5).clamp(0.0, (ch - 1) as Real);
             let x = ((j as Real + 0.5) / f as Real - 0.5).clamp(0.0, (cw - 1) as Real);
-            let (y0, x0) = (y.floor() as usize, x.floor() as usize);
-            let (y1, x1) = ((y0 + 1).min(ch - 1), (x0 + 1).min(cw - 1));
-            let (fy, fx) = (y - y0 as Real, x - x0 as Real);
-            out[c] += (1.0 - fy) * ((1.0 - fx) * d[y0 * cw + x0] + fx * d[y0 * cw + x1])
+            let x0 = x.floor() as usize;
+            let (x1, fx) = ((x0 + 1).min(cw - 1), x - x0 as Real);
+            *v += (1.0 - fy) * ((1.0 - fx) * d[y0 * cw + x0] + fx * d[y0 * cw + x1])
                 + fy * ((1.0 - fx) * d[y1 * cw + x0] + fx * d[y1 * cw + x1]);
         }
-    }
+    });
     let report = DeformReport {
         iterations: coarse_report.iterations,
         solve_resolution: coarse_report.solve_resolution,
@@ -154,22 +158,30 @@ fn measure(
     footprint: &[bool],
     alpha: Real,
 ) -> DeformReport {
-    let n = width * height;
-    let cells = footprint.iter().filter(|&&m| m).count();
-    let rms = |v: &[Real]| (dot(footprint, v, v) / cells.max(1) as Real).sqrt();
-    let before: Vec<Real> = (0..n).map(|c| face[c] - surface[c]).collect();
-    let after: Vec<Real> = (0..n).map(|c| face[c] - out[c]).collect();
-    let mut lap = vec![0.0; n];
-    laplacian(width, height, &vec![true; n], surface, &mut lap);
-    let detail = rms(&lap);
-    let moved_by: Vec<Real> = (0..n).map(|c| out[c] - surface[c]).collect();
-    laplacian(width, height, footprint, &moved_by, &mut lap);
-    let change = rms(&lap);
+    // One pass: [cells, |F − ĥ|², |F − h|², |L ĥ|² (all neighbours), |L (h − ĥ)|² (footprint neighbours)].
+    let sums = row_sums::<5>(height, |i| {
+        let mut acc = [0.0; 5];
+        for j in 0..width {
+            let c = i * width + j;
+            if !footprint[c] {
+                continue;
+            }
+            acc[0] += 1.0;
+            acc[1] += (face[c] - surface[c]).powi(2);
+            acc[2] += (face[c] - out[c]).powi(2);
+            acc[3] += stencil(width, height, i, j, |n| surface[n], |_| true).powi(2);
+            acc[4] += stencil(width, height, i, j, |n| out[n] - surface[n], |n| footprint[n]).powi(2);
+        }
+        acc
+    });
+    let cells = sums[0] as usize;
+    let rms = |sum: Real| (sum / cells.max(1) as Real).sqrt();
+    let (detail, change) = (rms(sums[3]), rms(sums[4]));
     DeformReport {
         alpha,
         footprint_cells: cells,
-        distance_before: rms(&before),
-        distance_after: rms(&after),
+        distance_before: rms(sums[1]),
+        distance_after: rms(sums[2]),
         laplacian_rms: detail,
         laplacian_change_rms: change,
         relative_laplacian_change: if detail > 0.0 { change / detail } else { 0.0 },
@@ -177,29 +189,50 @@ fn measure(
     }
 }
 
+/// Per-row sums of `K` figures, rows in parallel, added up in row order (the same result on any number of
+/// threads).
+fn row_sums<const K: usize>(height: usize, row: impl Fn(usize) -> [Real; K] + Sync) -> [Real; K] {
+    let rows: Vec<[Real; K]> = (0..height).into_par_iter().map(&row).collect();
+    rows.iter().fold([0.0; K], |mut total, r| {
+        total.iter_mut().zip(r).for_each(|(t, v)| *t += v);
+        total
+    })
+}
+
+/// The unit-spaced positive Laplacian at cell `(i, j)`, `4 x_c − Σ x_n` over the 4-neighbours `n` in the grid
+/// for which `inside(n)`.
+#[inline(always)]
+fn stencil(
+    width: usize,
+    height: usize,
+    i: usize,
+    j: usize,
+    x: impl Fn(usize) -> Real,
+    inside: impl Fn(usize) -> bool,
+) -> Real {
+    let c = i * width + j;
+    let mut v = 4.0 * x(c);
+    if j > 0 && inside(c - 1) {
+        v -= x(c - 1);
+    }
+    if j + 1 < width && inside(c + 1) {
+        v -= x(c + 1);
+    }
+    if i > 0 && inside(c - width) {
+        v -= x(c - width);
+    }
+    if i + 1 < height && inside(c + width) {
+        v -= x(c + width);
+    }
+    v
+}
+
 /// The unit-spaced positive Laplacian `(L x)_c = 4 x_c − Σ x_n` on the footprint, with `x = 0` outside.
 fn laplacian(width: usize, height: usize, mask: &[bool], x: &[Real], out: &mut [Real]) {
     for i in 0..height {
         for j in 0..width {
             let c = i * width + j;
-            if !mask[c] {
-                out[c] = 0.0;
-                continue;
-            }
-            let mut v = 4.0 * x[c];
-            if j > 0 && mask[c - 1] {
-                v -= x[c - 1];
-            }
-            if j + 1 < width && mask[c + 1] {
-                v -= x[c + 1];
-            }
-            if i > 0 && mask[c - width] {
-                v -= x[c - width];
-            }
-            if i + 1 < height && mask[c + width] {
-                v -= x[c + width];
-            }
-            out[c] = v;
+            out[c] = if mask[c] { stencil(width, height, i, j, |n| x[n], |n| mask[n]) } else { 0.0 };
         }
     }
 }
@@ -230,12 +263,19 @@ fn difference_scale(
     face: &[Real],
     footprint: &[bool],
 ) -> Real {
-    let n = width * height;
-    let e: Vec<Real> = (0..n).map(|c| if footprint[c] { face[c] - surface[c] } else { 0.0 }).collect();
-    let mut le = vec![0.0; n];
-    laplacian(width, height, footprint, &e, &mut le);
-    let ee = dot(footprint, &e, &e);
-    if ee > 0.0 { dot(footprint, &e, &le) / ee } else { 0.0 }
+    let e = |c: usize| face[c] - surface[c];
+    let [ele, ee] = row_sums::<2>(height, |i| {
+        let mut acc = [0.0; 2];
+        for j in 0..width {
+            let c = i * width + j;
+            if footprint[c] {
+                acc[0] += e(c) * stencil(width, height, i, j, e, |n| footprint[n]);
+                acc[1] += e(c) * e(c);
+            }
+        }
+        acc
+    });
+    if ee > 0.0 { ele / ee } else { 0.0 }
 }
 
 /// [`deform_towards`] with the difference's scale ν given (measured on a finer grid) or measured here.
