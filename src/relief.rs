@@ -177,7 +177,11 @@ pub struct ReliefReport {
 }
 
 /// Relative residual of the perceived surface Ŝ of eq. 10 (the face prior's input).
-const PERCEIVED_TOLERANCE: Real = 1e-5;
+///
+/// Ŝ feeds the fit, the pull and, through its gradients, the final solve. Its solver error is smooth: on the
+/// Surrey smile example at 1024² a tolerance of 1e-3 (5 iterations instead of 8 for 1e-5) moves the final
+/// relief by at most 3e-5 of its depth from the relief with Ŝ solved to 1e-7.
+const PERCEIVED_TOLERANCE: Real = 1e-3;
 
 /// λ per cell for a mode (0 outside the mask).
 pub fn lambda_field(field: &HeightField, mode: ReliefMode) -> Vec<Real> {
@@ -235,7 +239,6 @@ pub fn make_relief(
             let mut g_abs = g.clone();
             scale_by_lambda(&grid, &mut g_abs, &magnitude);
             let mut s_hat = vec![0.0; grid.cell_count()];
-            // Ŝ only feeds the fit and the pull, whose own tolerances are far coarser than 1e-5.
             integrate(&g_abs, &mut s_hat, PERCEIVED_TOLERANCE)?;
             let perceived = HeightField { height: s_hat, ..field.clone() };
             // Eqs. 6 and 7: pulled towards the closest face.
