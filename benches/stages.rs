@@ -54,22 +54,27 @@ fn ellipse_problem(n: usize) -> (Vec<bool>, Vec<f64>) {
 
 fn poisson() {
     println!("== masked Poisson solve (ellipse, ~60 % of the square), relative residual 1e-8, zero start");
-    let mut solver = PoissonSolver::new();
     let options = PoissonOptions::default();
     let mut previous = None;
     for n in [256, 512, 1024, 2048] {
         let (mask, b) = ellipse_problem(n);
         let mut x = vec![0.0; n * n];
+        let mut solver = PoissonSolver::new();
         let report = solver.solve(n, n, &mask, None, &b, &mut x, &options).expect("solve");
         let runs = if n >= 2048 { 3 } else { 5 };
+        // A fresh solver each run: one solve with its multigrid set-up, as a caller pays it once.
         let best = bench(
             &format!("poisson {n}² ({} unknowns, {} iterations)", report.unknown_count, report.iterations),
             runs,
             || {
                 x.iter_mut().for_each(|v| *v = 0.0);
-                solver.solve(n, n, &mask, None, &b, &mut x, &options).expect("solve")
+                PoissonSolver::new().solve(n, n, &mask, None, &b, &mut x, &options).expect("solve")
             },
         );
+        bench(&format!("poisson {n}² again, same system (no set-up)"), runs, || {
+            x.iter_mut().for_each(|v| *v = 0.0);
+            solver.solve(n, n, &mask, None, &b, &mut x, &options).expect("solve")
+        });
         if let Some(p) = previous {
             println!(
                 "{:<48} {:.2}× the previous size's time",
@@ -91,11 +96,12 @@ fn stages() {
     let options = RasterOptions::default();
     bench("rasterize 1024", 5, || rasterize(animation.rest(), &w, &options).expect("raster"));
     let (field, _, _) = rasterize(animation.rest(), &w, &options).expect("raster");
-    let mut solver = PoissonSolver::new();
+    // A fresh solver each run, as in the command (a reused one skips the set-up of the same system).
     bench("relief 1024 (gradients, λ, Poisson)", 5, || {
-        make_relief(&field, &ReliefOptions::default(), &mut solver).expect("relief")
+        make_relief(&field, &ReliefOptions::default(), &mut PoissonSolver::new()).expect("relief")
     });
-    let (relief, _) = make_relief(&field, &ReliefOptions::default(), &mut solver).expect("relief");
+    let (relief, _) =
+        make_relief(&field, &ReliefOptions::default(), &mut PoissonSolver::new()).expect("relief");
     let mesh = RenderMesh::from_height_field(&relief.field);
     println!("== preview of the 1024 relief ({} triangles)", mesh.triangles.len());
     let (lo, hi) = mesh.bounds();
@@ -280,16 +286,17 @@ fn face_prior() {
     let animation = hollowface::mesh::Animation::new(rest.clone(), poses).expect("animation");
     let w = solve_weights(&animation, &WeightsOptions::default()).expect("weights").values;
     let (field, raster, _) = rasterize(&rest, &w, &RasterOptions::default()).expect("raster");
-    let mut solver = PoissonSolver::new();
+    // A fresh solver each run, as in the command: a reused one would skip the multigrid set-up of the same
+    // system from the second run on.
     let plain = ReliefOptions::default();
     let base = bench("relief 1024 without the prior", 5, || {
-        make_relief(&field, &plain, &mut solver).expect("relief")
+        make_relief(&field, &plain, &mut PoissonSolver::new()).expect("relief")
     });
     let placed = rest.positions().iter().map(|p| [p.x, p.y, p.z - raster.base_z]).collect();
     let mut with = ReliefOptions::default();
     with.prior = Some(FacePrior::new(fs.clone(), 0.2, Alignment::Correspondence(placed)));
     let prior = bench("relief 1024 with the prior (α = 0.2)", 5, || {
-        make_relief(&field, &with, &mut solver).expect("relief")
+        make_relief(&field, &with, &mut PoissonSolver::new()).expect("relief")
     });
     println!(
         "the prior adds {:.0} % to the relief stage",
