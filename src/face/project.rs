@@ -117,7 +117,8 @@ impl<'a> Ctx<'a> {
             )));
         }
         let base = fs.instance_flat(&[], &o.expression)?;
-        let r = fs.rescaled_basis().columns(0, k).into_owned();
+        let full = fs.rescaled_basis();
+        let r = if k == m { full } else { full.columns(0, k).into_owned() };
         Ok(Ctx { fs, r, base, k })
     }
     fn vertex(&self, i: usize, a: &[f64]) -> Vector3<f64> {
@@ -232,10 +233,12 @@ impl Normal {
         Normal { k, np, ata: DMatrix::zeros(k + np, k + np), atb: DVector::zeros(k + np) }
     }
     /// Adds the rows of a Jacobian `j` (one per residual) and their residuals `r`:
-    /// `AᵀA += jᵀj`, `Aᵀb −= jᵀr`, by matrix products.
+    /// `AᵀA += jᵀj`, `Aᵀb −= jᵀr`, by matrix products (the blocked product of the explicit
+    /// transpose is several times faster than one of column dot products).
     fn add_rows(&mut self, j: &DMatrix<f64>, r: &DVector<f64>) {
-        self.ata.gemm_tr(1.0, j, j, 1.0);
-        self.atb.gemv_tr(-1.0, j, r, 1.0);
+        let jt = j.transpose();
+        self.ata.gemm(1.0, &jt, j, 1.0);
+        self.atb.gemv(-1.0, &jt, r, 1.0);
     }
     fn add(&mut self, row: &[f64], r: f64) {
         let n = self.k + self.np;
@@ -442,24 +445,27 @@ fn heights_step(
     let centre = s.iter().fold(Vector3::zeros(), |acc, s| acc + s.p) / s.len().max(1) as f64;
     let sr: Matrix3<f64> = t.rotation * t.scale;
     let mut ne = Normal::new(c.k, np);
-    // The Jacobian, one row per sample, and the residuals.
+    // d(z − h(x, y))/dp = (−gx, −gy, 1): moving a vertex sideways on a slope changes r too.
+    let w: Vec<Vector3<f64>> =
+        s.iter().map(|smp| (sr.row(2) - sr.row(0) * smp.g[0] - sr.row(1) * smp.g[1]).transpose()).collect();
+    // The Jacobian, one row per sample, filled column by column (each basis column is contiguous).
     let mut jac = DMatrix::zeros(s.len(), c.k + np);
-    let mut res = DVector::zeros(s.len());
-    for (n, smp) in s.iter().enumerate() {
-        let (gx, gy) = (smp.g[0], smp.g[1]);
-        // d(z − h(x, y))/dp = (−gx, −gy, 1): moving a vertex sideways on a slope changes r too.
-        let w = sr.row(2) - sr.row(0) * gx - sr.row(1) * gy;
-        for j in 0..c.k {
-            jac[(n, j)] =
-                w[0] * c.r[(3 * smp.i, j)] + w[1] * c.r[(3 * smp.i + 1, j)] + w[2] * c.r[(3 * smp.i + 2, j)];
+    for j in 0..c.k {
+        let basis = c.r.column(j);
+        for ((v, smp), w) in jac.column_mut(j).iter_mut().zip(s).zip(&w) {
+            let i = 3 * smp.i;
+            *v = w.x * basis[i] + w.y * basis[i + 1] + w.z * basis[i + 2];
         }
-        if np > 0 {
+    }
+    if np > 0 {
+        for (n, smp) in s.iter().enumerate() {
+            let (gx, gy) = (smp.g[0], smp.g[1]);
             for (k, col) in pose_columns(&smp.p, &centre, o.with_scale).iter().enumerate() {
                 jac[(n, c.k + k)] = col.z - gx * col.x - gy * col.y;
             }
         }
-        res[n] = smp.p.z - smp.h;
     }
+    let res = DVector::from_iterator(s.len(), s.iter().map(|smp| smp.p.z - smp.h));
     ne.add_rows(&jac, &res);
     let (da, dp) = ne.solve(a, o.eta)?;
     let a2 = a.iter().zip(&da).map(|(a, d)| a + d).collect();
