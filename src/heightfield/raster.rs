@@ -4,6 +4,8 @@
 //! found by a z-buffer over the triangles, with barycentric interpolation of z, the motion weight and the
 //! albedo (texture, vertex colour or material colour).
 
+use rayon::prelude::*;
+
 use super::{Grid, HeightField};
 use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::math::{Mat3, Real, Vec3};
@@ -198,52 +200,83 @@ fn zbuffer(grid: &Grid, p: &[Vec3], triangles: &[[u32; 3]]) -> (Vec<Real>, Vec<u
     let mut owner = vec![u32::MAX; n];
     let mut bary = vec![[0.0f32; 2]; n];
     for (t, tri) in triangles.iter().enumerate() {
-        let [a, b, c] = tri.map(|i| p[i as usize]);
-        let to = |v: &Vec3| grid.to_cell(v.x, v.y); // (row, col)
-        let (ra, ca) = to(&a);
-        let (rb, cb) = to(&b);
-        let (rc, cc) = to(&c);
-        let area = (cb - ca) * (rc - ra) - (rb - ra) * (cc - ca);
-        if area.abs() < 1e-14 {
-            continue;
-        }
-        let r0 = ra.min(rb).min(rc).ceil().max(0.0) as usize;
-        let r1 = (ra.max(rb).max(rc).floor() as i64).min(grid.height as i64 - 1);
-        let c0 = ca.min(cb).min(cc).ceil().max(0.0) as usize;
-        let c1 = (ca.max(cb).max(cc).floor() as i64).min(grid.width as i64 - 1);
-        if r1 < r0 as i64 || c1 < c0 as i64 {
-            continue;
-        }
-        let inv = 1.0 / area;
-        for row in r0..=r1 as usize {
-            let y = row as Real;
-            for col in c0..=c1 as usize {
-                let x = col as Real;
-                // Barycentric coordinates of the cell centre (signed areas, either orientation).
-                let w0 = ((cb - x) * (rc - y) - (rb - y) * (cc - x)) * inv;
-                let w1 = ((cc - x) * (ra - y) - (rc - y) * (ca - x)) * inv;
-                let w2 = 1.0 - w0 - w1;
-                if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
-                    continue;
-                }
-                let z = w0 * a.z + w1 * b.z + w2 * c.z;
-                let k = grid.index(row, col);
-                if z > depth[k] {
-                    depth[k] = z;
-                    owner[k] = t as u32;
-                    bary[k] = [w0 as f32, w1 as f32];
-                }
+        scan_triangle(grid, p, tri, 0..grid.height, |k, z, w0, w1| {
+            if z > depth[k] {
+                depth[k] = z;
+                owner[k] = t as u32;
+                bary[k] = [w0 as f32, w1 as f32];
             }
-        }
+        });
     }
     (depth, owner, bary)
 }
 
+/// Calls `hit(cell, z, w0, w1)` for every cell centre of the rows `rows` that lies in the triangle `tri`
+/// (either orientation), with its interpolated z and its barycentric weights of the first two corners.
+#[inline(always)]
+fn scan_triangle(
+    grid: &Grid,
+    p: &[Vec3],
+    tri: &[u32; 3],
+    rows: std::ops::Range<usize>,
+    mut hit: impl FnMut(usize, Real, Real, Real),
+) {
+    let [a, b, c] = tri.map(|i| p[i as usize]);
+    let to = |v: &Vec3| grid.to_cell(v.x, v.y); // (row, col)
+    let (ra, ca) = to(&a);
+    let (rb, cb) = to(&b);
+    let (rc, cc) = to(&c);
+    let area = (cb - ca) * (rc - ra) - (rb - ra) * (cc - ca);
+    if area.abs() < 1e-14 {
+        return;
+    }
+    let r0 = (ra.min(rb).min(rc).ceil().max(0.0) as usize).max(rows.start);
+    let r1 = (ra.max(rb).max(rc).floor() as i64).min(grid.height as i64 - 1).min(rows.end as i64 - 1);
+    let c0 = ca.min(cb).min(cc).ceil().max(0.0) as usize;
+    let c1 = (ca.max(cb).max(cc).floor() as i64).min(grid.width as i64 - 1);
+    if r1 < r0 as i64 || c1 < c0 as i64 {
+        return;
+    }
+    let inv = 1.0 / area;
+    for row in r0..=r1 as usize {
+        let y = row as Real;
+        for col in c0..=c1 as usize {
+            let x = col as Real;
+            // Barycentric coordinates of the cell centre (signed areas, either orientation).
+            let w0 = ((cb - x) * (rc - y) - (rb - y) * (cc - x)) * inv;
+            let w1 = ((cc - x) * (ra - y) - (rc - y) * (ca - x)) * inv;
+            let w2 = 1.0 - w0 - w1;
+            if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                continue;
+            }
+            hit(grid.index(row, col), w0 * a.z + w1 * b.z + w2 * c.z, w0, w1);
+        }
+    }
+}
+
 /// Renders triangles orthographically onto a given grid: the front-most z at each cell centre, `None`
 /// where no triangle covers it. Positions are in the grid's world (x, y) with z towards the viewer.
+///
+/// Bands of rows are rendered in parallel, each over every triangle in order: the same result as one pass.
 pub fn depth_onto(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Option<Real>> {
-    let (depth, _, _) = zbuffer(grid, positions, triangles);
-    depth.into_iter().map(|z| z.is_finite().then_some(z)).collect()
+    const BAND_ROWS: usize = 32;
+    let mut depth = vec![Real::NEG_INFINITY; grid.cell_count()];
+    if grid.width > 0 {
+        depth.par_chunks_mut(BAND_ROWS * grid.width).enumerate().for_each(|(band, cells)| {
+            let first = band * BAND_ROWS;
+            let rows = first..(first + BAND_ROWS).min(grid.height);
+            let offset = first * grid.width;
+            for tri in triangles {
+                scan_triangle(grid, positions, tri, rows.clone(), |k, z, _, _| {
+                    let d = &mut cells[k - offset];
+                    if z > *d {
+                        *d = z;
+                    }
+                });
+            }
+        });
+    }
+    depth.into_par_iter().map(|z| z.is_finite().then_some(z)).collect()
 }
 
 #[cfg(test)]
@@ -284,6 +317,27 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn depth_onto_is_the_single_pass_z_buffer() {
+        // Overlapping tilted triangles over a grid whose rows are no multiple of the bands.
+        let grid = Grid { width: 53, height: 75, cell_size: 0.1, origin_x: 0.0, origin_y: 7.5 };
+        let positions: Vec<Vec3> = (0..40)
+            .map(|k| {
+                let t = k as Real;
+                Vec3::new(
+                    5.3 * (0.5 + 0.45 * (1.7 * t).sin()),
+                    7.5 * (0.5 + 0.45 * (1.3 * t).cos()),
+                    (0.9 * t).sin(),
+                )
+            })
+            .collect();
+        let triangles: Vec<[u32; 3]> = (0..38).map(|k| [k, k + 1, (k + 7) % 40]).collect();
+        let (depth, _, _) = zbuffer(&grid, &positions, &triangles);
+        let expected: Vec<Option<Real>> = depth.iter().map(|z| z.is_finite().then_some(*z)).collect();
+        assert!(expected.iter().filter(|z| z.is_some()).count() > 1000);
+        assert_eq!(depth_onto(&grid, &positions, &triangles), expected);
     }
 
     #[test]
