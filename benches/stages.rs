@@ -55,15 +55,25 @@ fn ellipse_problem(n: usize) -> (Vec<bool>, Vec<f64>) {
 fn poisson() {
     println!("== masked Poisson solve (ellipse, ~60 % of the square), relative residual 1e-8, zero start");
     let options = PoissonOptions::default();
-    let mut previous = None;
+    let mut previous: Option<[Duration; 3]> = None;
     for n in [256, 512, 1024, 2048] {
         let (mask, b) = ellipse_problem(n);
+        // The same ellipse one column to the right: another system of the same size.
+        let mut shifted_mask = vec![false; n * n];
+        let mut shifted_b = vec![0.0; n * n];
+        for k in 0..n * n {
+            if k % n + 1 < n {
+                shifted_mask[k + 1] = mask[k];
+                shifted_b[k + 1] = b[k];
+            }
+        }
         let mut x = vec![0.0; n * n];
         let mut solver = PoissonSolver::new();
         let report = solver.solve(n, n, &mask, None, &b, &mut x, &options).expect("solve");
         let runs = if n >= 2048 { 3 } else { 5 };
-        // A fresh solver each run: one solve with its multigrid set-up, as a caller pays it once.
-        let best = bench(
+        // 1. A fresh solver each run: its buffers allocated and the multigrid set up, as a one-off caller
+        //    (the relief command) pays them.
+        let fresh = bench(
             &format!("poisson {n}² ({} unknowns, {} iterations)", report.unknown_count, report.iterations),
             runs,
             || {
@@ -71,18 +81,33 @@ fn poisson() {
                 PoissonSolver::new().solve(n, n, &mask, None, &b, &mut x, &options).expect("solve")
             },
         );
-        bench(&format!("poisson {n}² again, same system (no set-up)"), runs, || {
+        // 2. A solver whose buffers exist, given another system each run: the set-up, no allocation (what
+        //    each solve of the print command's β search pays).
+        let mut flip = false;
+        let warm = bench(&format!("poisson {n}², buffers reused, set-up each run"), runs, || {
+            flip = !flip;
+            let (m, rhs) = if flip { (&shifted_mask, &shifted_b) } else { (&mask, &b) };
+            x.iter_mut().for_each(|v| *v = 0.0);
+            solver.solve(n, n, m, None, rhs, &mut x, &options).expect("solve")
+        });
+        // 3. The same system again: neither allocation nor set-up.
+        solver.solve(n, n, &mask, None, &b, &mut x, &options).expect("solve");
+        let again = bench(&format!("poisson {n}², the same system again (no set-up)"), runs, || {
             x.iter_mut().for_each(|v| *v = 0.0);
             solver.solve(n, n, &mask, None, &b, &mut x, &options).expect("solve")
         });
+        let now = [fresh, warm, again];
         if let Some(p) = previous {
+            let ratio = |k: usize| now[k].as_secs_f64() / f64::max(1e-9, p[k].as_secs_f64());
             println!(
-                "{:<48} {:.2}× the previous size's time",
+                "{:<48} {:.2}× / {:.2}× / {:.2}× the previous size's time (fresh / reused / again)",
                 "",
-                best.as_secs_f64() / f64::max(1e-9, Duration::as_secs_f64(&p))
+                ratio(0),
+                ratio(1),
+                ratio(2)
             );
         }
-        previous = Some(best);
+        previous = Some(now);
     }
 }
 

@@ -234,6 +234,10 @@ pub(crate) struct FineBuffers<'a> {
 /// Sets `v` to `len` zeros, reusing its allocation; large vectors are zeroed by several
 /// threads.
 pub(crate) fn reset<T: Copy + Default + Send + Sync>(v: &mut Vec<T>, len: usize) {
+    if v.capacity() < len && len >= HUGE_PAGE_MIN_CELLS {
+        *v = Vec::with_capacity(len);
+        advise_huge_pages(v);
+    }
     v.truncate(len);
     if len < PARALLEL_MIN_CELLS {
         v.fill(T::default());
@@ -243,6 +247,33 @@ pub(crate) fn reset<T: Copy + Default + Send + Sync>(v: &mut Vec<T>, len: usize)
     v.par_chunks_mut(TASK_MIN_CELLS).for_each(|c| c.fill(T::default()));
     let extra = len - v.len();
     v.par_extend(rayon::iter::repeat_n(T::default(), extra));
+}
+
+/// Buffers of at least this many cells are backed by huge pages where the kernel offers them.
+const HUGE_PAGE_MIN_CELLS: usize = 1 << 20;
+
+/// Asks the kernel to back the (not yet touched) allocation of `v` with transparent huge pages.
+///
+/// A fresh 2048² solve fills about 200 MB of new buffers; with 4 KiB pages that is some 50,000
+/// page faults, a fifth of the solve's time on a virtual machine. The advice changes no value,
+/// and where it is refused (no transparent huge pages, another OS) nothing happens.
+fn advise_huge_pages<T>(v: &mut Vec<T>) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let start = v.as_mut_ptr() as usize;
+        let end = start + v.capacity() * std::mem::size_of::<T>();
+        let (first, last) = (start.div_ceil(HUGE) * HUGE, end / HUGE * HUGE);
+        if last > first {
+            // SAFETY: `[first, last)` lies inside the allocation of `v`, which this process owns;
+            // `madvise` with `MADV_HUGEPAGE` only changes how the kernel backs those pages.
+            unsafe {
+                libc::madvise(first as *mut libc::c_void, last - first, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = v;
 }
 
 /// Returns whether cell `(i, j)` is red.
@@ -443,6 +474,20 @@ impl Hierarchy {
     pub(crate) fn fine_buffers(&mut self) -> FineBuffers<'_> {
         let level = &mut self.levels[0];
         FineBuffers { rhs: &mut level.rhs }
+    }
+
+    /// Whether the finest level was set up from a diagonal equal to `diag64` in `f32` (so that
+    /// the hierarchy built then serves this one as it is).
+    pub(crate) fn built_from(&self, diag64: &[f64]) -> bool {
+        let Some(fine) = self.levels.first() else { return false };
+        if fine.diag.len() != diag64.len() {
+            return false;
+        }
+        let chunk = TASK_MIN_CELLS * 8;
+        fine.diag
+            .par_chunks(chunk)
+            .zip(diag64.par_chunks(chunk))
+            .all(|(a, b)| a.iter().zip(b).all(|(&a, &b)| a == b as f32))
     }
 
     /// Returns the finest solution and inverse diagonal.

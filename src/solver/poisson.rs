@@ -255,8 +255,6 @@ pub struct PoissonSolver {
     zero_guess: bool,
     /// What the hierarchy was last set up for, `None` when it is not set up.
     setup: Option<SetupKey>,
-    /// The diagonal the hierarchy was last set up from.
-    setup_diag: Vec<f64>,
 }
 
 /// The settings a multigrid hierarchy is built from, besides the diagonal: a solve whose
@@ -400,12 +398,13 @@ impl PoissonSolver {
         };
         // The set-up (coarsening and the coarsest factor) depends on nothing else, so a
         // solve of the same system with another right-hand side skips it.
-        if self.setup != Some(key) || self.setup_diag != self.diag {
+        // The hierarchy is only the preconditioner: one built from a diagonal equal to this one
+        // in `f32` (its finest level's own copy) is as good as a new one, and needs no copy here.
+        if self.setup != Some(key) || !self.hierarchy.built_from(&self.diag) {
             self.setup = None;
             self.hierarchy
                 .setup(frame.shape, &self.diag, unknown_count, options.transfer, options.smoothing_sweeps)
                 .map_err(|reason| SolverError::Internal { reason })?;
-            self.setup_diag.clone_from(&self.diag);
             self.setup = Some(key);
         }
         let result = self.iterate(&frame, b, b_norm, options);
