@@ -150,10 +150,14 @@ impl FaceQueue {
             if !entry.candidate.before(&self.heap[parent].candidate) {
                 break;
             }
-            self.heap[i] = self.heap[parent];
-            self.position[self.heap[i].face as usize] = i as u32;
+            self.put(i, self.heap[parent]);
             i = parent;
         }
+        self.put(i, entry);
+    }
+
+    /// Writes `entry` at heap position `i` and records its position.
+    fn put(&mut self, i: usize, entry: Entry) {
         self.heap[i] = entry;
         self.position[entry.face as usize] = i as u32;
     }
@@ -172,12 +176,10 @@ impl FaceQueue {
             if !self.heap[child].candidate.before(&entry.candidate) {
                 break;
             }
-            self.heap[i] = self.heap[child];
-            self.position[self.heap[i].face as usize] = i as u32;
+            self.put(i, self.heap[child]);
             i = child;
         }
-        self.heap[i] = entry;
-        self.position[entry.face as usize] = i as u32;
+        self.put(i, entry);
     }
 }
 
