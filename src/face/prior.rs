@@ -196,7 +196,7 @@ pub fn apply_face_prior(
             Vec3::new(p[0], p[1], p[2])
         })
         .collect();
-    let rendered = depth_onto(&g, &placed, &fs.triangles);
+    let rendered = depth_onto(&g, &placed, &facing_viewer(&placed, &fs.triangles));
     let footprint: Vec<bool> = rendered.iter().zip(&field.mask).map(|(z, &m)| m && z.is_some()).collect();
     let h_face: Vec<Real> = rendered.iter().zip(&field.height).map(|(z, &h)| z.unwrap_or(h)).collect();
     let (heights, deform) = deform_towards(
@@ -221,6 +221,42 @@ pub fn apply_face_prior(
     Ok((heights, report))
 }
 
+/// The triangles of a placed face that face the viewer (+z): those whose projected winding agrees with the
+/// winding of most of the projected area. Where the fitted face folds over itself near its outline (the
+/// hairline, the jaw seen edge-on), the folded-back layer is dropped instead of rendering as a bump.
+fn facing_viewer(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {
+    let signed = |t: &[u32; 3]| {
+        let [a, b, c] = t.map(|i| positions[i as usize]);
+        (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x)
+    };
+    let total: Real = triangles.iter().map(signed).sum();
+    let front = if total >= 0.0 { 1.0 } else { -1.0 };
+    triangles.iter().filter(|t| signed(t) * front > 0.0).copied().collect()
+}
+
 fn dist2(a: &[Real; 3], b: &[Real; 3]) -> Real {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_folded_back_layer_is_not_rendered() {
+        // A square of two counter-clockwise triangles, and a flap folded back over it (clockwise in
+        // projection, nearer the viewer): only the square is kept, so the render shows the square's depth.
+        let positions = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(0.5, 0.9, 1.0),
+        ];
+        let triangles = vec![[0, 1, 2], [0, 2, 3], [2, 4, 3]];
+        assert_eq!(facing_viewer(&positions, &triangles), vec![[0, 1, 2], [0, 2, 3]]);
+        // The winding convention does not matter: the same mesh reversed keeps the same triangles.
+        let reversed: Vec<[u32; 3]> = triangles.iter().map(|t| [t[0], t[2], t[1]]).collect();
+        assert_eq!(facing_viewer(&positions, &reversed), vec![[0, 2, 1], [0, 3, 2]]);
+    }
 }
