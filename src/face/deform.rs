@@ -149,7 +149,7 @@ fn deform_coarse(
 
 /// The figures of a deformation `surface → out` on the footprint: distances to the face before and after,
 /// the surface's detail (its Laplacian, with its real neighbours) and how much the Laplacian changed.
-fn measure(
+pub(crate) fn measure(
     width: usize,
     height: usize,
     surface: &[Real],
@@ -197,6 +197,46 @@ fn row_sums<const K: usize>(height: usize, row: impl Fn(usize) -> [Real; K] + Sy
         total.iter_mut().zip(r).for_each(|(t, v)| *t += v);
         total
     })
+}
+
+/// Fades the displacement `out − surface` to zero towards the `seam` cells (the fading reaches full strength
+/// `cells` cells away, by a smoothstep of the Chebyshev distance): where the footprint ends inside the
+/// surface, the pull would otherwise stop with a step, which eq. 11 turns into a ledge across the relief.
+pub(crate) fn fade_towards(
+    width: usize,
+    height: usize,
+    surface: &[Real],
+    out: &mut [Real],
+    seam: &[bool],
+    cells: usize,
+) {
+    let cap = cells.clamp(1, u16::MAX as usize - 1) as u16;
+    // Distance to the nearest seam cell, capped: a two-pass chamfer transform.
+    let mut d: Vec<u16> = seam.iter().map(|&s| if s { 0 } else { cap }).collect();
+    let neighbours = [(0isize, -1isize), (-1, -1), (-1, 0), (-1, 1)];
+    let inside = |i: isize, j: isize| i >= 0 && j >= 0 && i < height as isize && j < width as isize;
+    for pass in 0..2 {
+        let sign = if pass == 0 { 1 } else { -1 };
+        for step in 0..width * height {
+            let c = if pass == 0 { step } else { width * height - 1 - step };
+            let (i, j) = ((c / width) as isize, (c % width) as isize);
+            for &(di, dj) in &neighbours {
+                let (ni, nj) = (i + sign * di, j + sign * dj);
+                if inside(ni, nj) {
+                    let n = d[ni as usize * width + nj as usize].saturating_add(1);
+                    if n < d[c] {
+                        d[c] = n;
+                    }
+                }
+            }
+        }
+    }
+    for (c, v) in out.iter_mut().enumerate() {
+        if d[c] < cap {
+            let t = Real::from(d[c]) / Real::from(cap);
+            *v = surface[c] + t * t * (3.0 - 2.0 * t) * (*v - surface[c]);
+        }
+    }
 }
 
 /// The unit-spaced positive Laplacian at cell `(i, j)`, `4 x_c − Σ x_n` over the 4-neighbours `n` in the grid
@@ -492,6 +532,23 @@ mod tests {
         assert!(moved > 0.5, "the pull moves the surface ({moved})");
         assert!(apart < 0.05 * moved, "coarse and fine differ by {apart} of {moved}");
         assert!((rc.distance_after - rf.distance_after).abs() < 0.02 * rf.distance_before, "{rc:?} {rf:?}");
+    }
+
+    #[test]
+    fn the_pull_fades_out_towards_a_seam() {
+        // A uniform displacement of 1 on a 40 × 10 strip whose first column is the seam.
+        let (w, h) = (40, 10);
+        let surface = vec![0.0; w * h];
+        let mut out = vec![1.0; w * h];
+        let seam: Vec<bool> = (0..w * h).map(|c| c % w == 0).collect();
+        fade_towards(w, h, &surface, &mut out, &seam, 8);
+        for i in 0..h {
+            let row = &out[i * w..(i + 1) * w];
+            assert_eq!(row[0], 0.0, "nothing moves on the seam");
+            assert!(row.windows(2).all(|p| p[0] <= p[1]), "the fade rises monotonically: {row:?}");
+            assert!((row[4] - 0.5).abs() < 1e-12, "half way at half the distance: {}", row[4]);
+            assert!(row[8..].iter().all(|&v| v == 1.0), "untouched from the fade's width on");
+        }
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! the surface towards it (eq. 7).
 
 use super::align::{IcpOptions, LandmarkMap, align_landmarks, bounding_box_start, icp, umeyama};
-use super::deform::{DeformOptions, DeformReport, deform_towards};
+use super::deform::{DeformOptions, DeformReport, deform_towards, fade_towards, measure};
 use super::project::{FitOptions, fit_face_space};
 use super::space::FaceSpace;
 use crate::error::{Error, ErrorKind, Result};
@@ -199,15 +199,22 @@ pub fn apply_face_prior(
     let rendered = depth_onto(&g, &placed, &facing_viewer(&placed, &fs.triangles));
     let footprint: Vec<bool> = rendered.iter().zip(&field.mask).map(|(z, &m)| m && z.is_some()).collect();
     let h_face: Vec<Real> = rendered.iter().zip(&field.height).map(|(z, &h)| z.unwrap_or(h)).collect();
-    let (heights, deform) = deform_towards(
-        g.width,
-        g.height,
-        &field.height,
-        &h_face,
-        &footprint,
-        &DeformOptions::with_alpha(prior.alpha),
-        solver,
-    )?;
+    let options = DeformOptions::with_alpha(prior.alpha);
+    let (mut heights, mut deform) =
+        deform_towards(g.width, g.height, &field.height, &h_face, &footprint, &options, solver)?;
+    // Where the fitted face ends inside the surface (it often covers less of the forehead), the pull fades
+    // out over two cells of the grid the displacement was solved on, instead of stopping with a step.
+    let seam: Vec<bool> = footprint.iter().zip(&field.mask).map(|(&f, &m)| m && !f).collect();
+    if prior.alpha > 0.0 && seam.iter().any(|&s| s) {
+        let cells = 2 * g.width.max(g.height).div_ceil(options.max_resolution.max(8)).max(1);
+        fade_towards(g.width, g.height, &field.height, &mut heights, &seam, cells);
+        deform = DeformReport {
+            iterations: deform.iterations,
+            solve_resolution: deform.solve_resolution,
+            relative_residual: deform.relative_residual,
+            ..measure(g.width, g.height, &field.height, &h_face, &heights, &footprint, prior.alpha)
+        };
+    }
     let report = PriorReport {
         alignment,
         alignment_rms,
