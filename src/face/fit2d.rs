@@ -322,9 +322,13 @@ fn refine_camera(cam: &mut Cam, x: &[Vector2<f64>], p: &[Vector3<f64>]) {
             break;
         }
     }
-    // Re-orthonormalise (the exponential updates keep R a rotation up to rounding).
-    let svd = cam.r.svd(true, true);
-    cam.r = svd.u.expect("u") * svd.v_t.expect("v_t");
+    cam.r = nearest_rotation(&cam.r);
+}
+
+/// The rotation nearest to `r` (the exponential updates keep the camera's R a rotation only up to rounding).
+fn nearest_rotation(r: &Matrix3<f64>) -> Matrix3<f64> {
+    let svd = r.svd(true, true);
+    svd.u.expect("u") * svd.v_t.expect("v_t")
 }
 
 /// The full cost: squared pixel residuals plus the priors.
@@ -425,8 +429,7 @@ impl Problem<'_> {
                 break;
             }
         }
-        let svd = cam.r.svd(true, true);
-        cam.r = svd.u.expect("u") * svd.v_t.expect("v_t");
+        cam.r = nearest_rotation(&cam.r);
     }
 }
 
