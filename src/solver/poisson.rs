@@ -396,10 +396,10 @@ impl PoissonSolver {
             transfer: options.transfer,
             sweeps: options.smoothing_sweeps,
         };
-        // The set-up (coarsening and the coarsest factor) depends on nothing else, so a
-        // solve of the same system with another right-hand side skips it.
-        // The hierarchy is only the preconditioner: one built from a diagonal equal to this one
-        // in `f32` (its finest level's own copy) is as good as a new one, and needs no copy here.
+        // The set-up (coarsening and the coarsest factor) depends on nothing else, so a solve of
+        // the same system with another right-hand side skips it. The hierarchy is only the
+        // preconditioner: one built from a diagonal equal to this one in `f32` (its finest
+        // level's own copy, so no copy is kept here) serves as well as a new one.
         if self.setup != Some(key) || !self.hierarchy.built_from(&self.diag) {
             self.setup = None;
             self.hierarchy
