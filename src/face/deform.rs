@@ -211,32 +211,44 @@ pub(crate) fn fade_towards(
     cells: usize,
 ) {
     let cap = cells.clamp(1, u16::MAX as usize - 1) as u16;
-    // Distance to the nearest seam cell, capped: a two-pass chamfer transform.
-    let mut d: Vec<u16> = seam.iter().map(|&s| if s { 0 } else { cap }).collect();
-    let neighbours = [(0isize, -1isize), (-1, -1), (-1, 0), (-1, 1)];
-    let inside = |i: isize, j: isize| i >= 0 && j >= 0 && i < height as isize && j < width as isize;
-    for pass in 0..2 {
-        let sign = if pass == 0 { 1 } else { -1 };
-        for step in 0..width * height {
-            let c = if pass == 0 { step } else { width * height - 1 - step };
-            let (i, j) = ((c / width) as isize, (c % width) as isize);
-            for &(di, dj) in &neighbours {
-                let (ni, nj) = (i + sign * di, j + sign * dj);
-                if inside(ni, nj) {
-                    let n = d[ni as usize * width + nj as usize].saturating_add(1);
-                    if n < d[c] {
-                        d[c] = n;
-                    }
-                }
-            }
-        }
-    }
-    for (c, v) in out.iter_mut().enumerate() {
-        if d[c] < cap {
-            let t = Real::from(d[c]) / Real::from(cap);
+    let d = seam_distance(width, height, seam, cap);
+    out.par_iter_mut().zip(&d).enumerate().for_each(|(c, (v, &d))| {
+        if d < cap {
+            let t = Real::from(d) / Real::from(cap);
             *v = surface[c] + t * t * (3.0 - 2.0 * t) * (*v - surface[c]);
         }
-    }
+    });
+}
+
+/// The Chebyshev distance from every cell to the nearest `seam` cell, capped at `cap`. Exact and separable:
+/// the distance along each row first, then the smallest `max(|Δrow|, distance along that row)` over the
+/// rows closer than `cap`; rows in parallel.
+fn seam_distance(width: usize, height: usize, seam: &[bool], cap: u16) -> Vec<u16> {
+    let step = |last: u16, s: bool| if s { 0 } else { last.saturating_add(1).min(cap) };
+    let mut along = vec![cap; width * height];
+    along.par_chunks_mut(width).zip(seam.par_chunks(width)).for_each(|(row, s)| {
+        let mut last = cap;
+        for (d, &s) in row.iter_mut().zip(s) {
+            last = step(last, s);
+            *d = last;
+        }
+        let mut last = cap;
+        for (d, &s) in row.iter_mut().zip(s).rev() {
+            last = step(last, s);
+            *d = (*d).min(last);
+        }
+    });
+    let reach = cap as usize - 1;
+    let mut d = vec![cap; width * height];
+    d.par_chunks_mut(width).enumerate().for_each(|(i, row)| {
+        for other in i.saturating_sub(reach)..=(i + reach).min(height - 1) {
+            let rows_apart = other.abs_diff(i) as u16;
+            for (d, &a) in row.iter_mut().zip(&along[other * width..(other + 1) * width]) {
+                *d = (*d).min(a.max(rows_apart));
+            }
+        }
+    });
+    d
 }
 
 /// The unit-spaced positive Laplacian at cell `(i, j)`, `4 x_c − Σ x_n` over the 4-neighbours `n` in the grid
@@ -361,7 +373,9 @@ fn deform_at(
     let beta = alpha * nu.powi(2);
     let root = beta.sqrt();
     let screen: Vec<Real> = footprint.iter().map(|&m| if m { root } else { 0.0 }).collect();
-    let inner = PoissonOptions { tolerance: 1e-5, ..PoissonOptions::default() };
+    // The preconditioner only needs to be close to (L + √β)⁻²: flexible CG takes the same 7 outer
+    // iterations on the Surrey smile with inner solves to 1e-2 as with 1e-5, in half the time.
+    let inner = PoissonOptions { tolerance: 1e-2, ..PoissonOptions::default() };
     let mut tmp = vec![0.0; n];
     // z = (L + √β)⁻² r.
     let mut precondition = |r: &[Real], z: &mut [Real], tmp: &mut Vec<Real>| -> Result<()> {
@@ -549,6 +563,24 @@ mod tests {
             assert!((row[4] - 0.5).abs() < 1e-12, "half way at half the distance: {}", row[4]);
             assert!(row[8..].iter().all(|&v| v == 1.0), "untouched from the fade's width on");
         }
+    }
+
+    #[test]
+    fn the_seam_distance_is_the_chebyshev_distance() {
+        let (w, h) = (23, 17);
+        let seam: Vec<bool> = (0..w * h).map(|c| (c * 7919) % 61 == 0 || c == 5 * w + 9).collect();
+        for cap in [1u16, 3, 6, 40] {
+            let d = seam_distance(w, h, &seam, cap);
+            for (c, &dc) in d.iter().enumerate() {
+                let brute = (0..w * h)
+                    .filter(|&s| seam[s])
+                    .map(|s| ((s / w).abs_diff(c / w)).max((s % w).abs_diff(c % w)))
+                    .min()
+                    .map_or(cap, |v| v.min(cap as usize) as u16);
+                assert_eq!(dc, brute, "cell {c}, cap {cap}");
+            }
+        }
+        assert!(seam_distance(w, h, &vec![false; w * h], 5).iter().all(|&v| v == 5));
     }
 
     #[test]
