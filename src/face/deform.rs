@@ -121,21 +121,27 @@ fn deform_coarse(
     let (moved, coarse_report) =
         deform_at(cw, ch, &cs, &cf, &coarse_mask, &coarse_options, solver, Some(coarse_nu))?;
     let d: Vec<Real> = (0..cw * ch).map(|k| if coarse_mask[k] { moved[k] - cs[k] } else { 0.0 }).collect();
+    // Coarse cell centres sit at fine (f − 1) / 2 + f·k: the two coarse neighbours of each fine row or
+    // column and the weight of the second, once per row and per column.
+    let taps = |n: usize, coarse: usize| -> Vec<(usize, usize, Real)> {
+        (0..n)
+            .map(|i| {
+                let x = ((i as Real + 0.5) / f as Real - 0.5).clamp(0.0, (coarse - 1) as Real);
+                let x0 = x.floor() as usize;
+                ((x0), (x0 + 1).min(coarse - 1), x - x0 as Real)
+            })
+            .collect()
+    };
+    let (columns, rows) = (taps(width, cw), taps(height, ch));
     let mut out = surface.to_vec();
     out.par_chunks_mut(width).enumerate().for_each(|(i, row)| {
-        // Coarse cell centres sit at fine (f − 1) / 2 + f·k.
-        let y = ((i as Real + 0.5) / f as Real - 0.5).clamp(0.0, (ch - 1) as Real);
-        let y0 = y.floor() as usize;
-        let (y1, fy) = ((y0 + 1).min(ch - 1), y - y0 as Real);
-        for (j, v) in row.iter_mut().enumerate() {
-            if !footprint[i * width + j] {
-                continue;
+        let (y0, y1, fy) = rows[i];
+        let (d0, d1) = (&d[y0 * cw..(y0 + 1) * cw], &d[y1 * cw..(y1 + 1) * cw]);
+        for (j, (v, &(x0, x1, fx))) in row.iter_mut().zip(&columns).enumerate() {
+            if footprint[i * width + j] {
+                *v += (1.0 - fy) * ((1.0 - fx) * d0[x0] + fx * d0[x1])
+                    + fy * ((1.0 - fx) * d1[x0] + fx * d1[x1]);
             }
-            let x = ((j as Real + 0.5) / f as Real - 0.5).clamp(0.0, (cw - 1) as Real);
-            let x0 = x.floor() as usize;
-            let (x1, fx) = ((x0 + 1).min(cw - 1), x - x0 as Real);
-            *v += (1.0 - fy) * ((1.0 - fx) * d[y0 * cw + x0] + fx * d[y0 * cw + x1])
-                + fy * ((1.0 - fx) * d[y1 * cw + x0] + fx * d[y1 * cw + x1]);
         }
     });
     let report = DeformReport {

@@ -261,20 +261,37 @@ fn scan_triangle(
 pub fn depth_onto(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Option<Real>> {
     const BAND_ROWS: usize = 32;
     let mut depth = vec![Real::NEG_INFINITY; grid.cell_count()];
-    if grid.width > 0 {
-        depth.par_chunks_mut(BAND_ROWS * grid.width).enumerate().for_each(|(band, cells)| {
-            let first = band * BAND_ROWS;
-            let rows = first..(first + BAND_ROWS).min(grid.height);
-            let offset = first * grid.width;
-            for tri in triangles {
-                scan_triangle(grid, positions, tri, rows.clone(), |k, z, _, _| {
-                    let d = &mut cells[k - offset];
-                    if z > *d {
-                        *d = z;
-                    }
-                });
+    if grid.width > 0 && grid.height > 0 {
+        // Each triangle goes to the bands its rows span, in triangle order.
+        let bands = grid.height.div_ceil(BAND_ROWS);
+        let mut binned: Vec<Vec<u32>> = vec![Vec::new(); bands];
+        for (t, tri) in triangles.iter().enumerate() {
+            let rows = tri.map(|i| grid.to_cell(positions[i as usize].x, positions[i as usize].y).0);
+            let (lo, hi) = (rows[0].min(rows[1]).min(rows[2]), rows[0].max(rows[1]).max(rows[2]));
+            if !(hi >= 0.0 && lo <= (grid.height - 1) as Real) {
+                continue;
             }
-        });
+            let first = (lo.max(0.0) as usize / BAND_ROWS).min(bands - 1);
+            let last = (hi.min((grid.height - 1) as Real) as usize / BAND_ROWS).min(bands - 1);
+            for band in &mut binned[first..=last] {
+                band.push(t as u32);
+            }
+        }
+        depth.par_chunks_mut(BAND_ROWS * grid.width).zip(&binned).enumerate().for_each(
+            |(band, (cells, tris))| {
+                let first = band * BAND_ROWS;
+                let rows = first..(first + BAND_ROWS).min(grid.height);
+                let offset = first * grid.width;
+                for &t in tris {
+                    scan_triangle(grid, positions, &triangles[t as usize], rows.clone(), |k, z, _, _| {
+                        let d = &mut cells[k - offset];
+                        if z > *d {
+                            *d = z;
+                        }
+                    });
+                }
+            },
+        );
     }
     depth.into_par_iter().map(|z| z.is_finite().then_some(z)).collect()
 }
