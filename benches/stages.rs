@@ -187,6 +187,48 @@ fn solid() {
             3,
             || hollowface::solid::build_solid(&relief.field, &options).expect("solid"),
         );
+        if let Some(hmm) = std::env::var_os("HOLLOWFACE_HMM") {
+            run_hmm(std::path::Path::new(&hmm), &dir.join(file), fraction);
+        }
+    }
+}
+
+/// Runs a local build of fogleman/hmm (`$HOLLOWFACE_HMM`) on the same height map, best of 3, and prints its
+/// triangle count and its own timings of the triangulation and the base (loading and writing left out),
+/// so that the two meshers are compared in the same minute on this machine, whose speed drifts.
+fn run_hmm(hmm: &std::path::Path, png: &std::path::Path, fraction: f64) {
+    let out = std::env::temp_dir().join(format!("hollowface-bench-hmm-{}.stl", std::process::id()));
+    let mut best: Option<(f64, String)> = None;
+    for _ in 0..3 {
+        let run = std::process::Command::new(hmm)
+            .arg(png)
+            .arg(&out)
+            .args(["-z", "10", "-e", &fraction.to_string(), "-b", "2"])
+            .output();
+        let Ok(run) = run.map(|o| String::from_utf8_lossy(&o.stdout).into_owned()) else {
+            println!("({} did not run: skipped)", hmm.display());
+            return;
+        };
+        // Lines such as `triangulating... 1.27s`, `adding solid base... 0.04s` and `  triangles = 248886`.
+        let seconds = |label: &str| {
+            run.lines()
+                .find(|l| l.starts_with(label))
+                .and_then(|l| l.rsplit(' ').next())
+                .and_then(|t| t.trim_end_matches('s').parse::<f64>().ok())
+        };
+        let triangles = run.lines().find_map(|l| l.trim().strip_prefix("triangles = ")).unwrap_or("?");
+        if let (Some(t), Some(b)) = (seconds("triangulating"), seconds("adding solid base"))
+            && best.as_ref().is_none_or(|(s, _)| t + b < *s)
+        {
+            best = Some((t + b, triangles.to_string()));
+        }
+    }
+    let _ = std::fs::remove_file(&out);
+    match best {
+        Some((s, n)) => {
+            println!("  hmm here and now: {n} triangles, triangulation and base best {s:.4} s (3 runs)")
+        }
+        None => println!("({} printed no timings: skipped)", hmm.display()),
     }
 }
 

@@ -220,6 +220,7 @@ fn row_errors(row: &[f64], start: f64, slope: f64, mut f: impl FnMut(usize, f64)
 
 /// The largest error of a row (see [`row_errors`]): a branch-free maximum the compiler vectorises. NaN
 /// samples (not samples) never win.
+#[inline(always)]
 fn row_max_error(row: &[f64], start: f64, slope: f64) -> f64 {
     let mut m = [f64::NEG_INFINITY; 4];
     row_errors(row, start, slope, |k, e| {
@@ -230,6 +231,7 @@ fn row_max_error(row: &[f64], start: f64, slope: f64) -> f64 {
 }
 
 /// The first index of a row where the error is `max` (the value [`row_max_error`] returned for it).
+#[inline(always)]
 fn row_argmax(row: &[f64], start: f64, slope: f64, max: f64) -> Option<usize> {
     let mut at = None;
     row_errors(row, start, slope, |k, e| {
@@ -291,8 +293,28 @@ fn prefetch(v: &f64) {
 /// Twice the total area (in cells) above which the triangles around a new point are scanned in parallel.
 const PARALLEL_AREA: f64 = 2.0e5;
 
-/// The worst sample of a triangle: `(error, column, row)`.
+/// The worst sample of a triangle: `(error, column, row)`, with the widest vector instructions the
+/// processor has. The values are the same either way: [`row_errors`] fixes the lanes and the order of every
+/// operation, and no multiply and add are fused.
 fn scan(tri: [Sample; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64, u32, u32)> {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, checked just above.
+        return unsafe { scan_avx2(tri, width, height, z) };
+    }
+    scan_with(tri, width, height, z)
+}
+
+/// [`scan`] compiled for AVX2 (four f64 lanes per instruction instead of two).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn scan_avx2(tri: [Sample; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64, u32, u32)> {
+    scan_with(tri, width, height, z)
+}
+
+/// The body of [`scan`], inlined into each of its versions.
+#[inline(always)]
+fn scan_with(tri: [Sample; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64, u32, u32)> {
     let [a, b, c] = tri;
     // Plane z = p x + q y + r through the three corners.
     let (ux, uy, uz) = (b.p.x - a.p.x, b.p.y - a.p.y, b.z - a.z);
@@ -605,6 +627,33 @@ mod tests {
             assert_eq!(queue.heap.len(), model.iter().flatten().count());
             for (i, e) in queue.heap.iter().enumerate() {
                 assert_eq!(queue.position[e.face as usize] as usize, i);
+            }
+        }
+    }
+
+    #[test]
+    fn every_version_of_the_scan_finds_the_same_sample() {
+        let (w, h) = (97, 61);
+        let z: Vec<f64> =
+            (0..w * h).map(|k| ((k * 7919) % 1009) as f64 / 1009.0 + (k % w) as f64 * 0.01).collect();
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |n: usize| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % n as u64) as f64
+        };
+        for _ in 0..500 {
+            let tri = [(); 3].map(|_| {
+                let (x, y) = (next(w), next(h));
+                Sample { p: Point2::new(x, y), z: z[y as usize * w + x as usize] + 0.1 }
+            });
+            let plain = scan_with(tri, w, h, &z);
+            assert_eq!(scan(tri, w, h, &z), plain);
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor has AVX2.
+                assert_eq!(unsafe { scan_avx2(tri, w, h, &z) }, plain);
             }
         }
     }
