@@ -99,6 +99,13 @@ fn sample(field: &HeightField, x: Real, y: Real) -> Option<Real> {
     Some(total)
 }
 
+/// Width of the pull's fade towards a seam, in cells of the grid the displacement is solved on (128 along
+/// the longer side by default: about 5 % of the face). On the Surrey smile example at 1024², a fade over 2
+/// cells left a soft ledge across the forehead where the fitted face ends; over 6 it is a faint band, the
+/// distance to the face still drops from 1.05 to 0.36 (0.31 over 2 cells), and the relative Laplacian change
+/// falls from 0.90 to 0.71.
+const SEAM_FADE_CELLS: usize = 6;
+
 /// Pulls the surface `field` (Ŝ, heights on the relief grid) towards the closest face of the face space.
 /// Returns the new heights (equal to Ŝ outside the face's footprint) and the figures.
 pub fn apply_face_prior(
@@ -203,10 +210,11 @@ pub fn apply_face_prior(
     let (mut heights, mut deform) =
         deform_towards(g.width, g.height, &field.height, &h_face, &footprint, &options, solver)?;
     // Where the fitted face ends inside the surface (it often covers less of the forehead), the pull fades
-    // out over two cells of the grid the displacement was solved on, instead of stopping with a step.
+    // out over SEAM_FADE_CELLS cells of the grid the displacement was solved on, instead of stopping with a
+    // step.
     let seam: Vec<bool> = footprint.iter().zip(&field.mask).map(|(&f, &m)| m && !f).collect();
     if prior.alpha > 0.0 && seam.iter().any(|&s| s) {
-        let cells = 2 * g.width.max(g.height).div_ceil(options.max_resolution.max(8)).max(1);
+        let cells = SEAM_FADE_CELLS * g.width.max(g.height).div_ceil(options.max_resolution.max(8)).max(1);
         fade_towards(g.width, g.height, &field.height, &mut heights, &seam, cells);
         deform = DeformReport {
             iterations: deform.iterations,
