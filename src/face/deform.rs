@@ -230,6 +230,9 @@ pub(crate) fn fade_towards(
 /// the distance along each row first, then the smallest `max(|Δrow|, distance along that row)` over the
 /// rows closer than `cap`; rows in parallel.
 fn seam_distance(width: usize, height: usize, seam: &[bool], cap: u16) -> Vec<u16> {
+    if width == 0 || height == 0 {
+        return Vec::new();
+    }
     let step = |last: u16, s: bool| if s { 0 } else { last.saturating_add(1).min(cap) };
     let mut along = vec![cap; width * height];
     along.par_chunks_mut(width).zip(seam.par_chunks(width)).for_each(|(row, s)| {
@@ -587,6 +590,7 @@ mod tests {
             }
         }
         assert!(seam_distance(w, h, &vec![false; w * h], 5).iter().all(|&v| v == 5));
+        assert!(seam_distance(0, 4, &[], 3).is_empty());
     }
 
     #[test]
