@@ -128,7 +128,7 @@ fn deform_coarse(
             .map(|i| {
                 let x = ((i as Real + 0.5) / f as Real - 0.5).clamp(0.0, (coarse - 1) as Real);
                 let x0 = x.floor() as usize;
-                ((x0), (x0 + 1).min(coarse - 1), x - x0 as Real)
+                (x0, (x0 + 1).min(coarse - 1), x - x0 as Real)
             })
             .collect()
     };
