@@ -107,9 +107,20 @@ pub fn scale_by_lambda(grid: &Grid, g: &mut EdgeField, lambda: &[Real]) {
     }
 }
 
-/// Eq. 11's `g' = (λ / |λ|) g`: each edge keeps its magnitude and takes the sign of its λ (the mean of its
-/// two cells; 0 where that is 0).
-pub fn scale_by_lambda_sign(grid: &Grid, g: &mut EdgeField, lambda: &[Real]) {
+/// Eq. 11 in one pass: `g' = (λ / |λ|) ∇s` on the edges between two masked cells where `support` is non-zero,
+/// 0 on every other edge. The same as [`gradients`] of `s` with no slope threshold, zeroed where `support` is
+/// 0 (the edges the source flattened: silhouettes, occlusions), each edge then taking the sign of its λ (the
+/// mean of its two cells; 0 where that is 0). Rows in parallel.
+pub fn signed_gradients(
+    grid: &Grid,
+    mask: &[bool],
+    s: &[Real],
+    support: &EdgeField,
+    lambda: &[Real],
+) -> EdgeField {
+    use rayon::prelude::*;
+    let (w, n) = (grid.width, grid.cell_count());
+    let inv = 1.0 / grid.cell_size;
     let sign = |l: Real| {
         if l > 0.0 {
             1.0
@@ -119,17 +130,30 @@ pub fn scale_by_lambda_sign(grid: &Grid, g: &mut EdgeField, lambda: &[Real]) {
             0.0
         }
     };
-    for i in 0..grid.height {
-        for j in 0..grid.width {
-            let a = grid.index(i, j);
-            if j + 1 < grid.width {
-                g.gx[a] *= sign(lambda[a] + lambda[a + 1]);
+    let edge = |a: usize, b: usize, kept: Real| {
+        if kept == 0.0 || !(mask[a] && mask[b]) {
+            0.0
+        } else {
+            sign(lambda[a] + lambda[b]) * (s[b] - s[a]) * inv
+        }
+    };
+    let mut out = EdgeField { gx: vec![0.0; n], gy: vec![0.0; n] };
+    if w == 0 {
+        return out;
+    }
+    out.gx.par_chunks_mut(w).zip(out.gy.par_chunks_mut(w)).enumerate().for_each(|(i, (gx, gy))| {
+        let row = i * w;
+        for j in 0..w {
+            let a = row + j;
+            if j + 1 < w {
+                gx[j] = edge(a, a + 1, support.gx[a]);
             }
             if i + 1 < grid.height {
-                g.gy[a] *= sign(lambda[a] + lambda[a + grid.width]);
+                gy[j] = edge(a, a + w, support.gy[a]);
             }
         }
-    }
+    });
+    out
 }
 
 /// The right-hand side of the normal equations of eq. 5, in height units:
@@ -154,4 +178,67 @@ pub fn divergence(grid: &Grid, mask: &[bool], g: &EdgeField) -> Vec<Real> {
         }
     }
     b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Eq. 11 step by step, as the paper writes it: the gradients of `s` with no slope threshold, 0 where
+    /// `support` is 0, each edge times the sign of the sum of its two λ.
+    fn signed_reference(
+        grid: &Grid,
+        mask: &[bool],
+        s: &[Real],
+        support: &EdgeField,
+        lambda: &[Real],
+    ) -> EdgeField {
+        let field = HeightField {
+            grid: *grid,
+            height: s.to_vec(),
+            mask: mask.to_vec(),
+            weight: vec![0.0; s.len()],
+            albedo: None,
+        };
+        let keep_all = GradientOptions::default().with_discontinuity_slope(Real::INFINITY);
+        let (mut g, _) = gradients(&field, &keep_all);
+        let w = grid.width;
+        for a in 0..grid.cell_count() {
+            let sign =
+                |b: usize| (lambda[a] + lambda[b]).signum() * Real::from((lambda[a] + lambda[b]) != 0.0);
+            g.gx[a] = if support.gx[a] == 0.0 || (a + 1) % w == 0 { 0.0 } else { g.gx[a] * sign(a + 1) };
+            g.gy[a] =
+                if support.gy[a] == 0.0 || a + w >= grid.cell_count() { 0.0 } else { g.gy[a] * sign(a + w) };
+        }
+        g
+    }
+
+    #[test]
+    fn signed_gradients_are_eq_11_step_by_step() {
+        let grid = Grid { width: 37, height: 29, cell_size: 0.25, origin_x: -1.0, origin_y: 3.0 };
+        let n = grid.cell_count();
+        let hash = |c: usize, k: usize| ((c * 2_654_435_761 + k * 40_503) % 1000) as Real / 1000.0;
+        let mask: Vec<bool> = (0..n).map(|c| hash(c, 1) > 0.15).collect();
+        let s: Vec<Real> = (0..n).map(|c| 3.0 * hash(c, 2) - 1.0).collect();
+        // λ of both signs, and exact zeros (an edge whose two λ cancel, and cells with λ = 0).
+        let lambda: Vec<Real> = (0..n)
+            .map(|c| match c % 7 {
+                0 => 0.0,
+                1 => 0.5,
+                2 => -0.5,
+                _ => 2.0 * hash(c, 3) - 0.8,
+            })
+            .collect();
+        let support = EdgeField {
+            gx: (0..n).map(|c| if hash(c, 4) < 0.2 { 0.0 } else { 1.0 }).collect(),
+            gy: (0..n).map(|c| if hash(c, 5) < 0.2 { 0.0 } else { -0.3 }).collect(),
+        };
+        let fused = signed_gradients(&grid, &mask, &s, &support, &lambda);
+        let reference = signed_reference(&grid, &mask, &s, &support, &lambda);
+        assert_eq!(fused, reference);
+        // Every kind of edge occurs: kept with either sign, zeroed by the support, by λ and by the mask.
+        let kept = fused.gx.iter().chain(&fused.gy).filter(|v| **v != 0.0).count();
+        assert!(kept > n / 2, "{kept} of {n}");
+        assert!(fused.gx.iter().zip(&support.gx).any(|(g, k)| *k == 0.0 && *g == 0.0));
+    }
 }

@@ -10,7 +10,7 @@
 use crate::error::{Error, ErrorKind, Result};
 use crate::face::{FacePrior, PriorReport, apply_face_prior};
 use crate::gradient::{
-    GradientOptions, GradientReport, divergence, gradients, scale_by_lambda, scale_by_lambda_sign,
+    GradientOptions, GradientReport, divergence, gradients, scale_by_lambda, signed_gradients,
 };
 use crate::heightfield::HeightField;
 use crate::math::Real;
@@ -236,31 +236,17 @@ pub fn make_relief(
         Some(prior) => {
             // Eq. 10: the perceived surface Ŝ from |λ| g, with the source's concavity.
             let magnitude: Vec<Real> = lambda.iter().map(|l| l.abs()).collect();
-            let mut g_abs = g.clone();
+            let mut g_abs = g;
             scale_by_lambda(&grid, &mut g_abs, &magnitude);
             let mut s_hat = vec![0.0; grid.cell_count()];
             integrate(&g_abs, &mut s_hat, PERCEIVED_TOLERANCE)?;
-            let perceived = HeightField { height: s_hat, ..field.clone() };
             // Eqs. 6 and 7: pulled towards the closest face.
             let mut inner = PoissonSolver::new();
-            let (pulled, report) = apply_face_prior(&perceived, prior, &mut inner)?;
+            let (pulled, report) = apply_face_prior(&grid, &field.mask, &s_hat, prior, &mut inner)?;
             prior_report = Some(report);
-            // Eq. 11: g' = (λ / |λ|) ∇Ŝ, then eq. 5 as usual.
-            let pulled_field = HeightField { height: pulled, ..field.clone() };
-            let keep_all = GradientOptions::default().with_discontinuity_slope(Real::INFINITY);
-            let (mut g_face, _) = gradients(&pulled_field, &keep_all);
-            for (e, (&a, &b)) in g_face.gx.iter_mut().zip(g.gx.iter().zip(&g_abs.gx)) {
-                // Edges the source flattened (silhouette, occlusion) stay flat.
-                if a == 0.0 && b == 0.0 {
-                    *e = 0.0;
-                }
-            }
-            for (e, (&a, &b)) in g_face.gy.iter_mut().zip(g.gy.iter().zip(&g_abs.gy)) {
-                if a == 0.0 && b == 0.0 {
-                    *e = 0.0;
-                }
-            }
-            scale_by_lambda_sign(&grid, &mut g_face, &lambda);
+            // Eq. 11: g' = (λ / |λ|) ∇Ŝ, then eq. 5 as usual. Edges the source flattened (silhouette,
+            // occlusion) are 0 in |λ| g and stay flat.
+            let g_face = signed_gradients(&grid, &field.mask, &pulled, &g_abs, &lambda);
             integrate(&g_face, &mut h, 0.0)?
         }
     };

@@ -93,6 +93,7 @@ fn deform_coarse(
     options: &DeformOptions,
     solver: &mut PoissonSolver,
     nu: Real,
+    measured: bool,
 ) -> Result<(Vec<Real>, DeformReport)> {
     let f = width.max(height).div_ceil(options.max_resolution.max(8));
     let (cw, ch) = (width.div_ceil(f), height.div_ceil(f));
@@ -119,7 +120,7 @@ fn deform_coarse(
     // The unit-spaced Laplacian of cells f times larger is f² times the fine one.
     let coarse_nu = nu * (f * f) as Real;
     let (moved, coarse_report) =
-        deform_at(cw, ch, &cs, &cf, &coarse_mask, &coarse_options, solver, Some(coarse_nu))?;
+        deform_at(cw, ch, &cs, &cf, &coarse_mask, &coarse_options, solver, Some(coarse_nu), true)?;
     let d: Vec<Real> = (0..cw * ch).map(|k| if coarse_mask[k] { moved[k] - cs[k] } else { 0.0 }).collect();
     // Coarse cell centres sit at fine (f − 1) / 2 + f·k: the two coarse neighbours of each fine row or
     // column and the weight of the second, once per row and per column.
@@ -144,11 +145,21 @@ fn deform_coarse(
             }
         }
     });
-    let report = DeformReport {
+    let solve = DeformReport {
         iterations: coarse_report.iterations,
         solve_resolution: coarse_report.solve_resolution,
         relative_residual: coarse_report.relative_residual,
-        ..measure(width, height, surface, face, &out, footprint, options.alpha)
+        ..DeformReport::default()
+    };
+    let report = if measured {
+        DeformReport {
+            iterations: solve.iterations,
+            solve_resolution: solve.solve_resolution,
+            relative_residual: solve.relative_residual,
+            ..measure(width, height, surface, face, &out, footprint, options.alpha)
+        }
+    } else {
+        solve
     };
     Ok((out, report))
 }
@@ -313,7 +324,22 @@ pub fn deform_towards(
     options: &DeformOptions,
     solver: &mut PoissonSolver,
 ) -> Result<(Vec<Real>, DeformReport)> {
-    deform_at(width, height, surface, face, footprint, options, solver, None)
+    deform_at(width, height, surface, face, footprint, options, solver, None, true)
+}
+
+/// [`deform_towards`] for a caller that changes the result and measures it itself: on a coarsened solve the
+/// figures of the report other than the solve's (iterations, resolution, residual) are left at 0.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn deform_towards_unmeasured(
+    width: usize,
+    height: usize,
+    surface: &[Real],
+    face: &[Real],
+    footprint: &[bool],
+    options: &DeformOptions,
+    solver: &mut PoissonSolver,
+) -> Result<(Vec<Real>, DeformReport)> {
+    deform_at(width, height, surface, face, footprint, options, solver, None, false)
 }
 
 /// The scale ν = eᵀ L e / eᵀ e of the difference on the footprint (0 when there is none).
@@ -350,6 +376,7 @@ fn deform_at(
     options: &DeformOptions,
     solver: &mut PoissonSolver,
     scale: Option<Real>,
+    measured: bool,
 ) -> Result<(Vec<Real>, DeformReport)> {
     let n = width * height;
     if surface.len() != n || face.len() != n || footprint.len() != n {
@@ -366,7 +393,7 @@ fn deform_at(
     if alpha > 0.0 && longer > options.max_resolution.max(8) {
         // ν is measured here, where the difference has all its detail.
         let nu = difference_scale(width, height, surface, face, footprint);
-        return deform_coarse(width, height, surface, face, footprint, options, solver, nu);
+        return deform_coarse(width, height, surface, face, footprint, options, solver, nu, measured);
     }
     let cells = footprint.iter().filter(|&&m| m).count();
     let e: Vec<Real> = (0..n).map(|c| if footprint[c] { face[c] - surface[c] } else { 0.0 }).collect();

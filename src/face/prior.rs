@@ -3,13 +3,16 @@
 //! the surface towards it (eq. 7).
 
 use super::align::{IcpOptions, LandmarkMap, align_landmarks, bounding_box_start, icp, umeyama};
-use super::deform::{DeformOptions, DeformReport, deform_towards, fade_towards, measure};
+use super::deform::{
+    DeformOptions, DeformReport, deform_towards, deform_towards_unmeasured, fade_towards, measure,
+};
 use super::project::{FitOptions, fit_face_space};
 use super::space::FaceSpace;
 use crate::error::{Error, ErrorKind, Result};
-use crate::heightfield::{HeightField, depth_onto};
+use crate::heightfield::{Grid, depth_onto};
 use crate::math::{Real, Vec3};
 use crate::solver::PoissonSolver;
+use rayon::prelude::*;
 
 /// How the face space is placed on the surface before the fit.
 #[derive(Clone, Debug, PartialEq)]
@@ -70,9 +73,16 @@ pub struct PriorReport {
     pub deform: DeformReport,
 }
 
-/// Bilinear sample of a field's heights at world `(x, y)`, `None` off the mask.
-fn sample(field: &HeightField, x: Real, y: Real) -> Option<Real> {
-    let g = &field.grid;
+/// A surface on a grid: heights on the masked cells.
+struct Surface<'a> {
+    grid: &'a Grid,
+    mask: &'a [bool],
+    height: &'a [Real],
+}
+
+/// Bilinear sample of a surface's heights at world `(x, y)`, `None` off the mask.
+fn sample(field: &Surface, x: Real, y: Real) -> Option<Real> {
+    let g = field.grid;
     let (r, c) = g.to_cell(x, y);
     if !(r >= 0.0 && c >= 0.0 && r <= (g.height - 1) as Real && c <= (g.width - 1) as Real) {
         return None;
@@ -106,19 +116,25 @@ fn sample(field: &HeightField, x: Real, y: Real) -> Option<Real> {
 /// falls from 0.90 to 0.71.
 const SEAM_FADE_CELLS: usize = 6;
 
-/// Pulls the surface `field` (Ŝ, heights on the relief grid) towards the closest face of the face space.
-/// Returns the new heights (equal to Ŝ outside the face's footprint) and the figures.
+/// Pulls the surface `height` (Ŝ, heights on the masked cells of the relief grid) towards the closest face
+/// of the face space. Returns the new heights (equal to Ŝ outside the face's footprint) and the figures.
 pub fn apply_face_prior(
-    field: &HeightField,
+    grid: &Grid,
+    mask: &[bool],
+    height: &[Real],
     prior: &FacePrior,
     solver: &mut PoissonSolver,
 ) -> Result<(Vec<Real>, PriorReport)> {
+    if mask.len() != grid.cell_count() || height.len() != grid.cell_count() {
+        return Err(Error::new(ErrorKind::Internal, "the surface's arrays do not match the grid"));
+    }
+    let field = Surface { grid, mask, height };
     let fs = &prior.space;
     let face_err =
         |what: &str, e: super::FaceSpaceError| Error::new(ErrorKind::InvalidMesh, format!("{what}: {e}"));
-    let g = field.grid;
+    let g = *grid;
     // The surface as points, for ICP and for its size.
-    let stride = ((field.masked_count() as Real / 40_000.0).sqrt().ceil() as usize).max(1);
+    let stride = ((mask.iter().filter(|&&m| m).count() as Real / 40_000.0).sqrt().ceil() as usize).max(1);
     let mut points = Vec::new();
     for i in (0..g.height).step_by(stride) {
         for j in (0..g.width).step_by(stride) {
@@ -193,7 +209,7 @@ pub fn apply_face_prior(
         gradient_step: (0.0025 * diagonal).max(g.cell_size),
         ..FitOptions::default()
     };
-    let fit = fit_face_space(fs, |x, y| sample(field, x, y), &initial, &fit_options)
+    let fit = fit_face_space(fs, |x, y| sample(&field, x, y), &initial, &fit_options)
         .map_err(|e| face_err("fitting the face space", e))?;
     let face = fs.instance(&fit.coefficients, &[]).map_err(|e| face_err("the fitted face", e))?;
     let placed: Vec<Vec3> = face
@@ -203,24 +219,33 @@ pub fn apply_face_prior(
             Vec3::new(p[0], p[1], p[2])
         })
         .collect();
-    let rendered = depth_onto(&g, &placed, &facing_viewer(&placed, &fs.triangles));
-    let footprint: Vec<bool> = rendered.iter().zip(&field.mask).map(|(z, &m)| m && z.is_some()).collect();
-    let h_face: Vec<Real> = rendered.iter().zip(&field.height).map(|(z, &h)| z.unwrap_or(h)).collect();
+    // The face's heights where it covers the surface, the surface's own elsewhere.
+    let mut h_face = depth_onto(&g, &placed, &facing_viewer(&placed, &fs.triangles));
+    let footprint: Vec<bool> = h_face.par_iter().zip(field.mask).map(|(z, &m)| m && z.is_finite()).collect();
+    h_face.par_iter_mut().zip(field.height).for_each(|(z, &h)| {
+        if !z.is_finite() {
+            *z = h;
+        }
+    });
     let options = DeformOptions::with_alpha(prior.alpha);
-    let (mut heights, mut deform) =
-        deform_towards(g.width, g.height, &field.height, &h_face, &footprint, &options, solver)?;
     // Where the fitted face ends inside the surface (it often covers less of the forehead), the pull fades
     // out over SEAM_FADE_CELLS cells of the grid the displacement was solved on, instead of stopping with a
-    // step.
-    let seam: Vec<bool> = footprint.iter().zip(&field.mask).map(|(&f, &m)| m && !f).collect();
-    if prior.alpha > 0.0 && seam.iter().any(|&s| s) {
+    // step; the result is measured once, after the fade.
+    let seam: Vec<bool> = footprint.iter().zip(field.mask).map(|(&f, &m)| m && !f).collect();
+    let fade = prior.alpha > 0.0 && seam.iter().any(|&s| s);
+    let (mut heights, mut deform) = if fade {
+        deform_towards_unmeasured(g.width, g.height, field.height, &h_face, &footprint, &options, solver)?
+    } else {
+        deform_towards(g.width, g.height, field.height, &h_face, &footprint, &options, solver)?
+    };
+    if fade {
         let cells = SEAM_FADE_CELLS * g.width.max(g.height).div_ceil(options.max_resolution.max(8)).max(1);
-        fade_towards(g.width, g.height, &field.height, &mut heights, &seam, cells);
+        fade_towards(g.width, g.height, field.height, &mut heights, &seam, cells);
         deform = DeformReport {
             iterations: deform.iterations,
             solve_resolution: deform.solve_resolution,
             relative_residual: deform.relative_residual,
-            ..measure(g.width, g.height, &field.height, &h_face, &heights, &footprint, prior.alpha)
+            ..measure(g.width, g.height, field.height, &h_face, &heights, &footprint, prior.alpha)
         };
     }
     let report = PriorReport {

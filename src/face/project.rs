@@ -16,6 +16,7 @@
 //! mm). The normal equations `(AᵀA + ηI) α = Aᵀb` are solved by Cholesky.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use rayon::prelude::*;
 
 use crate::face::align::{Similarity, umeyama};
 use crate::face::error::{FaceSpaceError, arg_err};
@@ -234,10 +235,19 @@ impl Normal {
     }
     /// Adds the rows of a Jacobian `j` (one per residual) and their residuals `r`:
     /// `AᵀA += jᵀj`, `Aᵀb −= jᵀr`, by matrix products (the blocked product of the explicit
-    /// transpose is several times faster than one of column dot products).
+    /// transpose is several times faster than one of column dot products). The two halves of the rows
+    /// are multiplied in parallel, and added in a fixed order.
     fn add_rows(&mut self, j: &DMatrix<f64>, r: &DVector<f64>) {
         let jt = j.transpose();
-        self.ata.gemm(1.0, &jt, j, 1.0);
+        let half = j.nrows() / 2;
+        let product = |start: usize, len: usize| {
+            let mut part = DMatrix::zeros(jt.nrows(), jt.nrows());
+            part.gemm(1.0, &jt.columns(start, len), &j.rows(start, len), 0.0);
+            part
+        };
+        let (first, second) = rayon::join(|| product(0, half), || product(half, j.nrows() - half));
+        self.ata += first;
+        self.ata += second;
         self.atb.gemv(-1.0, &jt, r, 1.0);
     }
     fn add(&mut self, row: &[f64], r: f64) {
@@ -378,7 +388,7 @@ struct Sample {
     g: [f64; 2], // height slope
 }
 
-fn sample_heights<F: Fn(f64, f64) -> Option<f64>>(
+fn sample_heights<F: Fn(f64, f64) -> Option<f64> + Sync>(
     c: &Ctx,
     height: &F,
     t: &Similarity,
@@ -389,17 +399,16 @@ fn sample_heights<F: Fn(f64, f64) -> Option<f64>>(
     let verts = c.vertices(a);
     let normals = vertex_normals(&verts, &c.fs.triangles);
     let e = o.gradient_step;
-    let mut out = Vec::new();
-    for (i, v) in verts.iter().enumerate() {
+    let sample = |(i, v): (usize, &[f64; 3])| -> Option<Sample> {
         if o.vertex_mask.as_ref().is_some_and(|m| !m[i]) {
-            continue;
+            return None;
         }
         let nz = (t.rotation * Vector3::from(normals[i])).z;
         if nz <= o.min_normal_z {
-            continue;
+            return None;
         }
         let p = Vector3::from(t.apply(*v));
-        let Some(h) = height(p.x, p.y).filter(|h| h.is_finite()) else { continue };
+        let h = height(p.x, p.y).filter(|h| h.is_finite())?;
         let d = |dx: f64, dy: f64| {
             let f = height(p.x + dx, p.y + dy).filter(|h| h.is_finite());
             let b = height(p.x - dx, p.y - dy).filter(|h| h.is_finite());
@@ -410,9 +419,10 @@ fn sample_heights<F: Fn(f64, f64) -> Option<f64>>(
                 (None, None) => None,
             }
         };
-        let (Some(gx), Some(gy)) = (d(e, 0.0), d(0.0, e)) else { continue };
-        out.push(Sample { i, p, h, g: [gx, gy] });
-    }
+        Some(Sample { i, p, h, g: [d(e, 0.0)?, d(0.0, e)?] })
+    };
+    // Vertices in parallel, kept in their order.
+    let mut out: Vec<Sample> = verts.par_iter().enumerate().filter_map(sample).collect();
     if trim && o.trim > 0.0 && out.len() > 8 {
         let mut r: Vec<f64> = out.iter().map(|s| (s.h - s.p.z).abs()).collect();
         let m = r.len() / 2;
@@ -450,12 +460,14 @@ fn heights_step(
         s.iter().map(|smp| (sr.row(2) - sr.row(0) * smp.g[0] - sr.row(1) * smp.g[1]).transpose()).collect();
     // The Jacobian, one row per sample, filled column by column (each basis column is contiguous).
     let mut jac = DMatrix::zeros(s.len(), c.k + np);
-    for j in 0..c.k {
-        let basis = c.r.column(j);
-        for ((v, smp), w) in jac.column_mut(j).iter_mut().zip(s).zip(&w) {
-            let i = 3 * smp.i;
-            *v = w.x * basis[i] + w.y * basis[i + 1] + w.z * basis[i + 2];
-        }
+    if !s.is_empty() {
+        jac.as_mut_slice().par_chunks_mut(s.len()).take(c.k).enumerate().for_each(|(j, column)| {
+            let basis = c.r.column(j);
+            for ((v, smp), w) in column.iter_mut().zip(s).zip(&w) {
+                let i = 3 * smp.i;
+                *v = w.x * basis[i] + w.y * basis[i + 1] + w.z * basis[i + 2];
+            }
+        });
     }
     if np > 0 {
         for (n, smp) in s.iter().enumerate() {
@@ -482,7 +494,7 @@ fn heights_step(
 /// slope (`∂r/∂θ = ∂z/∂θ − ∇h · ∂(x, y)/∂θ`): with (x, y) frozen, steep regions (nose, cheek
 /// sides) make the z-only iteration diverge. Used vertices: in `vertex_mask`, inside the footprint, normal z
 /// above `min_normal_z`, and (after trimming) residual within `trim ·` median.
-pub fn fit_face_space<F: Fn(f64, f64) -> Option<f64>>(
+pub fn fit_face_space<F: Fn(f64, f64) -> Option<f64> + Sync>(
     fs: &FaceSpace,
     height: F,
     initial: &Similarity,

@@ -254,11 +254,12 @@ fn scan_triangle(
     }
 }
 
-/// Renders triangles orthographically onto a given grid: the front-most z at each cell centre, `None`
-/// where no triangle covers it. Positions are in the grid's world (x, y) with z towards the viewer.
+/// Renders triangles orthographically onto a given grid: the front-most z at each cell centre, `−∞` where
+/// no triangle covers it (the empty z-buffer). Positions are in the grid's world (x, y) with z towards the
+/// viewer.
 ///
 /// Bands of rows are rendered in parallel, each over every triangle in order: the same result as one pass.
-pub fn depth_onto(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Option<Real>> {
+pub fn depth_onto(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Real> {
     const BAND_ROWS: usize = 32;
     let mut depth = vec![Real::NEG_INFINITY; grid.cell_count()];
     if grid.width > 0 && grid.height > 0 {
@@ -293,7 +294,7 @@ pub fn depth_onto(grid: &Grid, positions: &[Vec3], triangles: &[[u32; 3]]) -> Ve
             },
         );
     }
-    depth.into_par_iter().map(|z| z.is_finite().then_some(z)).collect()
+    depth
 }
 
 #[cfg(test)]
@@ -352,9 +353,9 @@ mod tests {
             .collect();
         let triangles: Vec<[u32; 3]> = (0..38).map(|k| [k, k + 1, (k + 7) % 40]).collect();
         let (depth, _, _) = zbuffer(&grid, &positions, &triangles);
-        let expected: Vec<Option<Real>> = depth.iter().map(|z| z.is_finite().then_some(*z)).collect();
-        assert!(expected.iter().filter(|z| z.is_some()).count() > 1000);
-        assert_eq!(depth_onto(&grid, &positions, &triangles), expected);
+        assert!(depth.iter().filter(|z| z.is_finite()).count() > 1000);
+        assert!(depth.iter().all(|&z| z.is_finite() || z == Real::NEG_INFINITY));
+        assert_eq!(depth_onto(&grid, &positions, &triangles), depth);
     }
 
     #[test]
