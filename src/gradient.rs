@@ -8,6 +8,7 @@
 
 use crate::heightfield::{Grid, HeightField};
 use crate::math::Real;
+use rayon::prelude::*;
 
 /// Slopes on the edges of a grid (unitless), one right and one lower edge per cell (0 where there is none).
 #[derive(Clone, Debug, PartialEq)]
@@ -92,19 +93,24 @@ pub fn gradients(field: &HeightField, options: &GradientOptions) -> (EdgeField, 
     (out, report)
 }
 
-/// Multiplies every edge by the mean λ of its two cells (eq. 4: `g' = λ g`).
+/// Multiplies every edge by the mean λ of its two cells (eq. 4: `g' = λ g`). Rows in parallel.
 pub fn scale_by_lambda(grid: &Grid, g: &mut EdgeField, lambda: &[Real]) {
-    for i in 0..grid.height {
-        for j in 0..grid.width {
-            let a = grid.index(i, j);
-            if j + 1 < grid.width {
-                g.gx[a] *= 0.5 * (lambda[a] + lambda[a + 1]);
+    let w = grid.width;
+    if w == 0 {
+        return;
+    }
+    g.gx.par_chunks_mut(w).zip(g.gy.par_chunks_mut(w)).enumerate().for_each(|(i, (gx, gy))| {
+        let row = i * w;
+        for j in 0..w {
+            let a = row + j;
+            if j + 1 < w {
+                gx[j] *= 0.5 * (lambda[a] + lambda[a + 1]);
             }
             if i + 1 < grid.height {
-                g.gy[a] *= 0.5 * (lambda[a] + lambda[a + grid.width]);
+                gy[j] *= 0.5 * (lambda[a] + lambda[a + w]);
             }
         }
-    }
+    });
 }
 
 /// Eq. 11 in one pass: `g' = (λ / |λ|) ∇s` on the edges between two masked cells where `support` is non-zero,
@@ -159,24 +165,27 @@ pub fn signed_gradients(
 /// The right-hand side of the normal equations of eq. 5, in height units:
 /// `b_c = s (Σ_{edges a→c} g − Σ_{edges c→b} g)` on masked cells, 0 elsewhere.
 pub fn divergence(grid: &Grid, mask: &[bool], g: &EdgeField) -> Vec<Real> {
-    let s = grid.cell_size;
+    let (s, w) = (grid.cell_size, grid.width);
     let mut b = vec![0.0; grid.cell_count()];
-    for i in 0..grid.height {
-        for j in 0..grid.width {
-            let c = grid.index(i, j);
+    if w == 0 {
+        return b;
+    }
+    b.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
+        for (j, v) in row.iter_mut().enumerate() {
+            let c = i * w + j;
             if !mask[c] {
                 continue;
             }
-            let mut v = -g.gx[c] - g.gy[c];
+            let mut d = -g.gx[c] - g.gy[c];
             if j > 0 {
-                v += g.gx[c - 1];
+                d += g.gx[c - 1];
             }
             if i > 0 {
-                v += g.gy[c - grid.width];
+                d += g.gy[c - w];
             }
-            b[c] = s * v;
+            *v = s * d;
         }
-    }
+    });
     b
 }
 

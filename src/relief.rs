@@ -179,8 +179,9 @@ pub struct ReliefReport {
 /// Relative residual of the perceived surface Ŝ of eq. 10 (the face prior's input).
 ///
 /// Ŝ feeds the fit, the pull and, through its gradients, the final solve. Its solver error is smooth: on the
-/// Surrey smile example at 1024² a tolerance of 1e-3 (5 iterations instead of 8 for 1e-5) moves the final
-/// relief by at most 3e-5 of its depth from the relief with Ŝ solved to 1e-7.
+/// Surrey smile example at 1024², a tolerance of 1e-3 (4 iterations after the full-multigrid start, 10 for
+/// 1e-7) moves the final relief from the one with Ŝ solved to 1e-7 by 1.6e-5 of its depth (RMS), 7.2e-4 at
+/// most; 5e-3 (3 iterations) would move it by 4.0e-4 (RMS), 1.8e-3 at most.
 const PERCEIVED_TOLERANCE: Real = 1e-3;
 
 /// λ per cell for a mode (0 outside the mask).

@@ -134,11 +134,12 @@ fn deform_coarse(
             .collect()
     };
     let (columns, rows) = (taps(width, cw), taps(height, ch));
-    let mut out = surface.to_vec();
-    out.par_chunks_mut(width).enumerate().for_each(|(i, row)| {
+    let mut out = vec![0.0; surface.len()];
+    out.par_chunks_mut(width).zip(surface.par_chunks(width)).enumerate().for_each(|(i, (row, surface))| {
         let (y0, y1, fy) = rows[i];
         let (d0, d1) = (&d[y0 * cw..(y0 + 1) * cw], &d[y1 * cw..(y1 + 1) * cw]);
-        for (j, (v, &(x0, x1, fx))) in row.iter_mut().zip(&columns).enumerate() {
+        for (j, ((v, &s), &(x0, x1, fx))) in row.iter_mut().zip(surface).zip(&columns).enumerate() {
+            *v = s;
             if footprint[i * width + j] {
                 *v += (1.0 - fy) * ((1.0 - fx) * d0[x0] + fx * d0[x1])
                     + fy * ((1.0 - fx) * d1[x0] + fx * d1[x1]);
