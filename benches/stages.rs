@@ -369,6 +369,79 @@ fn face_prior() {
         "the prior adds {:.0} % to the relief stage",
         100.0 * (prior.as_secs_f64() / base.as_secs_f64() - 1.0)
     );
+    whole_relief_with_prior(&dir);
+}
+
+/// The whole `relief` command on the Surrey smile example, as the README makes it (the example's files are
+/// written to a temporary folder and removed: nothing derived from the model is kept), without and with the
+/// prior in alternating pairs, since this machine's speed drifts within minutes.
+fn whole_relief_with_prior(sfm: &std::path::Path) {
+    let exe = env!("CARGO_BIN_EXE_hollowface");
+    let dir = std::env::temp_dir().join(format!("hollowface-bench-face-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temporary folder");
+    let path = |n: &str| dir.join(n).display().to_string();
+    let run = |args: &[String]| {
+        let status = std::process::Command::new(exe).args(args).status().expect("run");
+        assert!(status.success(), "{args:?}");
+    };
+    let strings = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    run(&strings(&[
+        "face-space",
+        &sfm.join("sfm_shape_3448.bin").display().to_string(),
+        "--blendshapes",
+        &sfm.join("expression_blendshapes_3448.bin").display().to_string(),
+        "-q",
+        "-o",
+        &path("sfm.hfs"),
+    ]));
+    run(&strings(&["face-space", &path("sfm.hfs"), "-q", "--obj", &path("mean.obj")]));
+    for (pose, file) in [("happiness=1", "smile.obj"), ("sadness=1", "sad.obj")] {
+        run(&strings(&["face-space", &path("sfm.hfs"), "-q", "--expression", pose, "--obj", &path(file)]));
+    }
+    let relief = |prior: bool| {
+        let mut args = strings(&[
+            "relief",
+            "--mesh",
+            &path("mean.obj"),
+            "--pose",
+            &path("smile.obj"),
+            "--pose",
+            &path("sad.obj"),
+            "-q",
+            "-o",
+            &path(if prior { "with" } else { "without" }),
+        ]);
+        if prior {
+            args.extend(strings(&["--face-space", &path("sfm.hfs")]));
+        }
+        let t = Instant::now();
+        run(&args);
+        t.elapsed().as_secs_f64()
+    };
+    let pairs = 8;
+    let (mut plain, mut with, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..pairs {
+        let (a, b) = (relief(false), relief(true));
+        plain.push(a);
+        with.push(b);
+        ratios.push(b / a - 1.0);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (best_plain, best_with) = (
+        plain.iter().copied().fold(f64::INFINITY, f64::min),
+        with.iter().copied().fold(f64::INFINITY, f64::min),
+    );
+    println!(
+        "relief command, Surrey smile, 1024, {pairs} alternating pairs: without the prior best {best_plain:.3} s median {:.3} s, with it best {best_with:.3} s median {:.3} s; the prior adds {:.0} % (best runs), {:.0} % (median of the pairs)",
+        median(&mut plain),
+        median(&mut with),
+        100.0 * (best_with / best_plain - 1.0),
+        100.0 * median(&mut ratios)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 fn whole_command() {
