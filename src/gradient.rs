@@ -124,7 +124,6 @@ pub fn signed_gradients(
     support: &EdgeField,
     lambda: &[Real],
 ) -> EdgeField {
-    use rayon::prelude::*;
     let (w, n) = (grid.width, grid.cell_count());
     let inv = 1.0 / grid.cell_size;
     let sign = |l: Real| {
@@ -193,35 +192,6 @@ pub fn divergence(grid: &Grid, mask: &[bool], g: &EdgeField) -> Vec<Real> {
 mod tests {
     use super::*;
 
-    /// Eq. 11 step by step, as the paper writes it: the gradients of `s` with no slope threshold, 0 where
-    /// `support` is 0, each edge times the sign of the sum of its two λ.
-    fn signed_reference(
-        grid: &Grid,
-        mask: &[bool],
-        s: &[Real],
-        support: &EdgeField,
-        lambda: &[Real],
-    ) -> EdgeField {
-        let field = HeightField {
-            grid: *grid,
-            height: s.to_vec(),
-            mask: mask.to_vec(),
-            weight: vec![0.0; s.len()],
-            albedo: None,
-        };
-        let keep_all = GradientOptions::default().with_discontinuity_slope(Real::INFINITY);
-        let (mut g, _) = gradients(&field, &keep_all);
-        let w = grid.width;
-        for a in 0..grid.cell_count() {
-            let sign =
-                |b: usize| (lambda[a] + lambda[b]).signum() * Real::from((lambda[a] + lambda[b]) != 0.0);
-            g.gx[a] = if support.gx[a] == 0.0 || (a + 1) % w == 0 { 0.0 } else { g.gx[a] * sign(a + 1) };
-            g.gy[a] =
-                if support.gy[a] == 0.0 || a + w >= grid.cell_count() { 0.0 } else { g.gy[a] * sign(a + w) };
-        }
-        g
-    }
-
     #[test]
     fn signed_gradients_are_eq_11_step_by_step() {
         let grid = Grid { width: 37, height: 29, cell_size: 0.25, origin_x: -1.0, origin_y: 3.0 };
@@ -243,11 +213,27 @@ mod tests {
             gy: (0..n).map(|c| if hash(c, 5) < 0.2 { 0.0 } else { -0.3 }).collect(),
         };
         let fused = signed_gradients(&grid, &mask, &s, &support, &lambda);
-        let reference = signed_reference(&grid, &mask, &s, &support, &lambda);
+        // Eq. 11 step by step, as the paper writes it: the gradients of `s` with no slope threshold, 0 where
+        // `support` is 0, each edge times the sign of the sum of its two λ.
+        let field = HeightField { grid, height: s.clone(), mask, weight: vec![0.0; n], albedo: None };
+        let keep_all = GradientOptions::default().with_discontinuity_slope(Real::INFINITY);
+        let (raw, _) = gradients(&field, &keep_all);
+        let w = grid.width;
+        let sign =
+            |a: usize, b: usize| (lambda[a] + lambda[b]).signum() * Real::from(lambda[a] + lambda[b] != 0.0);
+        let mut reference = raw.clone();
+        for a in 0..n {
+            reference.gx[a] =
+                if support.gx[a] == 0.0 || (a + 1) % w == 0 { 0.0 } else { raw.gx[a] * sign(a, a + 1) };
+            reference.gy[a] =
+                if support.gy[a] == 0.0 || a + w >= n { 0.0 } else { raw.gy[a] * sign(a, a + w) };
+        }
         assert_eq!(fused, reference);
-        // Every kind of edge occurs: kept with either sign, zeroed by the support, by λ and by the mask.
-        let kept = fused.gx.iter().chain(&fused.gy).filter(|v| **v != 0.0).count();
-        assert!(kept > n / 2, "{kept} of {n}");
-        assert!(fused.gx.iter().zip(&support.gx).any(|(g, k)| *k == 0.0 && *g == 0.0));
+        // The cases occur: edges kept, edges whose sign λ flips, edges the support zeroes.
+        let edges = |f: &EdgeField| f.gx.iter().chain(&f.gy).copied().collect::<Vec<Real>>();
+        let (fused, raw, kept) = (edges(&fused), edges(&raw), edges(&support));
+        assert!(fused.iter().filter(|v| **v != 0.0).count() > n / 2);
+        assert!(fused.iter().zip(&raw).any(|(f, r)| f * r < 0.0));
+        assert!(fused.iter().zip(&raw).zip(&kept).any(|((f, r), k)| *k == 0.0 && *r != 0.0 && *f == 0.0));
     }
 }

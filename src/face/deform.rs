@@ -328,21 +328,6 @@ pub fn deform_towards(
     deform_at(width, height, surface, face, footprint, options, solver, None, true)
 }
 
-/// [`deform_towards`] for a caller that changes the result and measures it itself: on a coarsened solve the
-/// figures of the report other than the solve's (iterations, resolution, residual) are left at 0.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn deform_towards_unmeasured(
-    width: usize,
-    height: usize,
-    surface: &[Real],
-    face: &[Real],
-    footprint: &[bool],
-    options: &DeformOptions,
-    solver: &mut PoissonSolver,
-) -> Result<(Vec<Real>, DeformReport)> {
-    deform_at(width, height, surface, face, footprint, options, solver, None, false)
-}
-
 /// The scale ν = eᵀ L e / eᵀ e of the difference on the footprint (0 when there is none).
 fn difference_scale(
     width: usize,
@@ -366,9 +351,11 @@ fn difference_scale(
     if ee > 0.0 { ele / ee } else { 0.0 }
 }
 
-/// [`deform_towards`] with the difference's scale ν given (measured on a finer grid) or measured here.
+/// [`deform_towards`] with the difference's scale ν given (measured on a finer grid) or measured here. A caller
+/// that changes the result and measures it itself passes `measured = false`: on a coarsened solve the figures
+/// of the report other than the solve's (iterations, resolution, residual) are then left at 0.
 #[allow(clippy::too_many_arguments)]
-fn deform_at(
+pub(crate) fn deform_at(
     width: usize,
     height: usize,
     surface: &[Real],

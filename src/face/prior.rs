@@ -3,9 +3,7 @@
 //! the surface towards it (eq. 7).
 
 use super::align::{IcpOptions, LandmarkMap, align_landmarks, bounding_box_start, icp, umeyama};
-use super::deform::{
-    DeformOptions, DeformReport, deform_towards, deform_towards_unmeasured, fade_towards, measure,
-};
+use super::deform::{DeformOptions, DeformReport, deform_at, deform_towards, fade_towards, measure};
 use super::project::{FitOptions, fit_face_space};
 use super::space::FaceSpace;
 use crate::error::{Error, ErrorKind, Result};
@@ -234,7 +232,7 @@ pub fn apply_face_prior(
     let seam: Vec<bool> = footprint.iter().zip(field.mask).map(|(&f, &m)| m && !f).collect();
     let fade = prior.alpha > 0.0 && seam.iter().any(|&s| s);
     let (mut heights, mut deform) = if fade {
-        deform_towards_unmeasured(g.width, g.height, field.height, &h_face, &footprint, &options, solver)?
+        deform_at(g.width, g.height, field.height, &h_face, &footprint, &options, solver, None, false)?
     } else {
         deform_towards(g.width, g.height, field.height, &h_face, &footprint, &options, solver)?
     };
