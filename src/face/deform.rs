@@ -146,21 +146,16 @@ fn deform_coarse(
             }
         }
     });
-    let solve = DeformReport {
+    let figures = if measured {
+        measure(width, height, surface, face, &out, footprint, options.alpha)
+    } else {
+        DeformReport::default()
+    };
+    let report = DeformReport {
         iterations: coarse_report.iterations,
         solve_resolution: coarse_report.solve_resolution,
         relative_residual: coarse_report.relative_residual,
-        ..DeformReport::default()
-    };
-    let report = if measured {
-        DeformReport {
-            iterations: solve.iterations,
-            solve_resolution: solve.solve_resolution,
-            relative_residual: solve.relative_residual,
-            ..measure(width, height, surface, face, &out, footprint, options.alpha)
-        }
-    } else {
-        solve
+        ..figures
     };
     Ok((out, report))
 }

@@ -3,7 +3,7 @@
 //! the surface towards it (eq. 7).
 
 use super::align::{IcpOptions, LandmarkMap, align_landmarks, bounding_box_start, icp, umeyama};
-use super::deform::{DeformOptions, DeformReport, deform_at, deform_towards, fade_towards, measure};
+use super::deform::{DeformOptions, DeformReport, deform_at, fade_towards, measure};
 use super::project::{FitOptions, fit_face_space};
 use super::space::FaceSpace;
 use crate::error::{Error, ErrorKind, Result};
@@ -231,11 +231,8 @@ pub fn apply_face_prior(
     // step; the result is measured once, after the fade.
     let seam: Vec<bool> = footprint.iter().zip(field.mask).map(|(&f, &m)| m && !f).collect();
     let fade = prior.alpha > 0.0 && seam.iter().any(|&s| s);
-    let (mut heights, mut deform) = if fade {
-        deform_at(g.width, g.height, field.height, &h_face, &footprint, &options, solver, None, false)?
-    } else {
-        deform_towards(g.width, g.height, field.height, &h_face, &footprint, &options, solver)?
-    };
+    let (mut heights, mut deform) =
+        deform_at(g.width, g.height, field.height, &h_face, &footprint, &options, solver, None, !fade)?;
     if fade {
         let cells = SEAM_FADE_CELLS * g.width.max(g.height).div_ceil(options.max_resolution.max(8)).max(1);
         fade_towards(g.width, g.height, field.height, &mut heights, &seam, cells);
