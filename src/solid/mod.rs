@@ -3,6 +3,7 @@
 
 mod check;
 mod outline;
+mod scan;
 mod tin;
 
 pub use check::{SolidChecks, check_solid};

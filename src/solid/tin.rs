@@ -6,6 +6,7 @@
 //! by an insertion has the new point as a corner, so only the triangles around it are rescanned for their
 //! worst sample; a heap keyed by error, with a version per face to skip stale entries, picks the next point.
 
+use super::scan::{ceil_index, floor_index, worst_sample};
 use crate::error::{Error, ErrorKind, Result};
 use crate::math::Real;
 use rayon::prelude::*;
@@ -71,8 +72,15 @@ struct Entry {
 /// A priority queue of faces keyed by their worst sample, which can change or remove a face's entry in
 /// place: a binary heap plus each face's position in it (as in fogleman/hmm). Unlike a heap with stale
 /// entries, it never holds more entries than faces, and every pop is a live face.
-#[derive(Default)]
+///
+/// Only faces whose worst error is above the threshold (the tolerance) are in the heap: the others need no
+/// split, and late in a fine refinement they are most faces. Every face's last error is kept aside, so the
+/// largest error left is known when the heap runs empty.
 struct FaceQueue {
+    /// Faces with a worst error at or below this are settled and stay out of the heap.
+    threshold: f64,
+    /// The last worst error set for each face (−∞: no sample).
+    error: Vec<f64>,
     /// Heap-ordered entries, the first candidate on top.
     heap: Vec<Entry>,
     /// Position of each face in `heap`, or [`ABSENT`].
@@ -84,15 +92,30 @@ struct FaceQueue {
 }
 
 impl FaceQueue {
-    /// Sets face `f`'s candidate (`None`: it has no sample and leaves the queue).
+    /// An empty queue that keeps faces with an error above `threshold`.
+    fn new(threshold: f64) -> FaceQueue {
+        FaceQueue {
+            threshold,
+            error: Vec::new(),
+            heap: Vec::new(),
+            position: Vec::new(),
+            hint: Vec::new(),
+            corners: Vec::new(),
+        }
+    }
+
+    /// Sets face `f`'s candidate (`None`: it has no sample). It is queued if its error is above the
+    /// threshold, and leaves the queue otherwise.
     fn set(&mut self, f: usize, candidate: Option<Candidate>, hint: FixedVertexHandle, corners: [Sample; 3]) {
         if self.position.len() <= f {
+            self.error.resize(f + 1, f64::NEG_INFINITY);
             self.position.resize(f + 1, ABSENT);
             self.hint.resize(f + 1, hint);
             self.corners.resize(f + 1, corners);
         }
+        self.error[f] = candidate.map_or(f64::NEG_INFINITY, |c| c.error);
         let at = self.position[f];
-        match candidate {
+        match candidate.filter(|c| c.error > self.threshold) {
             None => {
                 if at != ABSENT {
                     self.remove_at(at as usize);
@@ -119,6 +142,11 @@ impl FaceQueue {
                 }
             }
         }
+    }
+
+    /// The last error set for face `f` (−∞ if it has none or was never set).
+    fn error_of(&self, f: usize) -> f64 {
+        self.error.get(f).copied().unwrap_or(f64::NEG_INFINITY)
     }
 
     /// The face at the top of the queue, its candidate and its hint.
@@ -183,63 +211,9 @@ impl FaceQueue {
     }
 }
 
-/// `ceil(v)` as an index, 0 for negative values.
-fn ceil_index(v: f64) -> usize {
-    if v <= 0.0 {
-        return 0;
-    }
-    let t = v as usize;
-    if (t as f64) < v { t + 1 } else { t }
-}
-
-/// `floor(v)` as a signed index.
-fn floor_index(v: f64) -> i64 {
-    let t = v as i64;
-    if (t as f64) > v { t - 1 } else { t }
-}
-
-/// The errors `|z[k] − (start + slope k)|` of a row, in four independent lanes (the plane stepped per lane,
-/// so that both passes below compute exactly the same values), passed to `f` with their index.
-#[inline(always)]
-fn row_errors(row: &[f64], start: f64, slope: f64, mut f: impl FnMut(usize, f64)) {
-    let mut plane = [start, start + slope, start + 2.0 * slope, start + 3.0 * slope];
-    let step = 4.0 * slope;
-    let mut chunks = row.chunks_exact(4);
-    let mut base = 0;
-    for c in &mut chunks {
-        for l in 0..4 {
-            f(base + l, (c[l] - plane[l]).abs());
-            plane[l] += step;
-        }
-        base += 4;
-    }
-    for (l, &zv) in chunks.remainder().iter().enumerate() {
-        f(base + l, (zv - plane[l]).abs());
-    }
-}
-
-/// The largest error of a row (see [`row_errors`]): a branch-free maximum the compiler vectorises. NaN
-/// samples (not samples) never win.
-#[inline(always)]
-fn row_max_error(row: &[f64], start: f64, slope: f64) -> f64 {
-    let mut m = [f64::NEG_INFINITY; 4];
-    row_errors(row, start, slope, |k, e| {
-        let l = k & 3;
-        m[l] = if e > m[l] { e } else { m[l] };
-    });
-    m[0].max(m[1]).max(m[2].max(m[3]))
-}
-
-/// The first index of a row where the error is `max` (the value [`row_max_error`] returned for it).
-#[inline(always)]
-fn row_argmax(row: &[f64], start: f64, slope: f64, max: f64) -> Option<usize> {
-    let mut at = None;
-    row_errors(row, start, slope, |k, e| {
-        if e == max && at.is_none() {
-            at = Some(k);
-        }
-    });
-    at
+/// A face's corners as `(column, row, height)`.
+fn corners_of(tri: &[Sample; 3]) -> [[f64; 3]; 3] {
+    tri.map(|s| [s.p.x, s.p.y, s.z])
 }
 
 /// Twice the area of a triangle, in cells.
@@ -293,91 +267,6 @@ fn prefetch(v: &f64) {
 /// Twice the total area (in cells) above which the triangles around a new point are scanned in parallel.
 const PARALLEL_AREA: f64 = 2.0e5;
 
-/// The worst sample of a triangle: `(error, column, row)`, with the widest vector instructions the
-/// processor has. The values are the same either way: [`row_errors`] fixes the lanes and the order of every
-/// operation, and no multiply and add are fused.
-fn scan(tri: [Sample; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64, u32, u32)> {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor has AVX2, checked just above.
-        return unsafe { scan_avx2(tri, width, height, z) };
-    }
-    scan_with(tri, width, height, z)
-}
-
-/// [`scan`] compiled for AVX2 (four f64 lanes per instruction instead of two).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn scan_avx2(tri: [Sample; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64, u32, u32)> {
-    scan_with(tri, width, height, z)
-}
-
-/// The body of [`scan`], inlined into each of its versions.
-#[inline(always)]
-fn scan_with(tri: [Sample; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64, u32, u32)> {
-    let [a, b, c] = tri;
-    // Plane z = p x + q y + r through the three corners.
-    let (ux, uy, uz) = (b.p.x - a.p.x, b.p.y - a.p.y, b.z - a.z);
-    let (vx, vy, vz) = (c.p.x - a.p.x, c.p.y - a.p.y, c.z - a.z);
-    let det = ux * vy - uy * vx;
-    if det.abs() < 1e-12 {
-        return None;
-    }
-    let p = (uz * vy - uy * vz) / det;
-    let q = (ux * vz - uz * vx) / det;
-    let r = a.z - p * a.p.x - q * a.p.y;
-    // Walk the rows between the long edge (top to bottom vertex) and the two short ones.
-    let mut v = [a.p, b.p, c.p];
-    v.sort_by(|m, n| m.y.total_cmp(&n.y));
-    let [v0, v1, v2] = v;
-    if v2.y <= v0.y {
-        return None;
-    }
-    let inv_long = (v2.x - v0.x) / (v2.y - v0.y);
-    let inv_01 = if v1.y > v0.y { (v1.x - v0.x) / (v1.y - v0.y) } else { 0.0 };
-    let inv_12 = if v2.y > v1.y { (v2.x - v1.x) / (v2.y - v1.y) } else { 0.0 };
-    let y0 = ceil_index(v0.y);
-    let y1 = (floor_index(v2.y).max(0) as usize).min(height - 1);
-    // The best row so far: (its largest error, row, first and last column, plane height at the first).
-    let mut best: Option<(f64, usize, usize, usize, f64)> = None;
-    for y in y0..=y1 {
-        let yf = y as f64;
-        if yf > v2.y {
-            break;
-        }
-        let xl = v0.x + (yf - v0.y) * inv_long;
-        let xs = if yf < v1.y { v0.x + (yf - v0.y) * inv_01 } else { v1.x + (yf - v1.y) * inv_12 };
-        let (lo, hi) = if xl < xs { (xl, xs) } else { (xs, xl) };
-        // Integer bounds without calling `floor`/`ceil` (library calls on baseline x86-64).
-        let x0 = ceil_index(lo - 1e-9);
-        let x1 = floor_index(hi + 1e-9);
-        if x1 < 0 {
-            continue;
-        }
-        let x1 = (x1 as usize).min(width - 1);
-        if x0 > x1 {
-            continue;
-        }
-        let row = &z[y * width + x0..=y * width + x1];
-        let base = q * yf + r;
-        // Each row's largest error is a branch-free reduction the compiler vectorises; where it lies is
-        // looked up once, in the best row (the first of equal rows, the first column of equal errors).
-        let start = p * x0 as f64 + base;
-        let row_best = row_max_error(row, start, p);
-        if best.is_none_or(|(b, ..)| row_best > b) {
-            best = Some((row_best, y, x0, x1, start));
-        }
-    }
-    let (error, y, x0, x1, start) = best?;
-    if error == f64::NEG_INFINITY {
-        // No sample in the triangle (all NaN).
-        return None;
-    }
-    let row = &z[y * width + x0..=y * width + x1];
-    let at = row_argmax(row, start, p, error)?;
-    Some((error, (x0 + at) as u32, y as u32))
-}
-
 /// The greedy refinement shared by both triangulations: insert the worst sample until every sample of the
 /// kept faces is within `max_error`. `scan_z` holds the samples to measure (NaN: not a sample), `z` the
 /// heights given to inserted vertices. Returns the largest error left.
@@ -397,7 +286,7 @@ where
 {
     let internal =
         |e: spade::InsertionError| Error::new(ErrorKind::Internal, format!("triangulation failed: {e:?}"));
-    let mut queue = FaceQueue::default();
+    let mut queue = FaceQueue::new(max_error);
     // Scratch buffers, reused by every rescan.
     let mut jobs: Vec<(usize, [Sample; 3], FixedVertexHandle)> = Vec::new();
     let mut results: Vec<Option<(f64, u32, u32)>> = Vec::new();
@@ -421,13 +310,14 @@ where
         results.clear();
         if area > PARALLEL_AREA {
             jobs.par_iter()
-                .map(|(_, tri, _)| scan(*tri, width, height, scan_z))
+                .map(|(_, tri, _)| worst_sample(corners_of(tri), width, height, scan_z))
                 .collect_into_vec(&mut results);
         } else {
             for (_, tri, _) in &jobs {
                 prefetch_triangle(tri, width, height, scan_z);
             }
-            results.extend(jobs.iter().map(|(_, tri, _)| scan(*tri, width, height, scan_z)));
+            results
+                .extend(jobs.iter().map(|(_, tri, _)| worst_sample(corners_of(tri), width, height, scan_z)));
         }
         for (&(index, tri, hint), result) in jobs.iter().zip(&results) {
             let candidate = result.map(|(error, x, y)| Candidate { error, at: (x, y) });
@@ -437,9 +327,6 @@ where
     rescan(t, None, &mut queue);
     let mut skipped_error: f64 = 0.0;
     while let Some((face, c, hint, corners)) = queue.peek() {
-        if c.error <= max_error {
-            return Ok(c.error.max(skipped_error));
-        }
         if t.num_inner_faces() >= max_triangles {
             return Err(Error::new(
                 ErrorKind::InvalidOptions,
@@ -463,7 +350,9 @@ where
         }
         rescan(t, Some(v), &mut queue);
     }
-    Ok(skipped_error)
+    // Every face is settled: the largest error left is the largest of the kept faces' last errors.
+    let left = t.inner_faces().filter(|f| keep(f.data())).map(|f| queue.error_of(f.fix().index()));
+    Ok(left.fold(skipped_error, f64::max))
 }
 
 /// Triangulates a `width × height` grid of heights (row-major) so that every sample lies within `max_error`
@@ -598,8 +487,10 @@ mod tests {
     }
 
     #[test]
-    fn the_face_queue_always_tops_with_the_best_live_face() {
-        let mut queue = FaceQueue::default();
+    fn the_face_queue_always_tops_with_the_best_live_face_above_its_threshold() {
+        // Errors of 0 to 2 are settled, and stay out of the heap.
+        let threshold = 2.0;
+        let mut queue = FaceQueue::new(threshold);
         let mut model: Vec<Option<Candidate>> = vec![None; 64];
         let corner = Sample { p: Point2::new(0.0, 0.0), z: 0.0 };
         let hint = FixedVertexHandle::from_index(0);
@@ -617,43 +508,19 @@ mod tests {
             });
             queue.set(f, candidate, hint, [corner; 3]);
             model[f] = candidate;
-            let best = model
-                .iter()
-                .enumerate()
-                .filter_map(|(f, c)| c.map(|c| (f, c)))
-                .reduce(|a, b| if b.1.before(&a.1) { b } else { a });
+            let above = || {
+                let queued = model.iter().enumerate().map(|(f, c)| (f, c.filter(|c| c.error > threshold)));
+                queued.filter_map(|(f, c)| c.map(|c| (f, c)))
+            };
+            let best = above().reduce(|a, b| if b.1.before(&a.1) { b } else { a });
             let top = queue.peek().map(|(f, c, _, _)| (f, c));
             assert_eq!(top.map(|t| t.1), best.map(|b| b.1), "step {step}");
-            assert_eq!(queue.heap.len(), model.iter().flatten().count());
+            assert_eq!(queue.heap.len(), above().count());
+            for (f, c) in model.iter().enumerate() {
+                assert_eq!(queue.error_of(f), c.map_or(f64::NEG_INFINITY, |c| c.error));
+            }
             for (i, e) in queue.heap.iter().enumerate() {
                 assert_eq!(queue.position[e.face as usize] as usize, i);
-            }
-        }
-    }
-
-    #[test]
-    fn every_version_of_the_scan_finds_the_same_sample() {
-        let (w, h) = (97, 61);
-        let z: Vec<f64> =
-            (0..w * h).map(|k| ((k * 7919) % 1009) as f64 / 1009.0 + (k % w) as f64 * 0.01).collect();
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = |n: usize| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state % n as u64) as f64
-        };
-        for _ in 0..500 {
-            let tri = [(); 3].map(|_| {
-                let (x, y) = (next(w), next(h));
-                Sample { p: Point2::new(x, y), z: z[y as usize * w + x as usize] + 0.1 }
-            });
-            let plain = scan_with(tri, w, h, &z);
-            assert_eq!(scan(tri, w, h, &z), plain);
-            #[cfg(target_arch = "x86_64")]
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the processor has AVX2.
-                assert_eq!(unsafe { scan_avx2(tri, w, h, &z) }, plain);
             }
         }
     }
