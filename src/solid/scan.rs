@@ -361,11 +361,18 @@ pub(super) fn floor_index(v: f64) -> i64 {
     if (t as f64) > v { t - 1 } else { t }
 }
 
-/// The worst sample of the triangle with corners `(column, row, height)`: `(error, column, row)`, or `None`
-/// if no sample lies inside (or all that do are NaN, not samples). `z` is the `width × height` grid,
-/// row-major.
+/// A band of rows, both ends included.
+pub(super) type Rows = (usize, usize);
+
+/// Every row.
+pub(super) const ALL_ROWS: Rows = (0, usize::MAX);
+
+/// The worst sample of the triangle with corners `(column, row, height)` in the band `rows`: `(error,
+/// column, row)`, or `None` if no sample lies there (or all that do are NaN, not samples). `z` is the
+/// `width × height` grid, row-major. The worst sample of a triangle is the [`worse`] of its bands'.
 pub(super) fn worst_sample(
     tri: [[f64; 3]; 3],
+    rows: Rows,
     width: usize,
     height: usize,
     z: &[f64],
@@ -374,33 +381,62 @@ pub(super) fn worst_sample(
     {
         if std::is_x86_feature_detected!("avx512f") {
             // SAFETY: the processor has AVX-512F, checked just above.
-            return unsafe { scan_avx512(tri, width, height, z) };
+            return unsafe { scan_avx512(tri, rows, width, height, z) };
         }
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor has AVX2, checked just above.
-            return unsafe { scan_avx2(tri, width, height, z) };
+            return unsafe { scan_avx2(tri, rows, width, height, z) };
         }
     }
-    scan::<Scalar>(tri, width, height, z)
+    scan::<Scalar>(tri, rows, width, height, z)
+}
+
+/// The worse of two samples `(error, column, row)`: the larger error, then the first in row-major order.
+pub(super) fn worse(a: Option<(f64, u32, u32)>, b: Option<(f64, u32, u32)>) -> Option<(f64, u32, u32)> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(if b.0 > a.0 || (b.0 == a.0 && (b.2, b.1) < (a.2, a.1)) { b } else { a }),
+        (a, None) => a,
+        (None, b) => b,
+    }
 }
 
 /// [`worst_sample`] in AVX2 lanes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn scan_avx2(tri: [[f64; 3]; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64, u32, u32)> {
-    scan::<Avx2>(tri, width, height, z)
+fn scan_avx2(
+    tri: [[f64; 3]; 3],
+    rows: Rows,
+    width: usize,
+    height: usize,
+    z: &[f64],
+) -> Option<(f64, u32, u32)> {
+    scan::<Avx2>(tri, rows, width, height, z)
 }
 
 /// [`worst_sample`] in AVX-512 lanes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn scan_avx512(tri: [[f64; 3]; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64, u32, u32)> {
-    scan::<Avx512>(tri, width, height, z)
+fn scan_avx512(
+    tri: [[f64; 3]; 3],
+    rows: Rows,
+    width: usize,
+    height: usize,
+    z: &[f64],
+) -> Option<(f64, u32, u32)> {
+    scan::<Avx512>(tri, rows, width, height, z)
 }
 
 /// The body of [`worst_sample`], inlined into each of its versions.
 #[inline(always)]
-fn scan<L: Lanes>(tri: [[f64; 3]; 3], width: usize, height: usize, z: &[f64]) -> Option<(f64, u32, u32)> {
+fn scan<L: Lanes>(
+    tri: [[f64; 3]; 3],
+    rows: Rows,
+    width: usize,
+    height: usize,
+    z: &[f64],
+) -> Option<(f64, u32, u32)> {
+    // The rows `first..end` of the band that are in the grid.
+    let (first, end) = (rows.0, height.min(rows.1.saturating_add(1)));
     let [a, b, c] = tri;
     // Plane z = p x + q y + r through the three corners.
     let (ux, uy, uz) = (b[0] - a[0], b[1] - a[1], b[2] - a[2]);
@@ -428,9 +464,9 @@ fn scan<L: Lanes>(tri: [[f64; 3]; 3], width: usize, height: usize, z: &[f64]) ->
     if L::N > 1 && x1 - x0 < NARROW_COLUMNS {
         // Counter-clockwise corners, so that inside is where all three edge functions are ≥ 0.
         let corners = if det > 0.0 { [a, b, c] } else { [a, c, b] };
-        scan_box::<L>(corners, plane, x0, x1 - x0 + 1, width, height, z)
+        scan_box::<L>(corners, plane, x0, x1 - x0 + 1, (first, end), width, z)
     } else {
-        scan_rows::<L>([a, b, c], plane, width, height, z)
+        scan_rows::<L>([a, b, c], plane, (first, end), width, z)
     }
 }
 
@@ -445,26 +481,29 @@ struct Plane {
 /// Most vectors per row of a narrow triangle's box.
 const BOX_CHUNKS: usize = NARROW_COLUMNS;
 
-/// [`scan`] of a narrow triangle (counter-clockwise corners): the rows of its box from column `x0`, `n`
-/// columns wide, with the edge functions as lane masks.
+/// [`scan`] of a narrow triangle (counter-clockwise corners): the rows `first..end` of its box from column
+/// `x0`, `n` columns wide, with the edge functions as lane masks.
 #[inline(always)]
 fn scan_box<L: Lanes>(
     corners: [[f64; 3]; 3],
     plane: Plane,
     x0: usize,
     n: usize,
+    (first, end): (usize, usize),
     width: usize,
-    height: usize,
     z: &[f64],
 ) -> Option<(f64, u32, u32)> {
     let lo_y = corners[0][1].min(corners[1][1]).min(corners[2][1]);
     let hi_y = corners[0][1].max(corners[1][1]).max(corners[2][1]);
-    let y0 = ceil_index(lo_y - 1e-9);
+    let y0 = ceil_index(lo_y - 1e-9).max(first);
     let y1 = floor_index(hi_y + 1e-9);
-    if y1 < 0 || y0 >= height {
+    if y1 < 0 || y0 >= end {
         return None;
     }
-    let y1 = (y1 as usize).min(height - 1);
+    let y1 = (y1 as usize).min(end - 1);
+    if y0 > y1 {
+        return None;
+    }
     // Edge k from corner k to corner k + 1: E(x, y) = dx (y − y_k) − dy (x − x_k), ≥ 0 inside. Products of
     // whole cells are exact; the slack only matters for corners that are not.
     let mut edge = [(0.0, 0.0, 0.0, 0.0); 3];
@@ -508,13 +547,13 @@ fn scan_box<L: Lanes>(
     worst.get(width)
 }
 
-/// [`scan`] of any triangle: each row between its two edges.
+/// [`scan`] of any triangle: each of the rows `first..end` between its two edges.
 #[inline(always)]
 fn scan_rows<L: Lanes>(
     corners: [[f64; 3]; 3],
     plane: Plane,
+    (first, end): (usize, usize),
     width: usize,
-    height: usize,
     z: &[f64],
 ) -> Option<(f64, u32, u32)> {
     // Walk the rows between the long edge (top to bottom vertex) and the two short ones.
@@ -527,8 +566,12 @@ fn scan_rows<L: Lanes>(
     let inv_long = (v2.0 - v0.0) / (v2.1 - v0.1);
     let inv_01 = if v1.1 > v0.1 { (v1.0 - v0.0) / (v1.1 - v0.1) } else { 0.0 };
     let inv_12 = if v2.1 > v1.1 { (v2.0 - v1.0) / (v2.1 - v1.1) } else { 0.0 };
-    let y0 = ceil_index(v0.1);
-    let y1 = (floor_index(v2.1).max(0) as usize).min(height - 1);
+    let y0 = ceil_index(v0.1).max(first);
+    let y1 = floor_index(v2.1);
+    if y1 < 0 || end == 0 {
+        return None;
+    }
+    let y1 = (y1 as usize).min(end - 1);
     let p = L::splat(plane.p);
     let mut worst = Worst::<L>::new();
     for y in y0..=y1 {
@@ -616,7 +659,7 @@ mod tests {
             state ^= state << 17;
             (state % n as u64) as f64
         };
-        let (mut narrow, mut wide, mut vector_runs) = (0, 0, 0);
+        let (mut narrow, mut wide, mut vector_runs, mut bands_checked) = (0, 0, 0, 0);
         for case in 0..3000 {
             // Small triangles most of the time (the narrow walk), large ones otherwise.
             let span = if case % 3 == 0 { w } else { 12 };
@@ -627,6 +670,11 @@ mod tests {
                 [x, y, next(5) * 0.5]
             });
             let expected = reference(tri, w, h, &z);
+            // Split into bands of rows, the worse of the bands' is the triangle's.
+            let band = 1 + case % 7;
+            let banded = (0..h).step_by(band).map(|y| worst_sample(tri, (y, y + band - 1), w, h, &z));
+            assert_eq!(banded.fold(None, worse), expected, "bands of {band} rows, case {case}");
+            bands_checked += 1;
             let width_of = tri.iter().map(|v| v[0]).fold(f64::NEG_INFINITY, f64::max)
                 - tri.iter().map(|v| v[0]).fold(f64::INFINITY, f64::min);
             if (width_of as usize) < NARROW_COLUMNS {
@@ -634,21 +682,30 @@ mod tests {
             } else {
                 wide += 1
             }
-            assert_eq!(scan::<Scalar>(tri, w, h, &z), expected, "scalar, case {case}: {tri:?}");
-            assert_eq!(worst_sample(tri, w, h, &z), expected, "case {case}");
+            assert_eq!(scan::<Scalar>(tri, ALL_ROWS, w, h, &z), expected, "scalar, case {case}: {tri:?}");
+            assert_eq!(worst_sample(tri, ALL_ROWS, w, h, &z), expected, "case {case}");
             #[cfg(target_arch = "x86_64")]
             if std::is_x86_feature_detected!("avx2") {
                 // SAFETY: the processor has AVX2.
-                assert_eq!(unsafe { scan_avx2(tri, w, h, &z) }, expected, "AVX2, case {case}: {tri:?}");
+                assert_eq!(
+                    unsafe { scan_avx2(tri, ALL_ROWS, w, h, &z) },
+                    expected,
+                    "AVX2, case {case}: {tri:?}"
+                );
                 vector_runs += 1;
             }
             #[cfg(target_arch = "x86_64")]
             if std::is_x86_feature_detected!("avx512f") {
                 // SAFETY: the processor has AVX-512F.
-                assert_eq!(unsafe { scan_avx512(tri, w, h, &z) }, expected, "AVX-512, case {case}: {tri:?}");
+                assert_eq!(
+                    unsafe { scan_avx512(tri, ALL_ROWS, w, h, &z) },
+                    expected,
+                    "AVX-512, case {case}: {tri:?}"
+                );
                 vector_runs += 1;
             }
         }
+        assert!(bands_checked > 1000, "{bands_checked} banded scans");
         assert!(narrow > 1000 && wide > 500, "{narrow} narrow and {wide} wide triangles");
         println!("{narrow} narrow, {wide} wide triangles; {vector_runs} vector runs");
     }
@@ -665,7 +722,7 @@ mod tests {
                 [[0.5, 0.5, 0.0], [18.5, 0.5, 0.0], [18.5, 18.5, 0.0]],
                 [[0.5, 0.5, 0.0], [18.5, 18.5, 0.0], [0.5, 18.5, 0.0]],
             ];
-            let found: Vec<_> = tris.iter().filter_map(|&t| worst_sample(t, w, h, &z)).collect();
+            let found: Vec<_> = tris.iter().filter_map(|&t| worst_sample(t, ALL_ROWS, w, h, &z)).collect();
             assert!(found.contains(&(1.0, x as u32, y as u32)), "({x}, {y}): {found:?}");
             z[y * w + x] = 0.0;
         }

@@ -6,7 +6,7 @@
 //! by an insertion has the new point as a corner, so only the triangles around it are rescanned for their
 //! worst sample; a heap keyed by error, with a version per face to skip stale entries, picks the next point.
 
-use super::scan::{ceil_index, floor_index, worst_sample};
+use super::scan::{ALL_ROWS, Rows, ceil_index, floor_index, worse, worst_sample};
 use crate::error::{Error, ErrorKind, Result};
 use crate::math::Real;
 use rayon::prelude::*;
@@ -265,7 +265,10 @@ fn prefetch(v: &f64) {
 }
 
 /// Twice the total area (in cells) above which the triangles around a new point are scanned in parallel.
-const PARALLEL_AREA: f64 = 2.0e5;
+const PARALLEL_AREA: f64 = 2.0e4;
+
+/// Twice the area (in cells) of a band of rows scanned as one parallel task.
+const BAND_AREA: f64 = 1.0e4;
 
 /// The greedy refinement shared by both triangulations: insert the worst sample until every sample of the
 /// kept faces is within `max_error`. `scan_z` holds the samples to measure (NaN: not a sample), `z` the
@@ -290,6 +293,8 @@ where
     // Scratch buffers, reused by every rescan.
     let mut jobs: Vec<(usize, [Sample; 3], FixedVertexHandle)> = Vec::new();
     let mut results: Vec<Option<(f64, u32, u32)>> = Vec::new();
+    let mut bands: Vec<(usize, Rows)> = Vec::new();
+    let mut band_results: Vec<Option<(f64, u32, u32)>> = Vec::new();
     let mut rescan = |t: &T, v: Option<FixedVertexHandle>, queue: &mut FaceQueue| {
         jobs.clear();
         let mut push = |f: spade::handles::FixedFaceHandle<spade::handles::InnerTag>| {
@@ -305,19 +310,37 @@ where
                 .for_each(|f| push(f.fix())),
             None => t.inner_faces().filter(|f| keep(f.data())).for_each(|f| push(f.fix())),
         }
-        // Large triangles (the first insertions) are scanned in parallel.
+        // Large stars (the first insertions, and long slivers later) are scanned in parallel.
         let area: f64 = jobs.iter().map(|(_, tri, _)| area2(tri)).sum();
         results.clear();
         if area > PARALLEL_AREA {
-            jobs.par_iter()
-                .map(|(_, tri, _)| worst_sample(corners_of(tri), width, height, scan_z))
-                .collect_into_vec(&mut results);
+            // In bands of rows of about the same area, so that one large face does not keep a core alone.
+            bands.clear();
+            for (j, (_, tri, _)) in jobs.iter().enumerate() {
+                let (lo, hi) = tri
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v.p.y), hi.max(v.p.y)));
+                let (first, last) = (ceil_index(lo), floor_index(hi).max(0) as usize);
+                let rows = last.saturating_sub(first) + 1;
+                let count = ((area2(tri) / BAND_AREA).ceil() as usize).clamp(1, rows);
+                let step = rows.div_ceil(count);
+                bands.extend((first..=last).step_by(step).map(|y| (j, (y, y + step - 1))));
+            }
+            bands
+                .par_iter()
+                .map(|&(j, rows)| worst_sample(corners_of(&jobs[j].1), rows, width, height, scan_z))
+                .collect_into_vec(&mut band_results);
+            results.resize(jobs.len(), None);
+            for (&(j, _), &r) in bands.iter().zip(&band_results) {
+                results[j] = worse(results[j], r);
+            }
         } else {
             for (_, tri, _) in &jobs {
                 prefetch_triangle(tri, width, height, scan_z);
             }
-            results
-                .extend(jobs.iter().map(|(_, tri, _)| worst_sample(corners_of(tri), width, height, scan_z)));
+            results.extend(
+                jobs.iter().map(|(_, tri, _)| worst_sample(corners_of(tri), ALL_ROWS, width, height, scan_z)),
+            );
         }
         for (&(index, tri, hint), result) in jobs.iter().zip(&results) {
             let candidate = result.map(|(error, x, y)| Candidate { error, at: (x, y) });
@@ -380,7 +403,9 @@ pub fn triangulate(
     for (x, y) in [(0, 0), (width - 1, 0), (width - 1, height - 1), (0, height - 1)] {
         dt.insert(sample(x, y)).map_err(internal)?;
     }
-    let max_error_left = refine(&mut dt, width, height, z, z, max_error, max_triangles, |_| true)?;
+    // Run inside the thread pool, so that the parallel scans of large stars are cheap to hand out.
+    let max_error_left =
+        rayon::scope(|_| refine(&mut dt, width, height, z, z, max_error, max_triangles, |_| true))?;
     let vertices = dt.vertices().map(|v| {
         let s = v.data();
         [s.p.x, s.p.y, s.z]
@@ -459,8 +484,9 @@ pub fn triangulate_polygon(
     let back: Vec<[u32; 3]> =
         cdt.inner_faces().filter(|f| !*f.data()).map(|f| f.vertices().map(|v| index_of(v.fix()))).collect();
     let masked: Vec<f64> = z.iter().zip(eligible).map(|(&v, &e)| if e { v } else { f64::NAN }).collect();
-    let max_error_left =
-        refine(&mut cdt, width, height, &masked, z, max_error, max_triangles, |outside| !*outside)?;
+    let max_error_left = rayon::scope(|_| {
+        refine(&mut cdt, width, height, &masked, z, max_error, max_triangles, |outside| !*outside)
+    })?;
     let vertices: Vec<[f64; 3]> = cdt.vertices().map(|v| [v.data().p.x, v.data().p.y, v.data().z]).collect();
     let triangles =
         cdt.inner_faces().filter(|f| !*f.data()).map(|f| f.vertices().map(|v| index_of(v.fix()))).collect();
