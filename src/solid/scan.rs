@@ -142,7 +142,7 @@ fn merge_lanes(error: &[f64], index: &[i64]) -> Option<(f64, usize)> {
 struct Avx2(std::arch::x86_64::__m256d);
 
 // SAFETY (every `unsafe` block in this impl): the intrinsics need AVX2, and `Avx2` values exist only in
-// code that runs where the processor has it (`scan` checks before calling `scan_avx2`).
+// code that runs where the processor has it (`worst_sample` checks before calling `scan_avx2`).
 #[cfg(target_arch = "x86_64")]
 impl Lanes for Avx2 {
     const N: usize = 4;
@@ -234,7 +234,7 @@ impl Lanes for Avx2 {
 struct Avx512(std::arch::x86_64::__m512d);
 
 // SAFETY (every `unsafe` block in this impl): the intrinsics need AVX-512F, and `Avx512` values exist only
-// in code that runs where the processor has it (`scan` checks before calling `scan_avx512`).
+// in code that runs where the processor has it (`worst_sample` checks before calling `scan_avx512`).
 #[cfg(target_arch = "x86_64")]
 impl Lanes for Avx512 {
     const N: usize = 8;
