@@ -4,7 +4,8 @@
 //! corners, then repeatedly insert the grid sample with the largest vertical error, until no sample is
 //! farther than the tolerance from the surface. The Delaunay triangulation is `spade`'s. Every triangle made
 //! by an insertion has the new point as a corner, so only the triangles around it are rescanned for their
-//! worst sample; a heap keyed by error, with a version per face to skip stale entries, picks the next point.
+//! worst sample (by [`super::scan`]); an indexed heap of the faces still above the tolerance, updated in
+//! place, picks the next point.
 
 use super::scan::{ALL_ROWS, Rows, ceil_index, floor_index, worse, worst_sample};
 use crate::error::{Error, ErrorKind, Result};
