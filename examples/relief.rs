@@ -3,7 +3,7 @@
 //! `cargo run --release --example relief -- REST.obj POSE.obj [POSE.obj ...] OUT_DIR`
 
 use hollowface::heightfield::{GridMeshOptions, RasterOptions, grid_to_mesh, rasterize};
-use hollowface::io::fs::OutputDir;
+use hollowface::io::output::OutputSet;
 use hollowface::io::obj::{encode_obj, load_obj, load_obj_positions};
 use hollowface::io::relief_dir::encode_relief;
 use hollowface::mesh::{Animation, Pose};
@@ -42,14 +42,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         report.depth, report.lambda_range[0], report.lambda_range[1], report.solver.iterations
     );
 
-    let mut out = OutputDir::create(out_path)?;
+    let mut out = OutputSet::folder(out_path, "example")?;
     let source = serde_json::json!({ "mesh": rest_path.display().to_string() });
     for (name, bytes) in encode_relief(&relief, "source", source, serde_json::json!({}))? {
         out.write(&name, &bytes)?;
     }
     let mesh = grid_to_mesh(&relief.field, &GridMeshOptions::default())?;
     out.write("relief.obj", encode_obj(&mesh, "relief", None).as_bytes())?;
-    out.commit();
+    out.commit()?;
     println!("written {}", out_path.display());
     Ok(())
 }

@@ -17,6 +17,7 @@ fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
+    cli::interrupt::handle_interrupts();
     let ui = cli::ui::Ui { quiet: cli.quiet };
     let result = match &cli.command {
         Command::Relief(args) => cli::relief::run_relief(args, &ui),

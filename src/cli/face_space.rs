@@ -5,7 +5,7 @@ use super::ui::Ui;
 use anyhow::Result;
 use hollowface::face::{Expression, FaceSpace};
 use hollowface::io::face_space::{encode_face_space, load_face_space};
-use hollowface::io::fs::write_atomic;
+use hollowface::io::output::OutputSet;
 use hollowface::{Error, ErrorKind};
 use serde_json::{Value, json};
 
@@ -66,6 +66,18 @@ pub fn face_of(fs: &FaceSpace, coefficients: &[String], expressions: &[String]) 
     Ok(fs.instance(&alpha, &beta).map_err(|e| Error::new(ErrorKind::InvalidOptions, e.to_string()))?)
 }
 
+/// One output file, staged and ready to commit.
+fn single(path: &std::path::Path, bytes: &[u8]) -> Result<OutputSet> {
+    let Some(name) = path.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+        return Err(
+            Error::new(ErrorKind::InvalidOptions, format!("{}: give a file name", path.display())).into()
+        );
+    };
+    let mut set = OutputSet::single(path)?;
+    set.write(&name, bytes)?;
+    Ok(set)
+}
+
 pub fn run_face_space(args: &FaceSpaceArgs, ui: &Ui) -> Result<Value> {
     let fs = load_face_space(&args.input, args.blendshapes.as_deref())?;
     let names = expression_names(&fs);
@@ -90,10 +102,11 @@ pub fn run_face_space(args: &FaceSpaceArgs, ui: &Ui) -> Result<Value> {
         );
     }
     let mut written = Vec::new();
+    let mut sets = Vec::new();
     if let Some(obj) = &args.obj {
         let face = face_of(&fs, &args.coefficients, &args.expressions)?;
         let text = hollowface::face::space::write_obj(&face, None, &fs.triangles);
-        write_atomic(obj, text.as_bytes())?;
+        sets.push(single(obj, text.as_bytes())?);
         written.push(obj.display().to_string());
     } else if !args.coefficients.is_empty() || !args.expressions.is_empty() {
         return Err(Error::new(
@@ -104,8 +117,12 @@ pub fn run_face_space(args: &FaceSpaceArgs, ui: &Ui) -> Result<Value> {
     }
     if let Some(out) = &args.output {
         let name = out.display().to_string();
-        write_atomic(out, &encode_face_space(&fs, &name)?)?;
+        sets.push(single(out, &encode_face_space(&fs, &name)?)?);
         written.push(name);
+    }
+    // Both files are complete before either replaces an earlier one.
+    for set in sets {
+        set.commit()?;
     }
     if !ui.quiet {
         for w in &written {

@@ -5,8 +5,8 @@ use super::args::{FlatArgs, FlatTuning};
 use super::ui::Ui;
 use anyhow::Result;
 use hollowface::flat::{FlatOptions, FlatPrint, PosterSize, crop_mm, draw_sheet, make_flat};
-use hollowface::io::fs::OutputDir;
 use hollowface::io::image::{encode_rgb8, encode_rgb8_dpi};
+use hollowface::io::output::OutputSet;
 use hollowface::io::poster_svg::sheet_svg;
 use hollowface::io::profile::find_profile;
 use hollowface::io::relief_dir::load_relief;
@@ -117,7 +117,7 @@ pub fn flat_files(flat: &FlatPrint) -> Result<Vec<(String, Vec<u8>)>> {
 }
 
 /// Makes and writes a flat print of a relief into a folder; returns the file names.
-pub fn write_flat(flat: &FlatPrint, out: &mut OutputDir) -> Result<Vec<String>> {
+pub fn write_flat(flat: &FlatPrint, out: &mut OutputSet) -> Result<Vec<String>> {
     let mut names = Vec::new();
     for (name, bytes) in flat_files(flat)? {
         out.write(&name, &bytes)?;
@@ -156,7 +156,7 @@ pub fn run_flat(args: &FlatArgs, ui: &Ui) -> Result<Value> {
         );
     }
     let stage = ui.stage("write", "writing the poster, sheets and inserts");
-    let mut out = OutputDir::create(&args.output)?;
+    let mut out = OutputSet::folder(&args.output, "flat")?;
     let mut files = write_flat(&flat, &mut out)?;
     let report = json!({
         "hollowface": env!("CARGO_PKG_VERSION"),
@@ -169,7 +169,7 @@ pub fn run_flat(args: &FlatArgs, ui: &Ui) -> Result<Value> {
     });
     out.write("report.json", &serde_json::to_vec_pretty(&report)?)?;
     files.push("report.json".into());
-    out.commit();
+    out.commit()?;
     stage.done(format!("{} ({} files)", Path::new(&args.output).display(), files.len()));
     Ok(report)
 }

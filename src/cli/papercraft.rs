@@ -3,9 +3,9 @@
 use super::args::{PapercraftArgs, PapercraftTuning};
 use super::ui::Ui;
 use anyhow::Result;
-use hollowface::io::fs::OutputDir;
 use hollowface::io::image::{RgbImage, encode_rgb8};
 use hollowface::io::net_svg::page_svg;
+use hollowface::io::output::OutputSet;
 use hollowface::io::profile::find_profile;
 use hollowface::io::relief_dir::load_relief;
 use hollowface::mesh::Mesh;
@@ -176,7 +176,7 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
         );
     }
     let stage = ui.stage("write", "writing the pages");
-    let mut out = OutputDir::create(&args.output)?;
+    let mut out = OutputSet::folder(&args.output, "papercraft")?;
     let mut files = Vec::new();
     for (name, bytes) in papercraft_files(&craft, texture.as_ref())? {
         out.write(&name, &bytes)?;
@@ -192,7 +192,7 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
         "timings_s": { "total": started.elapsed().as_secs_f64() },
     });
     out.write("report.json", &serde_json::to_vec_pretty(&report)?)?;
-    out.commit();
+    out.commit()?;
     stage.done(format!("{} ({} pages)", Path::new(&args.output).display(), craft.net.pages));
     Ok(report)
 }

@@ -10,9 +10,10 @@ use hollowface::face::{Alignment, FacePrior};
 use hollowface::flat::{FlatOptions, make_flat};
 use hollowface::heightfield::{RasterOptions, rasterize};
 use hollowface::io::face_space::load_face_space;
-use hollowface::io::fs::{OutputDir, read, read_text};
+use hollowface::io::fs::{read, read_text};
 use hollowface::io::image::decode_picture;
 use hollowface::io::landmarks::decode_landmarks;
+use hollowface::io::output::OutputSet;
 use hollowface::io::profile::find_profile;
 use hollowface::mesh::{Animation, Pose, Texture};
 use hollowface::portrait::{PortraitPoses, check_landmarks, fit_portrait, portrait_scene};
@@ -111,7 +112,7 @@ pub fn run_portrait(args: &PortraitArgs, ui: &Ui) -> Result<Value> {
         ))
     ));
 
-    let mut out = OutputDir::create(&args.output)?;
+    let mut out = OutputSet::folder(&args.output, "portrait")?;
     let inputs = json!({
         "image": image_name, "landmarks": lm_name, "face_space": args.face_space.display().to_string(),
         "blendshapes": args.blendshapes.as_ref().map(|p| p.display().to_string()),
@@ -216,7 +217,7 @@ pub fn run_portrait(args: &PortraitArgs, ui: &Ui) -> Result<Value> {
     });
     out.write("report.json", &serde_json::to_vec_pretty(&report)?)?;
     let dir = out.path().display().to_string();
-    out.commit();
+    out.commit()?;
     stage.done(format!("{dir}: {} files", names.len() + 1));
     Ok(report)
 }

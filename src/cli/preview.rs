@@ -3,9 +3,9 @@
 use super::args::{PreviewArgs, PreviewTuning};
 use super::ui::Ui;
 use anyhow::Result;
-use hollowface::io::fs::OutputDir;
 use hollowface::io::gif::encode_gif;
 use hollowface::io::image::encode_rgb8;
+use hollowface::io::output::OutputSet;
 use hollowface::mesh::Animation;
 use hollowface::preview::{Preview, PreviewOptions, angle_label, parse_angles, preview_mesh, preview_relief};
 use hollowface::relief::Relief;
@@ -14,7 +14,7 @@ use hollowface::{Error, ErrorKind};
 use serde_json::{Value, json};
 use std::time::Instant;
 
-/// Named file contents, ready for an [`OutputDir`].
+/// Named file contents, ready for an [`OutputSet`].
 pub type Files = Vec<(String, Vec<u8>)>;
 
 /// The validated preview options.
@@ -126,7 +126,7 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
         )
         .into());
     };
-    let mut out = OutputDir::create(&args.output)?;
+    let mut out = OutputSet::folder(&args.output, "preview")?;
     let stage = ui.stage("write", "encoding frames and the GIF");
     let (files, mut report) = files(preview, args.tuning.frame_ms, "", what)?;
     report["input"] = json!(input.display().to_string());
@@ -136,7 +136,7 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
     }
     out.write("preview.json", &serde_json::to_vec_pretty(&report)?)?;
     let dir = out.path().display().to_string();
-    out.commit();
+    out.commit()?;
     stage.done(format!("{dir}: {} files", files.len() + 1));
     Ok(report)
 }

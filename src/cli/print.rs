@@ -3,9 +3,9 @@
 use super::args::{PrintArgs, PrintTuning};
 use super::ui::Ui;
 use anyhow::Result;
-use hollowface::io::fs::OutputDir;
 use hollowface::io::image::{RgbImage, decode_grey, encode_rgb8};
 use hollowface::io::obj::{encode_mtl, encode_obj};
+use hollowface::io::output::OutputSet;
 use hollowface::io::profile::find_profile;
 use hollowface::io::relief_dir::load_relief;
 use hollowface::io::stl::encode_stl;
@@ -154,6 +154,20 @@ pub fn summary(print: &Print) -> String {
     )
 }
 
+/// The output set of a print (the STL, its report and colour files beside it), its STL's name and stem.
+fn output_set(path: &Path) -> Result<(OutputSet, String, String)> {
+    let (Some(name), Some(stem)) = (path.file_name(), path.file_stem()) else {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!("-o {}: give the STL's file name, e.g. -o relief.stl", path.display()),
+        )
+        .into());
+    };
+    let (name, stem) = (name.to_string_lossy().into_owned(), stem.to_string_lossy().into_owned());
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    Ok((OutputSet::beside(dir, &format!("print {name}"))?, name, stem))
+}
+
 pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
     let started = Instant::now();
     let (printer, depth_ratio) = printer_of(find_profile(&args.tuning.profile)?)?;
@@ -192,6 +206,11 @@ pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
         )
         .into());
     };
+    // The outputs are checked before the work: never over an input (the relief's own sidecar), never a device.
+    let (mut out, name, stem) = output_set(&args.output)?;
+    for n in [name.clone(), format!("{stem}.json")] {
+        out.check(&n)?;
+    }
     stage.done(format!(
         "{}: {}×{} cells; printer {}",
         input.display(),
@@ -209,13 +228,6 @@ pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
     let print = fit_to_printer(&relief, &printer, &options, &mut PoissonSolver::new())?;
     stage.done(summary(&print));
     let stage = ui.stage("write", "writing the STL");
-    let out_path = &args.output;
-    let stem =
-        out_path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "relief".into());
-    let dir = out_path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let mut out = OutputDir::create(dir)?;
-    let name =
-        out_path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "relief.stl".into());
     out.write(&name, &encode_stl(&print.solid)?)?;
     let mut files = vec![name];
     if printer.colour {
@@ -233,7 +245,7 @@ pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
         "timings_s": { "total": started.elapsed().as_secs_f64() },
     });
     out.write(&format!("{stem}.json"), &serde_json::to_vec_pretty(&report)?)?;
-    out.commit();
-    stage.done(format!("{}", out_path.display()));
+    out.commit()?;
+    stage.done(format!("{}", args.output.display()));
     Ok(report)
 }

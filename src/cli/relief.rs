@@ -5,9 +5,9 @@ use super::ui::Ui;
 use anyhow::Result;
 use hollowface::heatmap::{ColorScale, heat_map};
 use hollowface::heightfield::{GridMeshOptions, RasterOptions, grid_to_mesh, rasterize};
-use hollowface::io::fs::OutputDir;
 use hollowface::io::image::encode_rgb8;
 use hollowface::io::obj::{encode_mtl, encode_obj, load_obj, load_obj_positions};
+use hollowface::io::output::OutputSet;
 use hollowface::io::{relief_dir, weights as weights_io};
 use hollowface::math::{Vec3, rotation};
 use hollowface::mesh::{Animation, Pose};
@@ -68,7 +68,7 @@ pub fn run_relief(args: &ReliefArgs, ui: &Ui) -> Result<Value> {
         },
         animation.poses().len()
     ));
-    let out = OutputDir::create(&args.output)?;
+    let out = OutputSet::folder(&args.output, "relief")?;
     // Absolute paths, so that later commands run from elsewhere find the sources again.
     let absolute = |p: &std::path::Path| {
         std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()).display().to_string()
@@ -91,7 +91,7 @@ pub fn run_demo(args: &DemoArgs, ui: &Ui) -> Result<Value> {
         animation.rest().vertex_count(),
         animation.rest().triangle_count()
     ));
-    let out = OutputDir::create(&args.output)?;
+    let out = OutputSet::folder(&args.output, "demo")?;
     let inputs = json!({ "builtin": "bunny", "mesh": "bunny.obj (built in)", "poses": ["head turn 10°", "head turn 20°", "head turn 30°"], "weights": null });
     let preview = super::preview::options(&args.preview)?;
     let run = Run { inputs, out, started, command: "demo", warnings: Vec::new() };
@@ -101,7 +101,7 @@ pub fn run_demo(args: &DemoArgs, ui: &Ui) -> Result<Value> {
 /// What a run carries from loading to writing.
 struct Run {
     inputs: Value,
-    out: OutputDir,
+    out: OutputSet,
     started: Instant,
     command: &'static str,
     warnings: Vec<hollowface::Warning>,
@@ -370,7 +370,7 @@ fn build(
     });
     out.write("report.json", &serde_json::to_vec_pretty(&report)?)?;
     let dir = out.path().display().to_string();
-    out.commit();
+    out.commit()?;
     stage.done(format!("{dir}: {} files", names.len()));
     Ok(report)
 }

@@ -307,7 +307,11 @@ pub fn load_obj(path: &std::path::Path) -> Result<(Mesh, Vec<Warning>)> {
     let name = path.display().to_string();
     let bytes = crate::io::fs::read(path)?;
     let dir = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
-    let reader = move |rel: &str| std::fs::read(dir.join(rel.replace('\\', "/")));
+    let reader = move |rel: &str| {
+        let file = dir.join(rel.replace('\\', "/"));
+        crate::io::inputs::note(&file);
+        std::fs::read(file)
+    };
     decode_obj(&bytes, &name, &reader)
 }
 
