@@ -3,8 +3,8 @@
 //! `cargo run --release --example relief -- REST.obj POSE.obj [POSE.obj ...] OUT_DIR`
 
 use hollowface::heightfield::{GridMeshOptions, RasterOptions, grid_to_mesh, rasterize};
-use hollowface::io::output::OutputSet;
 use hollowface::io::obj::{encode_obj, load_obj, load_obj_positions};
+use hollowface::io::output::OutputSet;
 use hollowface::io::relief_dir::encode_relief;
 use hollowface::mesh::{Animation, Pose};
 use hollowface::relief::{ReliefOptions, make_relief};

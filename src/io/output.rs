@@ -95,8 +95,16 @@ impl OutputSet {
                 std::io::ErrorKind::PermissionDenied => " (check the folder's permissions)",
                 _ => "",
             };
-            let place = if home == target { "the output folder" } else { "a folder in" };
-            Error::new(ErrorKind::Io, format!("cannot write to {place} {}: {e}{hint}", home.display()))
+            let message = if home == target {
+                format!("cannot write to the output folder {}: {e}{hint}", target.display())
+            } else {
+                format!(
+                    "cannot create the output folder {} in {}: {e}{hint}",
+                    target.display(),
+                    home.display()
+                )
+            };
+            Error::new(ErrorKind::Io, message)
         })?;
         live().staging.push(staging.clone());
         Ok(OutputSet {

@@ -5,6 +5,7 @@ mod face;
 mod flat;
 mod golden;
 mod obj;
+mod outputs;
 mod papercraft;
 mod portrait;
 mod preview;
