@@ -114,8 +114,18 @@ pub fn summary(p: &Papercraft) -> String {
     )
 }
 
-/// The files of a papercraft: one SVG per page, the net as JSON.
-pub fn papercraft_files(p: &Papercraft, texture: Option<&RgbImage>) -> Result<Vec<(String, Vec<u8>)>> {
+/// The name of page `page` (0-based) of `pages`: zero-padded to at least two digits, so they sort.
+pub fn page_name(page: usize, pages: usize) -> String {
+    let digits = pages.to_string().len().max(2);
+    format!("page-{:0digits$}.svg", page + 1)
+}
+
+/// The files of a papercraft: one SVG per page, the net as JSON; `title` names the model on every page.
+pub fn papercraft_files(
+    p: &Papercraft,
+    texture: Option<&RgbImage>,
+    title: &str,
+) -> Result<Vec<(String, Vec<u8>)>> {
     let png = texture.map(encode_rgb8).transpose()?;
     let tex = match (&png, texture) {
         (Some(bytes), Some(t)) if !p.report.texture_dropped => {
@@ -125,7 +135,7 @@ pub fn papercraft_files(p: &Papercraft, texture: Option<&RgbImage>) -> Result<Ve
     };
     let mut files = Vec::new();
     for page in 0..p.net.pages {
-        files.push((format!("page-{}.svg", page + 1), page_svg(&p.net, page, tex).into_bytes()));
+        files.push((page_name(page, p.net.pages), page_svg(&p.net, page, tex, title).into_bytes()));
     }
     let net = json!({
         "format": "hollowface-net",
@@ -178,7 +188,8 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
     let stage = ui.stage("write", "writing the pages");
     let mut out = OutputSet::folder(&args.output, "papercraft")?;
     let mut files = Vec::new();
-    for (name, bytes) in papercraft_files(&craft, texture.as_ref())? {
+    let title = input.file_stem().map_or_else(|| input.display().to_string(), |s| s.to_string_lossy().into());
+    for (name, bytes) in papercraft_files(&craft, texture.as_ref(), &title)? {
         out.write(&name, &bytes)?;
         files.push(name);
     }

@@ -330,7 +330,9 @@ fn build(
             &super::papercraft::options(&tuning, &paper, true)?,
         )?;
         stage.done(super::papercraft::summary(&craft));
-        for (name, bytes) in super::papercraft::papercraft_files(&craft, texture.as_ref())? {
+        for (name, bytes) in
+            super::papercraft::papercraft_files(&craft, texture.as_ref(), "hollowface bunny")?
+        {
             files.push((format!("papercraft/{name}"), bytes));
         }
         papercraft_report = serde_json::to_value(&craft.report)?;

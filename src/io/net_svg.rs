@@ -1,5 +1,6 @@
 //! SVG output of one page.
 
+use crate::papercraft::cut_path::{cut_loops, tab_bases};
 use crate::papercraft::geom::*;
 use crate::papercraft::{FoldKind, Net};
 use svg::Document;
@@ -53,19 +54,171 @@ pub fn uv_affine(p: &[P2; 3], uv: &[[f32; 2]; 3], tw: u32, th: u32) -> Option<[f
     Some([a, b, c, d, e, ff])
 }
 
-/// Render one page (0-based) as an SVG document sized in mm.
-/// `texture`: PNG bytes with pixel width and height, used for faces with uv.
-pub fn page_svg(net: &Net, page: usize, texture: Option<(&[u8], u32, u32)>) -> String {
+/// How a kind of line is drawn: on the page and in the legend.
+struct LineStyle {
+    id: &'static str,
+    layer: &'static str,
+    stroke: &'static str,
+    width: &'static str,
+    dash: Option<&'static str>,
+    legend: &'static str,
+}
+
+const CUT: LineStyle =
+    LineStyle { id: "cut", layer: "Cut", stroke: "#000", width: "0.25", dash: None, legend: "cut" };
+const MOUNTAIN: LineStyle = LineStyle {
+    id: "fold-mountain",
+    layer: "Fold mountain",
+    stroke: "#a33",
+    width: "0.2",
+    dash: Some("2 0.6 0.3 0.6"),
+    legend: "mountain fold (ridge up)",
+};
+const VALLEY: LineStyle = LineStyle {
+    id: "fold-valley",
+    layer: "Fold valley",
+    stroke: "#33a",
+    width: "0.2",
+    dash: Some("1 0.6"),
+    legend: "valley fold (crease down)",
+};
+const TAB_BASE: LineStyle = LineStyle {
+    id: "score-tabs",
+    layer: "Score tab bases",
+    stroke: "#777",
+    width: "0.2",
+    dash: Some("0.4 0.5"),
+    legend: "tab: fold back, glue under the same number",
+};
+
+/// An Inkscape layer (a plain group elsewhere) drawn in a line style.
+fn layer(style: &LineStyle) -> Group {
+    let g = Group::new()
+        .set("id", style.id)
+        .set("inkscape:groupmode", "layer")
+        .set("inkscape:label", style.layer)
+        .set("fill", "none")
+        .set("stroke", style.stroke)
+        .set("stroke-width", style.width)
+        .set("stroke-linecap", "round")
+        .set("stroke-linejoin", "round");
+    match style.dash {
+        Some(d) => g.set("stroke-dasharray", d),
+        None => g,
+    }
+}
+
+fn line(a: P2, b: P2) -> Line {
+    Line::new().set("x1", f(a[0])).set("y1", f(a[1])).set("x2", f(b[0])).set("y2", f(b[1]))
+}
+
+fn text(s: &str, x: f64, y: f64, size: f64) -> Text {
+    Text::new(s).set("x", f(x)).set("y", f(y)).set("font-size", f(size))
+}
+
+/// The page's footer band: a 50 mm scale bar, the model and page number, and the legend of lines and marks.
+fn footer(net: &Net, page: usize, title: &str) -> Group {
+    let o = &net.options;
+    let [pw, ph] = o.page_mm;
+    let (x0, x1) = (o.margin_mm, pw - o.margin_mm);
+    let y0 = ph - o.margin_mm - o.footer_mm;
+    let size = (o.footer_mm / 5.0).clamp(1.8, 2.5);
+    let mut g = Group::new().set("id", "footer").set("font-family", "sans-serif").set("fill", "#222");
+    // The scale bar: five 10 mm blocks, alternately filled.
+    let (by, bh) = (y0 + 1.0, 0.4 * size);
+    let mut bar = Group::new().set("id", "scale-bar").set("stroke", "#000").set("stroke-width", "0.15");
+    for k in 0..5 {
+        let fill = if k % 2 == 0 { "#000" } else { "#fff" };
+        bar = bar.add(
+            svg::node::element::Rectangle::new()
+                .set("x", f(x0 + 10.0 * k as f64))
+                .set("y", f(by))
+                .set("width", 10)
+                .set("height", f(bh))
+                .set("fill", fill),
+        );
+    }
+    g = g.add(bar).add(text(
+        "50 mm: measure it to check that the page printed at 100 %",
+        x0 + 52.0,
+        by + bh,
+        size,
+    ));
+    let pages = format!("{title} · page {} of {}", page + 1, net.pages);
+    g = g.add(text(&pages, x1, by + bh, size).set("text-anchor", "end"));
+    // The legend, one sample per kind of line, and the mark.
+    let (ly, mut x) = (by + bh + 1.8 * size, x0);
+    let mut legend = Group::new().set("id", "legend");
+    for style in [&CUT, &MOUNTAIN, &VALLEY, &TAB_BASE] {
+        let sample = layer(style).set("id", format!("legend-{}", style.id)).set("inkscape:groupmode", "none");
+        legend = legend.add(sample.add(line([x, ly - 0.35 * size], [x + 7.0, ly - 0.35 * size])));
+        legend = legend.add(text(style.legend, x + 8.0, ly, size));
+        x += 10.0 + 0.52 * size * style.legend.chars().count() as f64;
+    }
+    let dot =
+        Circle::new().set("cx", f(x + 0.6)).set("cy", f(ly - 0.35 * size)).set("r", 0.6).set("fill", "#c00");
+    legend = legend.add(dot).add(text("no tab: tape the two edges together", x + 2.0, ly, size));
+    g.add(legend)
+}
+
+/// Render one page (0-based) as an SVG document sized in mm, with Inkscape layers: `Print` (faces, tabs,
+/// labels, marks and the footer), the folds, the tab bases to score, and on top `Cut` (one closed path per
+/// piece: its outline with its tabs, and nothing else).
+/// `texture`: PNG bytes with pixel width and height, used for faces with uv; `title` names the model.
+pub fn page_svg(net: &Net, page: usize, texture: Option<(&[u8], u32, u32)>, title: &str) -> String {
     let [pw, ph] = net.options.page_mm;
     let mut doc = Document::new()
         .set("width", format!("{}mm", f(pw)))
         .set("height", format!("{}mm", f(ph)))
         .set("viewBox", format!("0 0 {} {}", f(pw), f(ph)))
-        .set("xmlns:xlink", "http://www.w3.org/1999/xlink");
+        .set("xmlns:xlink", "http://www.w3.org/1999/xlink")
+        .set("xmlns:inkscape", "http://www.inkscape.org/namespaces/inkscape");
     let on_page: Vec<usize> = (0..net.pieces.len()).filter(|&i| net.pieces[i].page == page).collect();
+    let (defs, faces) = faces_group(net, &on_page, texture);
+    let mut cut = layer(&CUT);
+    for &pi in &on_page {
+        let d: String = cut_loops(net, pi)
+            .iter()
+            .filter(|lp| !lp.is_empty())
+            .map(|lp| format!("M{}Z", pts(lp).replace(' ', " L")))
+            .collect();
+        cut = cut.add(svg::node::element::Path::new().set("d", d).set("data-piece", pi));
+    }
+    let (mut mountain, mut valley) = (layer(&MOUNTAIN), layer(&VALLEY));
+    for fo in net.folds.iter().filter(|fo| net.pieces[fo.piece].page == page) {
+        match fo.kind {
+            FoldKind::Mountain => mountain = mountain.add(line(fo.a, fo.b)),
+            FoldKind::Valley => valley = valley.add(line(fo.a, fo.b)),
+        }
+    }
+    let mut bases = layer(&TAB_BASE);
+    for [a, b] in tab_bases(net, page) {
+        bases = bases.add(line(a, b));
+    }
+    let mut print = Group::new()
+        .set("id", "print")
+        .set("inkscape:groupmode", "layer")
+        .set("inkscape:label", "Print")
+        .add(faces)
+        .add(annotations(net, page));
+    if net.options.footer_mm >= 8.0 {
+        print = print.add(footer(net, page, title));
+    }
+    if let Some(defs) = defs {
+        doc = doc.add(defs);
+    }
+    doc = doc.add(print).add(mountain).add(valley).add(bases).add(cut);
+    doc.to_string()
+}
+
+/// The faces of the pieces on a page, textured where there is a texture, and the definitions they use.
+fn faces_group(
+    net: &Net,
+    on_page: &[usize],
+    texture: Option<(&[u8], u32, u32)>,
+) -> (Option<Definitions>, Group) {
     let mut defs = Definitions::new();
     let mut faces = Group::new().set("id", "faces").set("fill", "#f2f2ee").set("stroke", "none");
-    let mut have_defs = false;
     if let Some((png, tw, th)) = texture {
         let img = Image::new()
             .set("id", "tex")
@@ -74,79 +227,41 @@ pub fn page_svg(net: &Net, page: usize, texture: Option<(&[u8], u32, u32)>) -> S
             .set("preserveAspectRatio", "none")
             .set("href", format!("data:image/png;base64,{}", base64(png)));
         defs = defs.add(img);
-        have_defs = true;
     }
-    for &pi in &on_page {
+    for &pi in on_page {
         for (j, face) in net.pieces[pi].faces.iter().enumerate() {
-            let poly = Polygon::new().set("points", pts(&face.corners)).set("data-face", face.source_face);
             let affine = match (texture, &face.uv) {
                 (Some((_, tw, th)), Some(uv)) => uv_affine(&face.corners, uv, tw, th),
                 _ => None,
             };
-            match affine {
-                Some(m) => {
-                    let id = format!("c{pi}_{j}");
-                    defs = defs.add(
-                        ClipPath::new()
-                            .set("id", id.clone())
-                            .add(Polygon::new().set("points", pts(&face.corners))),
-                    );
-                    let m = m.map(|v| format!("{v:.7}")).join(" ");
-                    let u = Use::new()
-                        .set("href", "#tex")
-                        .set("xlink:href", "#tex")
-                        .set("transform", format!("matrix({m})"));
-                    faces = faces.add(
-                        Group::new()
-                            .set("clip-path", format!("url(#{id})"))
-                            .set("data-face", face.source_face)
-                            .add(u),
-                    );
-                }
-                None => faces = faces.add(poly),
-            }
+            let Some(m) = affine else {
+                faces = faces
+                    .add(Polygon::new().set("points", pts(&face.corners)).set("data-face", face.source_face));
+                continue;
+            };
+            let id = format!("c{pi}_{j}");
+            defs = defs.add(
+                ClipPath::new().set("id", id.clone()).add(Polygon::new().set("points", pts(&face.corners))),
+            );
+            let m = m.map(|v| format!("{v:.7}")).join(" ");
+            let u = Use::new()
+                .set("href", "#tex")
+                .set("xlink:href", "#tex")
+                .set("transform", format!("matrix({m})"));
+            faces = faces.add(
+                Group::new()
+                    .set("clip-path", format!("url(#{id})"))
+                    .set("data-face", face.source_face)
+                    .add(u),
+            );
         }
     }
-    let mut cut = Group::new()
-        .set("id", "cut")
-        .set("fill", "none")
-        .set("stroke", "#000")
-        .set("stroke-width", "0.2")
-        .set("stroke-linejoin", "round");
-    for &pi in &on_page {
-        for lp in &net.pieces[pi].outline {
-            cut = cut.add(Polygon::new().set("points", pts(lp)));
-        }
-    }
-    let mut mountain = Group::new()
-        .set("id", "fold-mountain")
-        .set("stroke", "#a33")
-        .set("stroke-width", "0.2")
-        .set("stroke-dasharray", "2 0.6 0.3 0.6");
-    let mut valley = Group::new()
-        .set("id", "fold-valley")
-        .set("stroke", "#33a")
-        .set("stroke-width", "0.2")
-        .set("stroke-dasharray", "1 0.6");
-    for fo in &net.folds {
-        if net.pieces[fo.piece].page != page {
-            continue;
-        }
-        let l = Line::new()
-            .set("x1", f(fo.a[0]))
-            .set("y1", f(fo.a[1]))
-            .set("x2", f(fo.b[0]))
-            .set("y2", f(fo.b[1]));
-        match fo.kind {
-            FoldKind::Mountain => mountain = mountain.add(l),
-            FoldKind::Valley => valley = valley.add(l),
-        }
-    }
-    let mut tabs = Group::new()
-        .set("id", "tabs")
-        .set("fill", "#dcdcdc")
-        .set("stroke", "#000")
-        .set("stroke-width", "0.2");
+    (texture.is_some().then_some(defs), faces)
+}
+
+/// The tabs' fill (their outline is the cut line, their base a score line), the edge numbers and the marks.
+fn annotations(net: &Net, page: usize) -> Group {
+    let mut tabs = Group::new().set("id", "tabs").set("fill", "#dcdcdc").set("stroke", "none");
     let mut labels = Group::new()
         .set("id", "labels")
         .set("font-family", "sans-serif")
@@ -160,27 +275,16 @@ pub fn page_svg(net: &Net, page: usize, texture: Option<(&[u8], u32, u32)>) -> S
                 continue;
             }
             let l = &s.label;
-            labels = labels.add(
-                Text::new(l.number.to_string())
-                    .set("x", f(l.pos[0]))
-                    .set("y", f(l.pos[1]))
-                    .set("font-size", f(l.size))
-                    .set(
-                        "transform",
-                        format!("rotate({} {} {})", f(l.rotation_deg), f(l.pos[0]), f(l.pos[1])),
-                    ),
-            );
+            let rotate = format!("rotate({} {} {})", f(l.rotation_deg), f(l.pos[0]), f(l.pos[1]));
+            labels =
+                labels.add(text(&l.number.to_string(), l.pos[0], l.pos[1], l.size).set("transform", rotate));
             if ce.mark {
                 let fc = &net.pieces[s.piece].faces[s.face].corners;
                 let c = mul(add(add(fc[0], fc[1]), fc[2]), 1.0 / 3.0);
                 let q = add(mul(s.a, 0.8), mul(s.b, 0.2));
                 let m = add(q, mul(sub(c, q), 0.25));
-                marks = marks.add(
-                    Circle::new()
-                        .set("cx", f(m[0]))
-                        .set("cy", f(m[1]))
-                        .set("r", f((0.25 * l.size).max(0.15))),
-                );
+                let r = f((0.25 * l.size).max(0.15));
+                marks = marks.add(Circle::new().set("cx", f(m[0])).set("cy", f(m[1])).set("r", r));
             }
             if ce.tab_side == Some(si)
                 && let Some(t) = &ce.tab
@@ -189,11 +293,5 @@ pub fn page_svg(net: &Net, page: usize, texture: Option<(&[u8], u32, u32)>) -> S
             }
         }
     }
-    if have_defs || texture.is_some() {
-        doc = doc.add(defs);
-    } else {
-        let _ = defs;
-    }
-    doc = doc.add(faces).add(tabs).add(cut).add(mountain).add(valley).add(labels).add(marks);
-    doc.to_string()
+    Group::new().add(tabs).add(labels).add(marks)
 }

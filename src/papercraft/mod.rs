@@ -7,10 +7,12 @@
 //! * `unfold`: the cut tree (folding flat edges, cutting sharp and long ones), the exact flattening along
 //!   hinges, piece growth without overlaps, tabs and labels.
 //! * `layout`: each piece turned to its smallest bounding rectangle and packed onto pages (MaxRects).
+//! * [`cut_path`]: the cut line of a piece (its outline with its tabs) and the tab bases to score.
 //! * `geom`: 2-D geometry (triangle overlap tests, hulls, rectangles).
 //!
 //! Page coordinates are millimetres, y down (as in SVG); the printed side is the outside of the model.
 
+pub mod cut_path;
 pub(crate) mod geom;
 mod layout;
 pub mod net;
@@ -56,13 +58,16 @@ pub struct PapercraftOptions {
 }
 
 impl PapercraftOptions {
-    /// Options for a page and margins (mm), tabs of 5 mm, no simplification, the input's own size.
+    /// The footer band of every page (scale bar, page number, legend), mm.
+    pub const FOOTER_MM: Real = 10.0;
+
+    /// Options for a page and margins (mm), a footer band, tabs of 5 mm, no simplification, the input's own size.
     pub fn new(page_mm: [Real; 2], margin_mm: Real) -> PapercraftOptions {
         PapercraftOptions {
             faces: None,
             max_error_mm: None,
             size_mm: None,
-            net: NetOptions { page_mm, margin_mm, ..NetOptions::default() },
+            net: NetOptions { page_mm, margin_mm, footer_mm: Self::FOOTER_MM, ..NetOptions::default() },
             hausdorff_samples: 200_000,
         }
     }

@@ -15,6 +15,10 @@ pub struct NetOptions {
     pub page_mm: [f64; 2],
     /// Unprintable margin on every side, mm.
     pub margin_mm: f64,
+    /// A band above the bottom margin kept free of pieces for the page's footer (scale bar, page number,
+    /// legend), mm; the footer is drawn when it is at least 8 mm. 0 in [`NetOptions::default`].
+    #[serde(default)]
+    pub footer_mm: f64,
     /// Nominal glue tab height, mm.
     pub tab_mm: f64,
     /// Folds flatter than this (degrees) are not drawn.
@@ -44,6 +48,7 @@ impl Default for NetOptions {
         NetOptions {
             page_mm: [210.0, 297.0],
             margin_mm: 10.0,
+            footer_mm: 0.0,
             tab_mm: 5.0,
             fold_threshold_deg: 1.0,
             label_mm: 2.5,

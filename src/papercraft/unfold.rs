@@ -1038,6 +1038,7 @@ pub(crate) fn run(
         opts.page_mm[0],
         opts.page_mm[1],
         opts.margin_mm,
+        opts.footer_mm,
         opts.tab_mm,
         opts.fold_threshold_deg,
         opts.label_mm,
@@ -1049,7 +1050,7 @@ pub(crate) fn run(
         return bad("all sizes must be finite and non-negative");
     }
     let area_w = opts.page_mm[0] - 2.0 * opts.margin_mm;
-    let area_h = opts.page_mm[1] - 2.0 * opts.margin_mm;
+    let area_h = opts.page_mm[1] - 2.0 * opts.margin_mm - opts.footer_mm;
     let grow = opts.tab_mm + 0.5 * opts.spacing_mm;
     if area_w - 2.0 * grow <= 0.0 || area_h - 2.0 * grow <= 0.0 {
         return bad("page minus margins leaves no room for a face with tabs");
@@ -1219,7 +1220,7 @@ pub(crate) fn run(
 pub(crate) fn self_check(net: &Net) -> (usize, usize) {
     let o = &net.options;
     let (x0, y0) = (o.margin_mm - 1e-6, o.margin_mm - 1e-6);
-    let (x1, y1) = (o.page_mm[0] - o.margin_mm + 1e-6, o.page_mm[1] - o.margin_mm + 1e-6);
+    let (x1, y1) = (o.page_mm[0] - o.margin_mm + 1e-6, o.page_mm[1] - o.margin_mm - o.footer_mm + 1e-6);
     let inside = |p: &P2| p[0] >= x0 && p[0] <= x1 && p[1] >= y0 && p[1] <= y1;
     let mut oob = 0;
     let mut per_page: Vec<Vec<Vec<P2>>> = vec![Vec::new(); net.pages];

@@ -40,7 +40,7 @@ fn a_relief_becomes_a_faithful_low_poly_net_without_overlaps() {
     assert_eq!(geo_overlaps(&craft.net), 0);
     assert_eq!(r.net.overlaps, 0);
     for page in 0..craft.net.pages {
-        check_svg(&craft.net, page, &hollowface::io::net_svg::page_svg(&craft.net, page, None));
+        check_svg(&craft.net, page, &hollowface::io::net_svg::page_svg(&craft.net, page, None, "test"));
     }
 }
 
@@ -106,19 +106,53 @@ fn the_command_writes_pages_in_mm_and_a_net_that_agrees() {
         net["net"]["pieces"].as_array().unwrap().iter().map(|p| p["faces"].as_array().unwrap().len()).sum();
     assert_eq!(faces, 12, "every face once");
     for page in 1..=pages {
-        let svg = std::fs::read_to_string(tmp.join(&format!("nets/page-{page}.svg"))).unwrap();
+        let svg = std::fs::read_to_string(tmp.join(&format!("nets/page-{page:02}.svg"))).unwrap();
         let doc = roxmltree::Document::parse(&svg).unwrap();
         let root = doc.root_element();
         assert_eq!(root.attribute("width"), Some("215.9mm"));
         assert_eq!(root.attribute("height"), Some("279.4mm"));
     }
-    assert!(!tmp.join(&format!("nets/page-{}.svg", pages + 1)).exists());
+    assert!(!tmp.join(&format!("nets/page-{:02}.svg", pages + 1)).exists());
     // Edges are 60 mm: the JSON's 2-D edges have their 3-D lengths.
     let piece = &net["net"]["pieces"][0]["faces"][0]["corners"];
     let c: Vec<[f64; 2]> =
         (0..3).map(|k| [piece[k][0].as_f64().unwrap(), piece[k][1].as_f64().unwrap()]).collect();
     let d = ((c[0][0] - c[1][0]).powi(2) + (c[0][1] - c[1][1]).powi(2)).sqrt();
     assert!((d - 60.0).abs() < 1e-6 || (d - 60.0 * 2f64.sqrt()).abs() < 1e-6, "{d}");
+    // Every page names the model and its number, and carries the 50 mm scale bar.
+    let svg = std::fs::read_to_string(tmp.join("nets/page-01.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let texts: Vec<&str> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text())
+        .map(str::trim)
+        .collect();
+    assert!(texts.contains(&format!("cube · page 1 of {pages}").as_str()), "{texts:?}");
+    let bar: f64 = doc
+        .descendants()
+        .find(|n| n.attribute("id") == Some("scale-bar"))
+        .unwrap()
+        .children()
+        .filter_map(|n| n.attribute("width"))
+        .map(|w| w.parse::<f64>().unwrap())
+        .sum();
+    assert_eq!(bar, 50.0);
+    // A re-run with fewer pages leaves exactly its own pages.
+    let out = hollowface(
+        tmp.path(),
+        &["papercraft", "cube.obj", "--paper", "letter", "--size-mm", "150", "-o", "nets"],
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(tmp.join("nets/page-02.svg").is_file(), "the cube at 150 mm needs more than one letter page");
+    let out = hollowface(
+        tmp.path(),
+        &["papercraft", "cube.obj", "--paper", "letter", "--size-mm", "20", "-o", "nets"],
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let files = tmp.files();
+    let pages: Vec<&String> = files.iter().filter(|f| f.starts_with("nets/page-")).collect();
+    assert_eq!(pages, ["nets/page-01.svg"], "{files:?}");
 }
 
 #[test]

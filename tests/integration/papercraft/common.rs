@@ -476,7 +476,104 @@ pub fn check_svg(net: &Net, page: usize, svg: &str) {
         group("fold-valley").children().filter(|n| n.is_element()).count(),
         folds(hollowface::papercraft::FoldKind::Valley)
     );
-    group("cut");
+    let polys: Vec<Vec<[f64; 2]>> = net
+        .pieces
+        .iter()
+        .filter(|p| p.page == page)
+        .flat_map(|p| p.faces.iter().map(|f| f.corners.to_vec()))
+        .chain(net.cut_edges.iter().filter_map(|ce| {
+            let side = &ce.sides[ce.tab_side?];
+            (net.pieces[side.piece].page == page).then(|| ce.tab.as_ref().unwrap().polygon.clone())
+        }))
+        .collect();
+    check_cut_layer(&polys, &doc);
+    for id in ["print", "cut", "fold-mountain", "fold-valley", "score-tabs"] {
+        assert_eq!(
+            group(id).attribute(("http://www.inkscape.org/namespaces/inkscape", "groupmode")),
+            Some("layer")
+        );
+    }
+}
+
+fn point_in(p: [f64; 2], poly: &[[f64; 2]]) -> bool {
+    let mut inside = false;
+    for (i, a) in poly.iter().enumerate() {
+        let b = poly[(i + 1) % poly.len()];
+        if (a[1] > p[1]) != (b[1] > p[1]) && p[0] < a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]) {
+            inside = !inside;
+        }
+    }
+    inside
+}
+
+fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy).max(1e-300)).clamp(0.0, 1.0);
+    d2(p, [a[0] + t * dx, a[1] + t * dy])
+}
+
+/// The cut layer, read from the SVG, against the faces and tabs (`polys`): every cut segment has paper on
+/// exactly one side (it lies on the outline of faces plus tabs, never across or inside a piece, never in the
+/// void), and every stretch of that outline lies on a cut segment. Only cut lines are solid.
+pub fn check_cut_layer(polys: &[Vec<[f64; 2]>], doc: &roxmltree::Document) {
+    let cut = doc.descendants().find(|n| n.attribute("id") == Some("cut")).expect("a cut layer");
+    let mut segments = Vec::new();
+    for path in cut.children().filter(|n| n.has_tag_name("path")) {
+        for sub in path.attribute("d").unwrap().split('M').filter(|s| !s.trim().is_empty()) {
+            let pts: Vec<[f64; 2]> = sub
+                .trim()
+                .trim_end_matches('Z')
+                .split('L')
+                .map(|xy| {
+                    let (x, y) = xy.trim().split_once(',').unwrap();
+                    [x.parse().unwrap(), y.parse().unwrap()]
+                })
+                .collect();
+            for (i, &a) in pts.iter().enumerate() {
+                segments.push((a, pts[(i + 1) % pts.len()]));
+            }
+        }
+    }
+    let paper = |p: [f64; 2]| polys.iter().any(|q| point_in(p, q));
+    let eps = 2e-3;
+    // The point at `t` along a → b, and whether there is paper to its left and to its right.
+    let sides = |a: [f64; 2], b: [f64; 2], t: f64| {
+        let len = d2(a, b);
+        let m = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+        let n = [-(b[1] - a[1]) / len * eps, (b[0] - a[0]) / len * eps];
+        (m, paper([m[0] + n[0], m[1] + n[1]]), paper([m[0] - n[0], m[1] - n[1]]))
+    };
+    let on_outline = |a: [f64; 2], b: [f64; 2], t: f64| {
+        let (m, left, right) = sides(a, b, t);
+        (m, left != right)
+    };
+    for &(a, b) in segments.iter().filter(|(a, b)| d2(*a, *b) > 1e-4) {
+        let (m, left, right) = sides(a, b, 0.5);
+        assert!(left || right, "the cut segment through {m:?} runs through the void");
+        // Paper on both sides only along a slit: another cut segment runs beside this one, closer than the probe.
+        let slit = segments.iter().any(|&(c, d)| (c, d) != (a, b) && segment_distance(m, c, d) < 1.01 * eps);
+        assert!(left != right || slit, "the cut segment {a:?} {b:?} through {m:?} cuts across a piece");
+    }
+    for q in polys {
+        for (i, &a) in q.iter().enumerate() {
+            let b = q[(i + 1) % q.len()];
+            if d2(a, b) < 1e-2 {
+                continue;
+            }
+            for t in [0.25, 0.5, 0.75] {
+                let (m, outline) = on_outline(a, b, t);
+                if outline {
+                    let covered = segments.iter().any(|&(c, d)| segment_distance(m, c, d) < 1e-3);
+                    assert!(covered, "the outline at {m:?} (an edge of {q:?}) has no cut line");
+                }
+            }
+        }
+    }
+    for g in doc.descendants().filter(|n| n.attribute("stroke").is_some_and(|s| s != "none")) {
+        let solid = g.attribute("stroke-dasharray").is_none();
+        let in_print = g.ancestors().any(|n| n.attribute("id") == Some("print"));
+        assert!(!solid || in_print || g.attribute("id") == Some("cut"), "a solid line outside the cut layer");
+    }
 }
 
 pub fn check_all(mesh: &Mesh, opts: &NetOptions) -> (Net, NetReport) {
@@ -485,7 +582,7 @@ pub fn check_all(mesh: &Mesh, opts: &NetOptions) -> (Net, NetReport) {
     check_annotations(mesh, &net, &rep);
     assert_eq!(geo_overlaps(&net), 0, "geo finds overlaps");
     for p in 0..net.pages {
-        check_svg(&net, p, &hollowface::io::net_svg::page_svg(&net, p, None));
+        check_svg(&net, p, &hollowface::io::net_svg::page_svg(&net, p, None, "test"));
     }
     (net, rep)
 }
