@@ -6,10 +6,12 @@
 //! on `log β` so that the relief's depth (max − min height) lands on the target within a tolerance.
 
 use crate::error::{Error, ErrorKind, Result};
-use crate::gradient::{EdgeField, GradientOptions, divergence};
+use crate::gradient::EdgeField;
+use crate::heightfield::HeightField;
 use crate::math::Real;
 use crate::relief::Relief;
 use crate::solver::{PoissonOptions, PoissonSolver};
+use rayon::prelude::*;
 
 /// Options of [`compress_to_depth`].
 #[non_exhaustive]
@@ -90,10 +92,85 @@ pub fn compress_gradients(width: usize, height: usize, g: &EdgeField, beta: Real
     out
 }
 
+/// The right-hand side of eq. 5 for a relief's own slopes compressed by eq. 8: the same values as
+/// `divergence(grid, unknown, &compress_gradients(w, h, &gradients(field, no threshold), beta))`, formed row
+/// by row from the heights (rows in parallel), without the two edge fields of the grid's size.
+pub fn compressed_divergence(field: &HeightField, unknown: &[bool], beta: Real) -> Vec<Real> {
+    let g = field.grid;
+    let (w, rows, s) = (g.width, g.height, g.cell_size);
+    let (inv, height, mask) = (1.0 / s, &field.height, &field.mask);
+    // The relief's own slopes, 0 on edges that leave the mask (as `gradients` with no threshold).
+    let gx = |a: usize| {
+        if a % w + 1 < w && mask[a] && mask[a + 1] { (height[a + 1] - height[a]) * inv } else { 0.0 }
+    };
+    let gy = |a: usize| {
+        if a / w + 1 < rows && mask[a] && mask[a + w] { (height[a + w] - height[a]) * inv } else { 0.0 }
+    };
+    let factor = |d: Real| if d > 1e-12 { (1.0 + beta * d).ln() / (beta * d) } else { 1.0 };
+    // Eq. 8 on one edge, exactly as `compress_gradients` forms it.
+    let cx = |a: usize| {
+        let v = gx(a);
+        if beta <= 0.0 || v == 0.0 {
+            return v;
+        }
+        let mut perp = gy(a) + gy(a + 1);
+        if a >= w {
+            perp += gy(a - w) + gy(a + 1 - w);
+        }
+        v * factor((v.powi(2) + (perp / 4.0).powi(2)).sqrt())
+    };
+    let cy = |a: usize| {
+        let v = gy(a);
+        if beta <= 0.0 || v == 0.0 {
+            return v;
+        }
+        let mut perp = gx(a) + gx(a + w);
+        if !a.is_multiple_of(w) {
+            perp += gx(a - 1) + gx(a + w - 1);
+        }
+        v * factor((v.powi(2) + (perp / 4.0).powi(2)).sqrt())
+    };
+    let mut b = vec![0.0; g.cell_count()];
+    if w == 0 {
+        return b;
+    }
+    b.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
+        let start = i * w;
+        let across: Vec<Real> = (start..start + w).map(cx).collect();
+        let down: Vec<Real> = (start..start + w).map(cy).collect();
+        let above: Vec<Real> = if i > 0 { (start - w..start).map(cy).collect() } else { Vec::new() };
+        for (j, v) in row.iter_mut().enumerate() {
+            if !unknown[start + j] {
+                continue;
+            }
+            let mut d = -across[j] - down[j];
+            if j > 0 {
+                d += across[j - 1];
+            }
+            if i > 0 {
+                d += above[j];
+            }
+            *v = s * d;
+        }
+    });
+    b
+}
+
 /// Compresses a relief to a target depth. A relief already within the tolerance of the target, or shallower,
-/// is returned unchanged with β = 0 (compression cannot deepen a relief).
+/// is returned unchanged with β = 0 (compression cannot deepen a relief). This keeps the relief and works on
+/// a copy; [`compress_to_depth_owned`] takes it and needs less memory.
 pub fn compress_to_depth(
     relief: &Relief,
+    options: &CompressOptions,
+    solver: &mut PoissonSolver,
+) -> Result<(Relief, CompressReport)> {
+    compress_to_depth_owned(relief.clone(), options, solver)
+}
+
+/// [`compress_to_depth`] on a relief it takes: the compressed relief reuses its buffers, and each solve's
+/// right-hand side is formed from the heights directly ([`compressed_divergence`]).
+pub fn compress_to_depth_owned(
+    mut relief: Relief,
     options: &CompressOptions,
     solver: &mut PoissonSolver,
 ) -> Result<(Relief, CompressReport)> {
@@ -109,16 +186,13 @@ pub fn compress_to_depth(
     let (lo, hi) = field.height_range();
     let uncompressed = hi - lo;
     // The relief's own slopes inside its mask (0 on edges that leave it); a solved relief has no jumps left.
-    let keep_all = GradientOptions::default().with_discontinuity_slope(Real::INFINITY);
-    let (gradients, _) = crate::gradient::gradients(field, &keep_all);
     let mut solves = 0usize;
     let solved_beta = std::cell::Cell::new(Real::NAN);
     let unknown = relief.solve_mask();
     let mut h = field.height.clone();
     let mut solve_with = |beta: Real, h: &mut Vec<Real>| -> Result<Real> {
         solved_beta.set(beta);
-        let c = compress_gradients(g.width, g.height, &gradients, beta);
-        let b = divergence(&g, &unknown, &c);
+        let b = compressed_divergence(field, &unknown, beta);
         solver.solve(g.width, g.height, &unknown, None, &b, h, &options.solver).map_err(|e| {
             Error::with_source(ErrorKind::Solver, "the Poisson integration failed during compression", e)
         })?;
@@ -201,8 +275,8 @@ pub fn compress_to_depth(
     if beta == 0.0 {
         h.clone_from(&field.height);
     }
-    let out =
-        Relief { field: crate::heightfield::HeightField { height: h, ..field.clone() }, ..relief.clone() };
+    relief.field.height = h;
+    let out = relief;
     let max_slope = out.field.max_slope();
     Ok((
         out,
@@ -215,4 +289,33 @@ pub fn compress_to_depth(
             solves,
         },
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gradient::{GradientOptions, divergence, gradients};
+    use crate::heightfield::Grid;
+
+    /// The fused right-hand side equals, bit for bit, the divergence of the compressed edge fields.
+    #[test]
+    fn compressed_divergence_matches_the_edge_fields() {
+        let (w, h) = (37, 23);
+        let grid = Grid { width: w, height: h, cell_size: 0.7, origin_x: 0.0, origin_y: 0.0 };
+        let hash = |k: usize, salt: u64| {
+            let x = (k as u64 ^ salt).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+            ((x >> 11) as f64) / (1u64 << 53) as f64
+        };
+        let mask: Vec<bool> = (0..w * h).map(|k| hash(k, 1) > 0.2).collect();
+        let height = (0..w * h).map(|k| if mask[k] { 5.0 * hash(k, 2) - 1.0 } else { 0.0 }).collect();
+        let field = HeightField { grid, height, mask: mask.clone(), weight: vec![0.0; w * h], albedo: None };
+        let unknown: Vec<bool> = (0..w * h).map(|k| mask[k] && hash(k, 3) > 0.1).collect();
+        let keep_all = GradientOptions::default().with_discontinuity_slope(Real::INFINITY);
+        let (g, _) = gradients(&field, &keep_all);
+        for beta in [0.0, 0.3, 4.0] {
+            let expected = divergence(&grid, &unknown, &compress_gradients(w, h, &g, beta));
+            let fused = compressed_divergence(&field, &unknown, beta);
+            assert!(expected.iter().zip(&fused).all(|(a, b)| a.to_bits() == b.to_bits()), "β = {beta}");
+        }
+    }
 }

@@ -17,6 +17,7 @@ fn main() -> ExitCode {
             return ExitCode::from(code);
         }
     };
+    cli::memory::set_max_memory(cli.max_memory);
     let ui = cli::ui::Ui { quiet: cli.quiet };
     let result = match &cli.command {
         Command::Relief(args) => cli::relief::run_relief(args, &ui),

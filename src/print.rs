@@ -1,12 +1,12 @@
 //! Fitting a relief to a printer: physical size, thickness compression to a target depth, the solid, and
 //! the checks against the build volume (DESIGN §4.5, §4.6).
 
-use crate::compress::{CompressOptions, CompressReport, compress_to_depth};
+use crate::compress::{CompressOptions, CompressReport, compress_to_depth_owned};
 use crate::error::{Error, ErrorKind, Result};
 use crate::heightfield::{Grid, HeightField};
 use crate::math::Real;
 use crate::profile::PrinterProfile;
-use crate::relief::Relief;
+use crate::relief::{Relief, lambda_field};
 use crate::solid::{PlateOutline, Solid, SolidOptions, SolidReport, build_solid};
 use crate::solver::PoissonSolver;
 
@@ -122,12 +122,67 @@ fn mask_box(field: &HeightField) -> Option<(usize, usize, usize, usize)> {
 }
 
 /// Scales a relief to mm, compresses it to the depth, and builds the solid for a printer.
+///
+/// This keeps the relief; [`fit_to_printer_owned`] takes it and needs less memory.
 pub fn fit_to_printer(
     relief: &Relief,
     printer: &PrinterProfile,
     options: &PrintOptions,
     solver: &mut PoissonSolver,
 ) -> Result<Print> {
+    let (scaled, scale, object_mm) = scaled_relief(relief, printer, options, true)?;
+    let target = target_depth(printer, options, object_mm)?;
+    let (relief_mm, compression) = match target {
+        Some(d) => {
+            let (r, report) = compress_to_depth_owned(scaled, &CompressOptions::new(d), solver)?;
+            (r, Some(report))
+        }
+        None => (scaled, None),
+    };
+    build_print(relief_mm, compression, scale, object_mm, printer, options)
+}
+
+/// [`fit_to_printer`] on a relief it takes, with a solver of its own: the relief is dropped once cropped and
+/// scaled, λ (when it follows from the weights, as in every relief folder) is left out during the solves and
+/// formed again after them, and the solver is dropped before the solid is built.
+pub fn fit_to_printer_owned(
+    relief: Relief,
+    printer: &PrinterProfile,
+    options: &PrintOptions,
+) -> Result<Print> {
+    let f = &relief.field;
+    let derived = relief.lambda.len() == f.mask.len()
+        && relief
+            .lambda
+            .iter()
+            .zip(&f.mask)
+            .zip(&f.weight)
+            .all(|((&l, &m), &w)| l == if m { relief.mode.lambda(w) } else { 0.0 });
+    let (scaled, scale, object_mm) = scaled_relief(&relief, printer, options, !derived)?;
+    drop(relief);
+    let target = target_depth(printer, options, object_mm)?;
+    let (mut relief_mm, compression) = match target {
+        Some(d) => {
+            let mut solver = PoissonSolver::new();
+            let (r, report) = compress_to_depth_owned(scaled, &CompressOptions::new(d), &mut solver)?;
+            (r, Some(report))
+        }
+        None => (scaled, None),
+    };
+    if derived {
+        relief_mm.lambda = lambda_field(&relief_mm.field, relief_mm.mode);
+    }
+    build_print(relief_mm, compression, scale, object_mm, printer, options)
+}
+
+/// The relief cropped to its object and scaled to mm (λ left empty unless `keep_lambda`), with the scale
+/// and the object's width and height in mm.
+fn scaled_relief(
+    relief: &Relief,
+    printer: &PrinterProfile,
+    options: &PrintOptions,
+    keep_lambda: bool,
+) -> Result<(Relief, Real, [Real; 2])> {
     let field = &relief.field;
     let (r0, r1, c0, c1) = mask_box(field).ok_or_else(|| {
         Error::new(ErrorKind::InvalidMesh, "the relief is empty (no cell inside the object)")
@@ -141,7 +196,7 @@ pub fn fit_to_printer(
     if !(margin.is_finite() && margin >= 0.0) {
         return Err(Error::new(ErrorKind::InvalidOptions, "the margin must be 0 mm or more"));
     }
-    let [bed_x, bed_y, bed_z] = printer.build_volume_mm;
+    let [bed_x, bed_y, _] = printer.build_volume_mm;
     // The largest scale that fits the bed, in either orientation.
     let fit_scale = |rotated: bool| {
         let (bx, by) = if rotated { (bed_y, bed_x) } else { (bed_x, bed_y) };
@@ -177,7 +232,7 @@ pub fn fit_to_printer(
         origin_x: (field.grid.origin_x + c0 as Real * s) * scale,
         origin_y: (field.grid.origin_y - r0 as Real * s) * scale,
     });
-    let mut lambda = vec![0.0; w * h];
+    let mut lambda = vec![0.0; if keep_lambda { w * h } else { 0 }];
     cropped.albedo = field.albedo.as_ref().map(|_| vec![[0.0; 3]; w * h]);
     for i in 0..h {
         for j in 0..w {
@@ -185,13 +240,23 @@ pub fn fit_to_printer(
             cropped.mask[k] = field.mask[src];
             cropped.height[k] = field.height[src] * scale;
             cropped.weight[k] = field.weight[src];
-            lambda[k] = relief.lambda[src];
+            if keep_lambda {
+                lambda[k] = relief.lambda[src];
+            }
             if let (Some(dst), Some(a)) = (cropped.albedo.as_mut(), field.albedo.as_ref()) {
                 dst[k] = a[src];
             }
         }
     }
-    let scaled = Relief { field: cropped, lambda, mode: relief.mode };
+    Ok((Relief { field: cropped, lambda, mode: relief.mode }, scale, object_mm))
+}
+
+/// The depth to compress to, mm (`None`: keep the heights), checked against the printer's layers.
+fn target_depth(
+    printer: &PrinterProfile,
+    options: &PrintOptions,
+    object_mm: [Real; 2],
+) -> Result<Option<Real>> {
     let layer = printer.layer_height_mm;
     let target = match options.depth {
         PrintDepth::Millimetres(d) => Some(d),
@@ -220,13 +285,21 @@ pub fn fit_to_printer(
             ));
         }
     }
-    let (relief_mm, compression) = match target {
-        Some(d) => {
-            let (r, report) = compress_to_depth(&scaled, &CompressOptions::new(d), solver)?;
-            (r, Some(report))
-        }
-        None => (scaled, None),
-    };
+    Ok(target)
+}
+
+/// The solid of a relief in mm, placed on the bed, and the report.
+fn build_print(
+    relief_mm: Relief,
+    compression: Option<CompressReport>,
+    scale: Real,
+    object_mm: [Real; 2],
+    printer: &PrinterProfile,
+    options: &PrintOptions,
+) -> Result<Print> {
+    let margin = options.margin_mm;
+    let [bed_x, bed_y, bed_z] = printer.build_volume_mm;
+    let layer = printer.layer_height_mm;
     let (lo, hi) = relief_mm.field.height_range();
     let depth_mm = hi - lo;
     let max_error = options.max_error_mm.unwrap_or(0.49 * layer.default);

@@ -191,9 +191,21 @@ pub fn lambda_field(field: &HeightField, mode: ReliefMode) -> Vec<Real> {
 
 /// Builds the relief of a height field: `g = ∇h` without jumps, `g' = λ g`, then eq. 5.
 ///
-/// The solver is passed in so that its buffers can be reused across calls.
+/// The solver is passed in so that its buffers can be reused across calls. This keeps the field and
+/// works on a copy; [`make_relief_owned`] takes the field and needs less memory.
 pub fn make_relief(
     field: &HeightField,
+    options: &ReliefOptions,
+    solver: &mut PoissonSolver,
+) -> Result<(Relief, ReliefReport)> {
+    make_relief_owned(field.clone(), options, solver)
+}
+
+/// [`make_relief`] on a field it takes: the relief reuses the field's buffers (its heights become the
+/// solution), the gradients are dropped once the divergence is formed and λ is formed again after the
+/// solve, so that the solve's peak holds no more per-cell arrays than it needs.
+pub fn make_relief_owned(
+    mut field: HeightField,
     options: &ReliefOptions,
     solver: &mut PoissonSolver,
 ) -> Result<(Relief, ReliefReport)> {
@@ -202,45 +214,44 @@ pub fn make_relief(
     }
     let grid = field.grid;
     let t = options.weight_threshold;
-    let flat = options.mode == ReliefMode::Flat;
-    if flat && !(t.is_finite() && (0.0..1.0).contains(&t)) {
-        return Err(Error::new(
-            ErrorKind::InvalidOptions,
-            format!("the weight threshold {t} must be at least 0 and below 1"),
-        ));
+    if options.mode == ReliefMode::Flat {
+        if !(t.is_finite() && (0.0..1.0).contains(&t)) {
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!("the weight threshold {t} must be at least 0 and below 1"),
+            ));
+        }
+        if field.albedo.is_none() {
+            field.albedo = Some(painted_shading(&field));
+        }
+        field.weight.iter_mut().for_each(|w| *w = if *w > t { (*w - t) / (1.0 - t) } else { 0.0 });
     }
-    let thresholded;
-    let field = if flat {
-        let weight = field.weight.iter().map(|&w| if w > t { (w - t) / (1.0 - t) } else { 0.0 }).collect();
-        let albedo = Some(field.albedo.clone().unwrap_or_else(|| painted_shading(field)));
-        thresholded = HeightField { weight, albedo, ..field.clone() };
-        &thresholded
-    } else {
-        field
-    };
-    let lambda = lambda_field(field, options.mode);
-    let (mut g, gradient_report) = gradients(field, &options.gradient);
-    let unknown = solve_mask(field, options.mode);
-    let mut integrate = |g: &crate::gradient::EdgeField, h: &mut Vec<Real>, tolerance: Real| {
-        let b = divergence(&grid, &unknown, g);
+    let (mut g, gradient_report) = gradients(&field, &options.gradient);
+    let unknown = solve_mask(&field, options.mode);
+    let mut integrate = |b: Vec<Real>, h: &mut Vec<Real>, tolerance: Real| {
         let o = PoissonOptions { tolerance: tolerance.max(options.solver.tolerance), ..options.solver };
         let solve = solver.solve(grid.width, grid.height, &unknown, None, &b, h, &o);
         solve.map_err(|e| Error::with_source(ErrorKind::Solver, "the Poisson integration failed", e))
     };
-    let mut h = vec![0.0; grid.cell_count()];
+    // The source heights are not needed once the gradients are formed: their buffer holds the solution.
+    let mut h = std::mem::take(&mut field.height);
+    h.fill(0.0);
     let mut prior_report = None;
     let solver_report = match options.prior.as_ref().filter(|p| p.alpha > 0.0) {
         None => {
-            scale_by_lambda(&grid, &mut g, &lambda);
-            integrate(&g, &mut h, 0.0)?
+            scale_by_lambda(&grid, &mut g, &lambda_field(&field, options.mode));
+            let b = divergence(&grid, &unknown, &g);
+            drop(g);
+            integrate(b, &mut h, 0.0)?
         }
         Some(prior) => {
+            let lambda = lambda_field(&field, options.mode);
             // Eq. 10: the perceived surface Ŝ from |λ| g, with the source's concavity.
             let magnitude: Vec<Real> = lambda.iter().map(|l| l.abs()).collect();
             let mut g_abs = g;
             scale_by_lambda(&grid, &mut g_abs, &magnitude);
             let mut s_hat = vec![0.0; grid.cell_count()];
-            integrate(&g_abs, &mut s_hat, PERCEIVED_TOLERANCE)?;
+            integrate(divergence(&grid, &unknown, &g_abs), &mut s_hat, PERCEIVED_TOLERANCE)?;
             // Eqs. 6 and 7: pulled towards the closest face.
             let mut inner = PoissonSolver::new();
             let (pulled, report) = apply_face_prior(&grid, &field.mask, &s_hat, prior, &mut inner)?;
@@ -248,7 +259,8 @@ pub fn make_relief(
             // Eq. 11: g' = (λ / |λ|) ∇Ŝ, then eq. 5 as usual. Edges the source flattened (silhouette,
             // occlusion) are 0 in |λ| g and stay flat.
             let g_face = signed_gradients(&grid, &field.mask, &pulled, &g_abs, &lambda);
-            integrate(&g_face, &mut h, 0.0)?
+            drop((g_abs, pulled, s_hat));
+            integrate(divergence(&grid, &unknown, &g_face), &mut h, 0.0)?
         }
     };
     for (v, &m) in h.iter_mut().zip(&unknown) {
@@ -256,7 +268,11 @@ pub fn make_relief(
             *v = 0.0;
         }
     }
-    let relief_field = HeightField { height: h, ..field.clone() };
+    drop(unknown);
+    field.height = h;
+    let relief_field = field;
+    let field = &relief_field;
+    let lambda = lambda_field(field, options.mode);
     let (lo, hi) = relief_field.height_range();
     let lambda_range = lambda
         .iter()

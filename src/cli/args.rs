@@ -13,6 +13,9 @@ pub struct Cli {
     /// Print nothing but errors on standard error.
     #[arg(short, long, global = true)]
     pub quiet: bool,
+    /// The most memory a run may use, e.g. 2G or 512M (K, M, G: powers of 1024; also HOLLOWFACE_MAX_MEMORY). A run whose estimated peak exceeds it, or the free memory, `ulimit -v` or the cgroup's limit, is refused before it starts.
+    #[arg(long, global = true, value_name = "SIZE", value_parser = hollowface::budget::parse_size)]
+    pub max_memory: Option<u64>,
     /// The command.
     #[command(subcommand)]
     pub command: Command,

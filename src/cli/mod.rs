@@ -3,6 +3,7 @@
 pub mod args;
 pub mod face_space;
 pub mod flat;
+pub mod memory;
 pub mod papercraft;
 pub mod portrait;
 pub mod preview;

@@ -7,7 +7,9 @@ use hollowface::io::fs::OutputDir;
 use hollowface::io::gif::encode_gif;
 use hollowface::io::image::encode_rgb8;
 use hollowface::mesh::Animation;
-use hollowface::preview::{Preview, PreviewOptions, angle_label, parse_angles, preview_mesh, preview_relief};
+use hollowface::preview::{
+    Preview, PreviewOptions, angle_label, parse_angles, preview_mesh, preview_relief, preview_relief_owned,
+};
 use hollowface::relief::Relief;
 use hollowface::render::Projection;
 use hollowface::{Error, ErrorKind};
@@ -63,15 +65,14 @@ pub fn relief_preview_files(
 
 fn files(preview: Preview, frame_ms: u32, prefix: &str, stem: &str) -> Result<(Files, Value)> {
     let mut files = Vec::new();
-    let images: Vec<_> = preview.frames.iter().map(|f| f.image.clone()).collect();
+    let (angles, images): (Vec<_>, Vec<_>) =
+        preview.frames.into_iter().map(|f| (f.angle_degrees, f.image)).unzip();
     let mut names = Vec::new();
-    for frame in &preview.frames {
-        let name = format!(
-            "{prefix}{stem}_{}.png",
-            angle_label(frame.angle_degrees).trim_end_matches('°').replace('.', "_")
-        );
+    for (angle, image) in angles.iter().zip(&images) {
+        let name =
+            format!("{prefix}{stem}_{}.png", angle_label(*angle).trim_end_matches('°').replace('.', "_"));
         names.push(name.clone());
-        files.push((name, encode_rgb8(&frame.image)?));
+        files.push((name, encode_rgb8(image)?));
     }
     files.push((format!("{prefix}contact_sheet.png"), encode_rgb8(&preview.contact_sheet)?));
     files.push((format!("{prefix}sweep.gif"), encode_gif(&images, frame_ms, true)?));
@@ -84,6 +85,7 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
     let options = options(&args.tuning)?;
     let input = &args.input;
     let stage = ui.stage("load", "reading the input");
+    let mut memory = Value::Null;
     let (preview, what) = if input.is_dir() {
         let (relief, sidecar) = hollowface::io::relief_dir::load_relief(input)?;
         let (animation, note) = super::relief::source_animation(&sidecar.source);
@@ -96,8 +98,16 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
             relief.field.grid.width,
             relief.field.grid.height
         ));
+        let g = relief.field.grid;
+        let samples = (options.size * options.supersampling).pow(2);
+        let bytes = hollowface::budget::preview_bytes(g.cell_count(), relief.field.albedo.is_some(), samples);
+        memory = super::memory::check_budget(hollowface::budget::Estimate {
+            bytes,
+            what: format!("a preview of a relief of {} × {} cells", g.width, g.height),
+            advice: "lower --size, or make the relief at a lower --resolution".into(),
+        })?;
         let stage = ui.stage("render", "rendering the sweep");
-        let preview = preview_relief(&relief, animation.as_ref(), &options)?;
+        let preview = preview_relief_owned(relief, animation.as_ref(), &options)?;
         stage.done(render_summary(&preview));
         (preview, "relief")
     } else if input.is_file() {
@@ -131,6 +141,7 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
     let (files, mut report) = files(preview, args.tuning.frame_ms, "", what)?;
     report["input"] = json!(input.display().to_string());
     report["timings_s"] = json!({ "total": started.elapsed().as_secs_f64() });
+    report["memory"] = super::memory::with_peak(memory);
     for (name, bytes) in &files {
         out.write(name, bytes)?;
     }

@@ -10,9 +10,10 @@ use hollowface::io::profile::find_profile;
 use hollowface::io::relief_dir::load_relief;
 use hollowface::io::stl::encode_stl;
 use hollowface::mesh::{Mesh, MeshParts};
-use hollowface::print::{Print, PrintDepth, PrintOptions, PrintSize, fit_to_printer, height_map_relief};
+use hollowface::print::{
+    Print, PrintDepth, PrintOptions, PrintSize, fit_to_printer_owned, height_map_relief,
+};
 use hollowface::profile::{PrinterProfile, Profile};
-use hollowface::solver::PoissonSolver;
 use hollowface::{Error, ErrorKind};
 use serde_json::{Value, json};
 use std::path::Path;
@@ -154,6 +155,15 @@ pub fn summary(print: &Print) -> String {
     )
 }
 
+/// The memory budget of printing a relief, checked before its solves and its solid.
+pub fn print_budget(relief: &hollowface::relief::Relief) -> Result<Value> {
+    let g = relief.field.grid;
+    let bytes = hollowface::budget::print_bytes(g.cell_count(), relief.field.albedo.is_some());
+    let what = format!("printing a relief of {} × {} cells", g.width, g.height);
+    let advice = "make the relief at a lower --resolution, or give a smaller height map".to_string();
+    super::memory::check_budget(hollowface::budget::Estimate { bytes, what, advice })
+}
+
 pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
     let started = Instant::now();
     let (printer, depth_ratio) = printer_of(find_profile(&args.tuning.profile)?)?;
@@ -206,7 +216,8 @@ pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
         options.size = PrintSize::Width((relief.field.grid.width - 1) as f64 * relief.field.grid.cell_size);
         options.depth = PrintDepth::AsIs;
     }
-    let print = fit_to_printer(&relief, &printer, &options, &mut PoissonSolver::new())?;
+    let memory = print_budget(&relief)?;
+    let print = fit_to_printer_owned(relief, &printer, &options)?;
     stage.done(summary(&print));
     let stage = ui.stage("write", "writing the STL");
     let out_path = &args.output;
@@ -231,6 +242,7 @@ pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
         "print": print.report,
         "files": files,
         "timings_s": { "total": started.elapsed().as_secs_f64() },
+        "memory": super::memory::with_peak(memory),
     });
     out.write(&format!("{stem}.json"), &serde_json::to_vec_pretty(&report)?)?;
     out.commit();

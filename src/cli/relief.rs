@@ -3,6 +3,7 @@
 use super::args::{DemoArgs, ModeArg, ReliefArgs, ReliefTuning};
 use super::ui::Ui;
 use anyhow::Result;
+use hollowface::budget;
 use hollowface::heatmap::{ColorScale, heat_map};
 use hollowface::heightfield::{GridMeshOptions, RasterOptions, grid_to_mesh, rasterize};
 use hollowface::io::fs::OutputDir;
@@ -11,7 +12,7 @@ use hollowface::io::obj::{encode_mtl, encode_obj, load_obj, load_obj_positions};
 use hollowface::io::{relief_dir, weights as weights_io};
 use hollowface::math::{Vec3, rotation};
 use hollowface::mesh::{Animation, Pose};
-use hollowface::relief::{ReliefMode, ReliefOptions, make_relief};
+use hollowface::relief::{ReliefMode, ReliefOptions, make_relief, make_relief_owned};
 use hollowface::solver::PoissonSolver;
 use hollowface::weights::{WeightsOptions, check_weights, solve_weights};
 use hollowface::{Error, ErrorKind};
@@ -119,6 +120,7 @@ fn build(
     let mut timings = serde_json::Map::new();
     timings.insert("load".into(), json!(started.elapsed().as_secs_f64()));
 
+    let memory = relief_budget(animation, tuning, preview.is_some())?;
     let t = Instant::now();
     let stage = ui.stage("weights", "solving motion weights");
     let (weights, weights_report) = match source {
@@ -229,8 +231,10 @@ fn build(
         options.prior = Some(hollowface::face::FacePrior::new(space, tuning.alpha, alignment));
     }
     options.gradient = options.gradient.with_discontinuity_slope(tuning.discontinuity_slope);
-    let mut solver = PoissonSolver::new();
-    let (relief, relief_report) = make_relief(&field, &options, &mut solver)?;
+    // The relief takes the field (the demo keeps a copy for its flat print); the solver is dropped before
+    // the outputs are formed.
+    let demo_field = preview.is_some().then(|| field.clone());
+    let (relief, relief_report) = make_relief_owned(field, &options, &mut PoissonSolver::new())?;
     stage.done(format!(
         "{} mode, λ in [{:.2}, {:.2}], depth {:.4}, {} jumps flattened; solver {} iterations, residual {:.1e}",
         mode.name(),
@@ -283,7 +287,8 @@ fn build(
     let mut flat_report = Value::Null;
     let mut papercraft_report = Value::Null;
     let flat_relief_options = options.clone().with_mode(ReliefMode::Flat);
-    if let Some((options, frame_ms)) = preview {
+    if let (Some((options, frame_ms)), Some(field)) = (preview, demo_field) {
+        let mut solver = PoissonSolver::new();
         let stage = ui.stage("preview", "rendering the preview");
         let (more, report) =
             super::preview::relief_preview_files(&relief, Some(animation), options, frame_ms, "preview/")?;
@@ -364,6 +369,7 @@ fn build(
         "flat": flat_report,
         "papercraft": papercraft_report,
         "timings_s": timings,
+        "memory": super::memory::with_peak(memory),
         "warnings": all_warnings,
         "output": out.path().display().to_string(),
         "files": names,
@@ -373,6 +379,42 @@ fn build(
     out.commit();
     stage.done(format!("{dir}: {} files", names.len()));
     Ok(report)
+}
+
+/// The memory budget of a relief (or the demo) at the asked resolution, checked before the first grid is
+/// allocated (`null` when the grid cannot be formed: the raster stage then says why).
+fn relief_budget(animation: &Animation, tuning: &ReliefTuning, demo: bool) -> Result<Value> {
+    let rest = animation.rest();
+    let view = rotation(Vec3::x(), tuning.pitch.to_radians()) * rotation(Vec3::y(), tuning.yaw.to_radians());
+    let at = |resolution: usize| {
+        let options = RasterOptions::default().with_resolution(resolution).with_view_rotation(view);
+        let grid = hollowface::heightfield::raster_grid(rest, &options).ok()?;
+        let elements = rest.vertex_count() * (animation.poses().len() + 1) + rest.triangle_count();
+        let mesh = elements as u64 * budget::MESH_BYTES_PER_ELEMENT;
+        let cells = grid.cell_count();
+        let relief = budget::relief_bytes(cells, rest.has_albedo(), tuning.face_space.is_some()) + mesh;
+        // The demo keeps the raster for its flat print beside the relief, then prints and previews it.
+        let bytes = if demo {
+            relief.max(budget::print_bytes(cells, rest.has_albedo())) + 42 * cells as u64
+        } else {
+            relief
+        };
+        Some((grid, bytes))
+    };
+    if !(tuning.yaw.is_finite() && tuning.pitch.is_finite()) {
+        return Ok(Value::Null);
+    }
+    let Some((grid, bytes)) = at(tuning.resolution) else { return Ok(Value::Null) };
+    let half = tuning.resolution / 2;
+    let advice = match at(half) {
+        Some((_, smaller)) => {
+            format!("lower --resolution (at {half} it needs about {})", budget::format_bytes(smaller))
+        }
+        None => "lower --resolution".to_string(),
+    };
+    let what =
+        format!("{} of {} × {} cells", if demo { "the demo" } else { "a relief" }, grid.width, grid.height);
+    super::memory::check_budget(budget::Estimate { bytes, what, advice })
 }
 
 /// The animation a relief was made from, read back from its sidecar's `source`, or a note saying why not.

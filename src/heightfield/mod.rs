@@ -8,7 +8,7 @@ mod raster;
 mod regions;
 mod to_mesh;
 
-pub use raster::{RasterOptions, RasterReport, depth_onto, rasterize};
+pub use raster::{RasterOptions, RasterReport, depth_onto, raster_grid, rasterize};
 pub use regions::{RegionCells, find_regions, polygon_area, region_label};
 pub use to_mesh::{GridMeshOptions, grid_to_mesh};
 

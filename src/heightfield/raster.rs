@@ -74,15 +74,16 @@ pub struct RasterReport {
     pub base_z: Real,
 }
 
-/// Rasterizes a mesh with one weight per vertex into a height field.
+/// The grid that [`rasterize`] uses for a mesh (its cell count is what the stages after it allocate).
 ///
-/// Heights are `z − z_min` of the visible surface (so the visible surface stands on the plane), 0 outside
-/// the mask. Errors when the resolution is out of range or the mesh has no extent seen from the viewer.
-pub fn rasterize(
-    mesh: &Mesh,
-    weights: &[Real],
-    options: &RasterOptions,
-) -> Result<(HeightField, RasterReport, Vec<Warning>)> {
+/// # Errors
+/// The resolution out of range, or a mesh with no extent seen from the viewer.
+pub fn raster_grid(mesh: &Mesh, options: &RasterOptions) -> Result<Grid> {
+    Ok(grid_and_positions(mesh, options)?.0)
+}
+
+/// The raster grid and the mesh's positions turned to the view.
+fn grid_and_positions(mesh: &Mesh, options: &RasterOptions) -> Result<(Grid, Vec<Vec3>)> {
     let margin = options.margin;
     if options.resolution < 2 * margin + 2 || options.resolution > RasterOptions::MAX_RESOLUTION {
         return Err(Error::new(
@@ -93,12 +94,6 @@ pub fn rasterize(
                 2 * margin + 2,
                 RasterOptions::MAX_RESOLUTION
             ),
-        ));
-    }
-    if weights.len() != mesh.vertex_count() {
-        return Err(Error::new(
-            ErrorKind::InvalidWeights,
-            format!("{} weights for {} vertices", weights.len(), mesh.vertex_count()),
         ));
     }
     let p: Vec<Vec3> = mesh.positions().iter().map(|v| options.view_rotation * v).collect();
@@ -133,6 +128,25 @@ pub fn rasterize(
         origin_y: hi.y + (grid.height as Real * s - ly) / 2.0,
         ..grid
     };
+    Ok((grid, p))
+}
+
+/// Rasterizes a mesh with one weight per vertex into a height field.
+///
+/// Heights are `z − z_min` of the visible surface (so the visible surface stands on the plane), 0 outside
+/// the mask. Errors when the resolution is out of range or the mesh has no extent seen from the viewer.
+pub fn rasterize(
+    mesh: &Mesh,
+    weights: &[Real],
+    options: &RasterOptions,
+) -> Result<(HeightField, RasterReport, Vec<Warning>)> {
+    if weights.len() != mesh.vertex_count() {
+        return Err(Error::new(
+            ErrorKind::InvalidWeights,
+            format!("{} weights for {} vertices", weights.len(), mesh.vertex_count()),
+        ));
+    }
+    let (grid, p) = grid_and_positions(mesh, options)?;
     let n = grid.cell_count();
     let (depth, owner, bary) = zbuffer(&grid, &p, mesh.triangles());
     let zmin = depth.iter().copied().filter(|z| z.is_finite()).fold(Real::INFINITY, Real::min);

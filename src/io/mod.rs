@@ -5,6 +5,7 @@ pub mod fs;
 pub mod gif;
 pub mod image;
 pub mod landmarks;
+pub mod memory;
 pub mod net_svg;
 pub mod obj;
 pub mod poster_svg;

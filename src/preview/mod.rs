@@ -193,40 +193,66 @@ pub fn angle_label(a: Real) -> String {
 
 /// Renders the preview of a relief: the sweep, and a contact sheet with the source poses (when the
 /// animation is given) above the relief's views and its heat maps.
+///
+/// This keeps the relief; [`preview_relief_owned`] takes it and needs less memory.
 pub fn preview_relief(
     relief: &Relief,
     animation: Option<&Animation>,
     options: &PreviewOptions,
 ) -> Result<Preview> {
     check(options)?;
+    let figures = relief_figures(relief, options.sheet_cell);
+    preview_grid_mesh(RenderMesh::from_height_field(&relief.field), figures, animation, options)
+}
+
+/// [`preview_relief`] on a relief it takes: the heat maps and the occlusion onsets are formed first, then the
+/// relief is dropped (its weights and λ before its render mesh is built), so that the renders hold only the
+/// mesh.
+pub fn preview_relief_owned(
+    relief: Relief,
+    animation: Option<&Animation>,
+    options: &PreviewOptions,
+) -> Result<Preview> {
+    check(options)?;
+    let figures = relief_figures(&relief, options.sheet_cell);
+    let Relief { mut field, .. } = relief;
+    field.weight = Vec::new();
+    let mesh = RenderMesh::from_height_field(&field);
+    drop(field);
+    preview_grid_mesh(mesh, figures, animation, options)
+}
+
+/// What a relief's preview shows besides its renders: the heat maps of w and λ fitted to a sheet cell, and the
+/// self-occlusion onsets.
+struct ReliefFigures {
+    heat_w: RgbImage,
+    heat_lambda: RgbImage,
+    occlusion: OcclusionReport,
+}
+
+fn relief_figures(relief: &Relief, cell: usize) -> ReliefFigures {
     let field = &relief.field;
-    let mesh = RenderMesh::from_height_field(field);
+    let g = &field.grid;
+    let heat_w = heat_map(g, &field.weight, &field.mask, ColorScale::Sequential, 0.0, 1.0);
+    let heat_w = fit(&heat_w, cell);
+    let heat_l = heat_map(g, &relief.lambda, &field.mask, ColorScale::Diverging, -1.0, 1.0);
+    ReliefFigures { heat_w, heat_lambda: fit(&heat_l, cell), occlusion: occlusion_onset(field) }
+}
+
+/// The sweep and the contact sheet of a relief's render mesh.
+fn preview_grid_mesh(
+    mesh: RenderMesh,
+    figures: ReliefFigures,
+    animation: Option<&Animation>,
+    options: &PreviewOptions,
+) -> Result<Preview> {
     let (lo, hi) = mesh.bounds();
     let camera = camera_for(lo, hi, options);
     let frames = sweep(&mesh, &camera, options.size, options);
     let cell = options.sheet_cell;
     let mut rows: Vec<Vec<(String, RgbImage)>> = Vec::new();
     if let Some(animation) = animation {
-        let rest = animation.rest();
-        let mut lo = Vec3::repeat(Real::INFINITY);
-        let mut hi = Vec3::repeat(Real::NEG_INFINITY);
-        for p in std::iter::once(rest.positions()).chain(animation.poses().iter().map(|p| &p.positions[..])) {
-            for v in p {
-                lo = lo.inf(v);
-                hi = hi.sup(v);
-            }
-        }
-        let pose_camera = camera_for(lo, hi, options);
-        let render_options = RenderOptions::default().with_size(cell, cell).with_light(options.light);
-        let mut row = vec![(
-            "rest".to_string(),
-            render(&RenderMesh::from_mesh(rest), &pose_camera, &render_options).image,
-        )];
-        for (k, pose) in animation.poses().iter().enumerate() {
-            let m = RenderMesh::from_positions(rest, &pose.positions);
-            row.push((format!("pose {}", k + 1), render(&m, &pose_camera, &render_options).image));
-        }
-        rows.push(row);
+        rows.push(pose_row(animation, options));
     }
     let shown = pick(&options.angles, 7);
     let small = PreviewOptions { angles: shown.clone(), ..options.clone() };
@@ -234,20 +260,40 @@ pub fn preview_relief(
     rows.push(
         views.into_iter().map(|f| (format!("relief {}", angle_label(f.angle_degrees)), f.image)).collect(),
     );
-    let g = &field.grid;
-    let heat_w = heat_map(g, &field.weight, &field.mask, ColorScale::Sequential, 0.0, 1.0);
-    let heat_l = heat_map(g, &relief.lambda, &field.mask, ColorScale::Diverging, -1.0, 1.0);
     rows.push(vec![
-        ("w (0 to 1)".to_string(), fit(&heat_w, cell)),
-        ("λ (-1 to 1)".to_string(), fit(&heat_l, cell)),
+        ("w (0 to 1)".to_string(), figures.heat_w),
+        ("λ (-1 to 1)".to_string(), figures.heat_lambda),
     ]);
     let report = PreviewReport {
         angles: options.angles.clone(),
         size: options.size,
         triangle_count: mesh.triangles.len(),
-        occlusion: Some(occlusion_onset(field)),
+        occlusion: Some(figures.occlusion),
     };
     Ok(Preview { frames, contact_sheet: contact_sheet(&rows, cell), report })
+}
+
+/// The contact sheet's row of the source animation: the rest mesh and each pose.
+fn pose_row(animation: &Animation, options: &PreviewOptions) -> Vec<(String, RgbImage)> {
+    let cell = options.sheet_cell;
+    let rest = animation.rest();
+    let mut lo = Vec3::repeat(Real::INFINITY);
+    let mut hi = Vec3::repeat(Real::NEG_INFINITY);
+    for p in std::iter::once(rest.positions()).chain(animation.poses().iter().map(|p| &p.positions[..])) {
+        for v in p {
+            lo = lo.inf(v);
+            hi = hi.sup(v);
+        }
+    }
+    let pose_camera = camera_for(lo, hi, options);
+    let render_options = RenderOptions::default().with_size(cell, cell).with_light(options.light);
+    let mut row =
+        vec![("rest".to_string(), render(&RenderMesh::from_mesh(rest), &pose_camera, &render_options).image)];
+    for (k, pose) in animation.poses().iter().enumerate() {
+        let m = RenderMesh::from_positions(rest, &pose.positions);
+        row.push((format!("pose {}", k + 1), render(&m, &pose_camera, &render_options).image));
+    }
+    row
 }
 
 /// Renders the preview of any mesh: the sweep and a contact sheet of a few of its views.

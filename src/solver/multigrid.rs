@@ -146,7 +146,8 @@ struct Level {
     diag: Vec<f32>,
     /// Reciprocal of the diagonal; zero on cells that are not unknowns.
     inv_diag: Vec<f32>,
-    /// Screening (mass) part of the diagonal, kept for building the next level.
+    /// Screening (mass) part of the diagonal, kept for building the next level; empty on a finest
+    /// level without screening (every mass is 0 there), which saves a buffer of the grid's size.
     mass: Vec<f32>,
     /// Weight of the edge between a cell and its right neighbour (coarse levels).
     east: Vec<f32>,
@@ -183,6 +184,11 @@ impl Level {
         }
     }
 
+    /// Returns the screening (mass) part of the diagonal of cell `k`.
+    fn mass_at(&self, k: usize) -> f32 {
+        if self.mass.is_empty() { 0.0 } else { self.mass[k] }
+    }
+
     /// Returns the Dirichlet part of the diagonal of cell `k`: the diagonal less the mass
     /// and the weights of its four edges.
     fn dirichlet_at(&self, k: usize) -> f32 {
@@ -191,7 +197,7 @@ impl Level {
         }
         let s = self.shape.stride;
         self.diag[k]
-            - self.mass[k]
+            - self.mass_at(k)
             - self.east_at(k)
             - self.east_at(k - 1)
             - self.south_at(k)
@@ -476,6 +482,12 @@ impl Hierarchy {
         FineBuffers { rhs: &mut level.rhs }
     }
 
+    /// Returns the finest level's buffers and its inverse diagonal (non-zero on the unknowns).
+    pub(crate) fn fine_buffers_and_inverse(&mut self) -> (FineBuffers<'_>, &[f32]) {
+        let level = &mut self.levels[0];
+        (FineBuffers { rhs: &mut level.rhs }, &level.inv_diag)
+    }
+
     /// Whether the finest level was set up from a diagonal equal to `diag64` in `f32` (so that
     /// the hierarchy built then serves this one as it is).
     pub(crate) fn built_from(&self, diag64: &[f64]) -> bool {
@@ -542,15 +554,23 @@ impl Hierarchy {
         self.factor_coarsest()
     }
 
-    /// Fills the finest level from the `f64` diagonal.
+    /// Fills the finest level from the `f64` diagonal; its mass buffer only when some unknown is
+    /// screened (a diagonal other than 4).
     fn setup_finest(&mut self, shape: Shape, diag64: &[f64], unknown_count: usize) {
         let level = &mut self.levels[0];
         level.shape = shape;
         level.unit = true;
         level.unknown_count = unknown_count;
         let n = shape.len();
-        for v in [&mut level.diag, &mut level.inv_diag, &mut level.mass, &mut level.rhs, &mut level.sol] {
+        let chunk = TASK_MIN_CELLS * 8;
+        let screened = diag64.par_chunks(chunk).any(|c| c.iter().any(|&d| d > 0.0 && d != 4.0));
+        for v in [&mut level.diag, &mut level.inv_diag, &mut level.rhs, &mut level.sol] {
             reset(v, n);
+        }
+        if screened {
+            reset(&mut level.mass, n);
+        } else {
+            level.mass = Vec::new();
         }
         level.east.clear();
         level.south.clear();
@@ -558,7 +578,7 @@ impl Hierarchy {
             reset(&mut level.res, n);
         }
         let s = shape.stride;
-        let fill = |i: usize, ((diag, inv_diag), mass): ((&mut [f32], &mut [f32]), &mut [f32])| {
+        let fill = |i: usize, (diag, inv_diag): (&mut [f32], &mut [f32])| {
             if i == 0 || i + 1 == shape.rows {
                 return;
             }
@@ -568,28 +588,33 @@ impl Hierarchy {
                 if d > 0.0 {
                     diag[j] = d as f32;
                     inv_diag[j] = (1.0 / d) as f32;
-                    mass[j] = (d - 4.0) as f32;
                 }
             }
         };
-        if shape.parallel() {
-            level
-                .diag
-                .par_chunks_mut(s)
-                .zip(level.inv_diag.par_chunks_mut(s))
-                .zip(level.mass.par_chunks_mut(s))
-                .with_min_len(shape.task_rows())
-                .enumerate()
-                .for_each(|(i, r)| fill(i, r));
+        let fill_mass = |i: usize, mass: &mut [f32]| {
+            let d64 = &diag64[i * s..(i + 1) * s];
+            if i == 0 || i + 1 == shape.rows {
+                return;
+            }
+            for j in 1..=shape.width {
+                if d64[j] > 0.0 {
+                    mass[j] = (d64[j] - 4.0) as f32;
+                }
+            }
+        };
+        let parallel = shape.parallel();
+        if parallel {
+            let rows = level.diag.par_chunks_mut(s).zip(level.inv_diag.par_chunks_mut(s));
+            rows.with_min_len(shape.task_rows()).enumerate().for_each(|(i, r)| fill(i, r));
         } else {
             level
                 .diag
                 .chunks_mut(s)
                 .zip(level.inv_diag.chunks_mut(s))
-                .zip(level.mass.chunks_mut(s))
                 .enumerate()
                 .for_each(|(i, r)| fill(i, r));
         }
+        for_rows(&mut level.mass, shape, parallel, fill_mass);
     }
 
     /// Gathers and factors the dense matrix of the coarsest level.
@@ -804,9 +829,9 @@ fn coarsen(fine: &Level, coarse: &mut Level, transfer: Transfer, index: usize) {
             let mut dirichlet = 0.0;
             let mut m = 0.0;
             for &k in &children {
-                laplace += fine.diag[k] - fine.mass[k];
+                laplace += fine.diag[k] - fine.mass_at(k);
                 dirichlet += fine.dirichlet_at(k);
-                m += fine.mass[k];
+                m += fine.mass_at(k);
             }
             let dg = 0.5 * (laplace - 2.0 * inner) + 0.5 * (rho - 1.0) * dirichlet + MASS_SCALE * m;
             diag[cj] = dg;

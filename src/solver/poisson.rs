@@ -237,7 +237,9 @@ pub struct PoissonReport {
 pub struct PoissonSolver {
     /// Multigrid preconditioner.
     hierarchy: Hierarchy,
-    /// Diagonal `4 + screen` on unknowns, zero elsewhere (padded bounding-box grid).
+    /// Diagonal `4 + screen` on unknowns, zero elsewhere (padded bounding-box grid); kept only for a
+    /// screened system. Without screening the diagonal is 4 on the unknowns, which the finest level's
+    /// inverse diagonal marks, and it is built in `q` for the set-up (`q` is rewritten before its use).
     diag: Vec<f64>,
     /// Whether the current system has a screening term.
     screened: bool,
@@ -400,12 +402,16 @@ impl PoissonSolver {
         // the same system with another right-hand side skips it. The hierarchy is only the
         // preconditioner: one built from a diagonal equal to this one in `f32` (its finest
         // level's own copy, so no copy is kept here) serves as well as a new one.
-        if self.setup != Some(key) || !self.hierarchy.built_from(&self.diag) {
+        let diag = if self.screened { &self.diag } else { &self.q };
+        if self.setup != Some(key) || !self.hierarchy.built_from(diag) {
             self.setup = None;
             self.hierarchy
-                .setup(frame.shape, &self.diag, unknown_count, options.transfer, options.smoothing_sweeps)
+                .setup(frame.shape, diag, unknown_count, options.transfer, options.smoothing_sweeps)
                 .map_err(|reason| SolverError::Internal { reason })?;
             self.setup = Some(key);
+        }
+        if !self.screened {
+            reset(&mut self.q, frame.shape.len());
         }
         let result = self.iterate(&frame, b, b_norm, options);
         self.store(&frame, mask, x);
@@ -422,11 +428,16 @@ impl PoissonSolver {
         })
     }
 
-    /// Fills the local diagonal and the local initial guess.
+    /// Fills the local diagonal (in `q` without screening) and the local initial guess.
     fn load(&mut self, frame: &Frame, mask: &[bool], screen: Option<&[f64]>, x: &[f64]) {
         let shape = frame.shape;
         let n = shape.len();
-        for v in [&mut self.diag, &mut self.x, &mut self.r, &mut self.p, &mut self.q] {
+        if screen.is_none() {
+            self.diag = Vec::new();
+        }
+        let diag = if screen.is_some() { &mut self.diag } else { &mut self.q };
+        reset(diag, n);
+        for v in [&mut self.x, &mut self.r, &mut self.p] {
             reset(v, n);
         }
         self.partials.clear();
@@ -448,7 +459,8 @@ impl PoissonSolver {
             }
             nonzero
         };
-        let rows = self.diag.par_chunks_mut(s).zip(self.x.par_chunks_mut(s));
+        let diag = if screen.is_some() { &mut self.diag } else { &mut self.q };
+        let rows = diag.par_chunks_mut(s).zip(self.x.par_chunks_mut(s));
         let nonzero = rows
             .with_min_len(shape.task_rows())
             .enumerate()
@@ -484,8 +496,8 @@ impl PoissonSolver {
         let shape = frame.shape;
         let s = shape.stride;
         let n = frame.box_width;
-        let (diag, x) = (&self.diag, &self.x);
-        let fine = self.hierarchy.fine_buffers();
+        let (diag, x, screened) = (&self.diag, &self.x, self.screened);
+        let (fine, inv_diag) = self.hierarchy.fine_buffers_and_inverse();
         self.r
             .par_chunks_mut(s)
             .zip(fine.rhs.par_chunks_mut(s))
@@ -500,21 +512,13 @@ impl PoissonSolver {
                 let g = frame.global_row_start(i);
                 let base = i * s;
                 let b = &b[g..g + n];
-                let d = &diag[base + 1..base + 1 + n];
-                let c = &x[base + 1..base + 1 + n];
-                let l = &x[base..base + n];
-                let rt = &x[base + 2..base + 2 + n];
-                let u = &x[base - s + 1..base - s + 1 + n];
-                let dn = &x[base + s + 1..base + s + 1 + n];
+                let rows = StencilRows::new(x, base, s, n);
                 let r = &mut r_row[1..1 + n];
-                let mut sum = 0.0;
-                for m in 0..n {
-                    let v =
-                        if d[m] > 0.0 { b[m] - (d[m] * c[m] - (l[m] + rt[m] + u[m] + dn[m])) } else { 0.0 };
-                    r[m] = v;
-                    sum += v * v;
-                }
-                partial[0] = sum;
+                partial[0] = if screened {
+                    residual_row::<true, f64>(&diag[base + 1..base + 1 + n], b, rows, r)
+                } else {
+                    residual_row::<false, f32>(&inv_diag[base + 1..base + 1 + n], b, rows, r)
+                };
                 fill_fine_row(r_row, rhs_row);
             });
         self.partials.iter().map(|p| p[0]).sum()
@@ -608,7 +612,7 @@ impl PoissonSolver {
                     }
                     let base = i * s;
                     let rows = StencilRows::new(z, base, s, n);
-                    let d = &diag[base + 1..base + 1 + n];
+                    let d = if screened { &diag[base + 1..base + 1 + n] } else { &[][..] };
                     let inv = &inv_diag[base + 1..base + 1 + n];
                     let (p, q) = (&mut p_row[1..1 + n], &mut q_row[1..1 + n]);
                     partial[0] = if screened {
@@ -695,6 +699,35 @@ impl<'a, T> StencilRows<'a, T> {
             d: &v[base + s + 1..base + s + 1 + n],
         }
     }
+}
+
+/// Writes `r = b − A x` on one row (0 off the unknowns) and returns the row's `(r, r)`.
+///
+/// `d` is the diagonal with screening; without it, `d` is the finest level's inverse diagonal,
+/// non-zero on the unknowns, whose diagonal is 4.
+#[inline(always)]
+fn residual_row<const SCREENED: bool, D: Copy + Into<f64>>(
+    d: &[D],
+    b: &[f64],
+    x: StencilRows<'_, f64>,
+    r: &mut [f64],
+) -> f64 {
+    let n = r.len();
+    let (d, b, c, l, rt, u, dn) = (&d[..n], &b[..n], &x.c[..n], &x.l[..n], &x.r[..n], &x.u[..n], &x.d[..n]);
+    let mut sum = 0.0;
+    for m in 0..n {
+        let dm: f64 = d[m].into();
+        let v = if SCREENED {
+            if dm > 0.0 { b[m] - (dm * c[m] - (l[m] + rt[m] + u[m] + dn[m])) } else { 0.0 }
+        } else if dm != 0.0 {
+            b[m] - (4.0 * c[m] - (l[m] + rt[m] + u[m] + dn[m]))
+        } else {
+            0.0
+        };
+        r[m] = v;
+        sum += v * v;
+    }
+    sum
 }
 
 /// Updates `p = z + β p` and `q = A z + β q` on one row and returns the row's `(p, q)`.

@@ -4,6 +4,7 @@ mod cli;
 mod face;
 mod flat;
 mod golden;
+mod memory;
 mod obj;
 mod papercraft;
 mod portrait;

@@ -1,0 +1,203 @@
+//! The memory budget: each command's peak memory estimated from its grid size before the big allocations, and
+//! the check against the memory the process may use (read by `io::memory`, or given by `--max-memory`).
+//!
+//! The estimates are the whole process's peak resident memory: a fixed part (the program, its threads, a
+//! mesh) and bytes per grid cell, measured on the stages as they are (see the README's memory section) and
+//! rounded up a little, so that a run either fits or is refused with a clear message before it allocates.
+
+use crate::error::{Error, ErrorKind, Result};
+
+/// One limit on the memory of the process: the most it may hold at its peak, and where that comes from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MemoryLimit {
+    /// Bytes.
+    pub bytes: u64,
+    /// Where the limit comes from, in words (`--max-memory`, the free memory, `ulimit -v`, the cgroup).
+    pub source: String,
+}
+
+impl MemoryLimit {
+    /// A limit of `bytes` from `source`.
+    pub fn new(bytes: u64, source: impl Into<String>) -> MemoryLimit {
+        MemoryLimit { bytes, source: source.into() }
+    }
+}
+
+/// A command's estimated peak, with what it is for and how to lower it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimate {
+    /// Bytes at the peak.
+    pub bytes: u64,
+    /// What is estimated, e.g. `a relief of 4096 × 3993 cells`.
+    pub what: String,
+    /// How to need less, e.g. `lower --resolution (1024 needs about 140 MiB)`.
+    pub advice: String,
+}
+
+/// The budget of a run, for its report.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct MemoryReport {
+    /// The estimated peak, bytes.
+    pub estimate_bytes: u64,
+    /// The smallest limit that applied, bytes (`None`: none known).
+    pub limit_bytes: Option<u64>,
+    /// Where that limit comes from.
+    pub limit_source: Option<String>,
+}
+
+/// Bytes of the process besides its grids: the program, its thread stacks and allocator arenas in use, a
+/// small mesh and the files of a run.
+pub const BASE_BYTES: u64 = 12 << 20;
+
+/// Peak bytes per grid cell of the `relief` command (the Poisson solve: the solver's vectors and multigrid
+/// hierarchy, the right-hand side, the solution, mask and weights).
+pub const RELIEF_BYTES_PER_CELL: u64 = 84;
+/// Extra bytes per cell of a relief with colour (the albedo, kept through every stage).
+pub const ALBEDO_BYTES_PER_CELL: u64 = 12;
+/// Extra bytes per cell of the face prior (Ŝ, the edited gradients, the pulled surface).
+pub const PRIOR_BYTES_PER_CELL: u64 = 40;
+/// Peak bytes per cell of the `print` command (the compression's solves on the cropped relief).
+pub const PRINT_BYTES_PER_CELL: u64 = 92;
+/// Peak bytes per cell of the `preview` command of a relief (its render mesh and one frame's transform).
+pub const PREVIEW_BYTES_PER_CELL: u64 = 84;
+/// Peak bytes per supersample of a rendered frame (the G-buffer and the shading).
+pub const PREVIEW_BYTES_PER_SAMPLE: u64 = 32;
+/// Bytes per mesh vertex and triangle (positions, poses, normals, the rasterizer's and the solver's copies).
+pub const MESH_BYTES_PER_ELEMENT: u64 = 160;
+
+/// The estimate of a run whose peak holds `per_cell` bytes for each of `cells` and `extra` more.
+pub fn grid_estimate(cells: usize, per_cell: u64, extra: u64) -> u64 {
+    BASE_BYTES + per_cell * cells as u64 + extra
+}
+
+/// Peak of a relief (the `relief` command, and the relief stage of `demo` and `portrait`) of `cells` cells.
+pub fn relief_bytes(cells: usize, albedo: bool, prior: bool) -> u64 {
+    let per_cell = RELIEF_BYTES_PER_CELL
+        + if albedo { ALBEDO_BYTES_PER_CELL } else { 0 }
+        + if prior { PRIOR_BYTES_PER_CELL } else { 0 };
+    grid_estimate(cells, per_cell, 0)
+}
+
+/// Peak of `print` on a relief or height map of `cells` cells.
+pub fn print_bytes(cells: usize, albedo: bool) -> u64 {
+    grid_estimate(cells, PRINT_BYTES_PER_CELL + if albedo { 2 * ALBEDO_BYTES_PER_CELL } else { 0 }, 0)
+}
+
+/// Peak of `preview` of a relief of `cells` cells, with frames of `samples` supersamples.
+pub fn preview_bytes(cells: usize, albedo: bool, samples: usize) -> u64 {
+    let per_cell = PREVIEW_BYTES_PER_CELL + if albedo { ALBEDO_BYTES_PER_CELL } else { 0 };
+    grid_estimate(cells, per_cell, PREVIEW_BYTES_PER_SAMPLE * samples as u64)
+}
+
+/// Refuses an estimate above the smallest limit, with a message that says what needs how much, what is
+/// available and from where, and how to need less; else returns the budget for the report.
+pub fn check(estimate: &Estimate, limits: &[MemoryLimit]) -> Result<MemoryReport> {
+    let smallest = limits.iter().min_by_key(|l| l.bytes);
+    let report = MemoryReport {
+        estimate_bytes: estimate.bytes,
+        limit_bytes: smallest.map(|l| l.bytes),
+        limit_source: smallest.map(|l| l.source.clone()),
+    };
+    match smallest {
+        Some(limit) if estimate.bytes > limit.bytes => {
+            let raise = if limit.source.contains("--max-memory") { ", or raise --max-memory" } else { "" };
+            Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!(
+                    "not enough memory for {}: it needs about {}, but {} is available ({}); {}{raise}",
+                    estimate.what,
+                    format_bytes(estimate.bytes),
+                    format_bytes(limit.bytes),
+                    limit.source,
+                    estimate.advice
+                ),
+            ))
+        }
+        _ => Ok(report),
+    }
+}
+
+/// Bytes in words: `512 KiB`, `140 MiB`, `1.5 GiB`.
+pub fn format_bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b >= (1u64 << 30) as f64 {
+        format!("{:.1} GiB", b / (1u64 << 30) as f64)
+    } else if b >= (1u64 << 20) as f64 {
+        format!("{:.0} MiB", b / (1u64 << 20) as f64)
+    } else {
+        format!("{:.0} KiB", b / 1024.0)
+    }
+}
+
+/// Parses a memory size: bytes, or a number with a suffix `K`, `M`, `G` or `T` (powers of 1024; `KB`, `KiB`
+/// and lower case are accepted too), e.g. `2G`, `512M`, `1.5G`.
+pub fn parse_size(text: &str) -> std::result::Result<u64, String> {
+    let t = text.trim();
+    let split = t.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(t.len());
+    let (number, unit) = t.split_at(split);
+    let scale: u64 = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 1,
+        "k" | "kb" | "kib" => 1 << 10,
+        "m" | "mb" | "mib" => 1 << 20,
+        "g" | "gb" | "gib" => 1 << 30,
+        "t" | "tb" | "tib" => 1 << 40,
+        _ => {
+            return Err(format!(
+                "`{text}` is not a memory size: write bytes or a number with K, M or G, e.g. 2G"
+            ));
+        }
+    };
+    let value: f64 = number.parse().map_err(|_| {
+        format!("`{text}` is not a memory size: write bytes or a number with K, M or G, e.g. 2G")
+    })?;
+    let bytes = value * scale as f64;
+    if !(bytes.is_finite() && bytes >= 1.0 && bytes < 2f64.powi(63)) {
+        return Err(format!("`{text}` is not a usable memory size: give at least 1 byte, e.g. 512M"));
+    }
+    Ok(bytes as u64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_with_binary_suffixes() {
+        assert_eq!(parse_size("2G"), Ok(2 << 30));
+        assert_eq!(parse_size("512M"), Ok(512 << 20));
+        assert_eq!(parse_size("100k"), Ok(100 << 10));
+        assert_eq!(parse_size("1.5GiB"), Ok(3 << 29));
+        assert_eq!(parse_size("4096"), Ok(4096));
+        for bad in ["", "G", "2X", "-1G", "0", "1e3", "2 G B"] {
+            assert!(parse_size(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn estimates_over_the_smallest_limit_are_refused_with_both_figures() {
+        let estimate = Estimate {
+            bytes: 3 << 30,
+            what: "a relief of 8192 × 7986 cells".into(),
+            advice: "lower --resolution".into(),
+        };
+        let limits =
+            [MemoryLimit::new(8 << 30, "the free memory"), MemoryLimit::new(2 << 30, "--max-memory")];
+        let e = check(&estimate, &limits).unwrap_err();
+        assert!(e.is_bad_input());
+        let text = e.to_string();
+        for part in ["3.0 GiB", "2.0 GiB", "--max-memory", "lower --resolution", "8192 × 7986"] {
+            assert!(text.contains(part), "{text}");
+        }
+        let report = check(&Estimate { bytes: 1 << 30, ..estimate.clone() }, &limits).unwrap();
+        assert_eq!(report.limit_bytes, Some(2 << 30));
+        assert_eq!(check(&estimate, &[]).unwrap().limit_bytes, None);
+    }
+
+    #[test]
+    fn estimates_grow_with_the_grid() {
+        assert!(relief_bytes(4 << 20, false, false) > 3 * relief_bytes(1 << 20, false, false));
+        assert!(relief_bytes(1 << 20, true, true) > relief_bytes(1 << 20, false, false));
+        assert!(preview_bytes(1 << 20, false, 1 << 20) > preview_bytes(1 << 20, false, 0));
+        assert_eq!(format_bytes(140 << 20), "140 MiB");
+    }
+}
