@@ -410,9 +410,8 @@ impl PoissonSolver {
                 .map_err(|reason| SolverError::Internal { reason })?;
             self.setup = Some(key);
         }
-        if !self.screened {
-            reset(&mut self.q, frame.shape.len());
-        }
+        // Without screening `q` held the diagonal for the set-up; with it, `q` is new here.
+        reset(&mut self.q, frame.shape.len());
         let result = self.iterate(&frame, b, b_norm, options);
         self.store(&frame, mask, x);
         let (iterations, relative_residual, converged) = result?;
