@@ -18,6 +18,7 @@ fn main() -> ExitCode {
         }
     };
     cli::interrupt::handle_interrupts();
+    cli::memory::set_max_memory(cli.max_memory);
     let ui = cli::ui::Ui { quiet: cli.quiet };
     let result = match &cli.command {
         Command::Relief(args) => cli::relief::run_relief(args, &ui),

@@ -6,6 +6,7 @@ pub mod gif;
 pub mod image;
 pub mod inputs;
 pub mod landmarks;
+pub mod memory;
 pub mod net_svg;
 pub mod obj;
 pub mod output;
