@@ -8,6 +8,22 @@ use cli::args::{Cli, Command};
 use std::io::Write;
 use std::process::ExitCode;
 
+/// The error and its causes, each once: a hollowface error already ends with its cause's text, which
+/// `{:#}` would print a second time.
+fn message(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let part = cause.to_string();
+        if !text.contains(&part) {
+            if !text.is_empty() {
+                text.push_str(": ");
+            }
+            text.push_str(&part);
+        }
+    }
+    text
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
@@ -40,7 +56,7 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("error: {e:#}");
+            cli::ui::errln!("error: {}", message(&e));
             let bad_input = match e.downcast_ref::<hollowface::Error>() {
                 Some(err) => err.is_bad_input(),
                 None => e.downcast_ref::<std::io::Error>().is_some(),

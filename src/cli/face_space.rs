@@ -79,7 +79,7 @@ pub fn run_face_space(args: &FaceSpaceArgs, ui: &Ui) -> Result<Value> {
         "orthonormality_error": fs.orthonormality_error(),
     });
     if !ui.quiet {
-        println!(
+        super::ui::outln!(
             "{}: {} vertices, {} triangles, {} shape components, {} expressions{}",
             args.input.display(),
             fs.vertex_count(),
@@ -109,7 +109,7 @@ pub fn run_face_space(args: &FaceSpaceArgs, ui: &Ui) -> Result<Value> {
     }
     if !ui.quiet {
         for w in &written {
-            println!("wrote {w}");
+            super::ui::outln!("wrote {w}");
         }
     }
     Ok(json!({ "face_space": summary, "files": written }))

@@ -150,7 +150,7 @@ pub fn run_flat(args: &FlatArgs, ui: &Ui) -> Result<Value> {
         .map_err(|e| e.context(args.input.display()))?;
     stage.done(summary(&flat));
     if flat.inserts.is_empty() && !ui.quiet {
-        eprintln!(
+        super::ui::errln!(
             "note: {} has no moving region (every weight is below the threshold): only the poster is written",
             args.input.display()
         );

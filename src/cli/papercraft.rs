@@ -150,7 +150,10 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
         let name = input.display().to_string();
         let lower = name.to_ascii_lowercase();
         let mesh = if lower.ends_with(".stl") {
-            hollowface::io::stl::decode_stl(&hollowface::io::fs::read(input)?, &name)?
+            hollowface::io::stl::decode_stl(
+                &hollowface::io::fs::read_capped(input, hollowface::io::fs::MESH_CAP)?,
+                &name,
+            )?
         } else if lower.ends_with(".obj") {
             let (mesh, warnings) = hollowface::io::obj::load_obj(input)?;
             ui.warnings(&warnings);
@@ -171,7 +174,7 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
         .map_err(|e| e.context(input.display()))?;
     stage.done(summary(&craft));
     if craft.report.texture_dropped && !ui.quiet {
-        eprintln!(
+        super::ui::errln!(
             "note: the simplification drops the mesh's texture coordinates, so the nets are not textured (keep every face with a larger --faces to keep the texture)"
         );
     }

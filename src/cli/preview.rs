@@ -100,10 +100,13 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
         let preview = preview_relief(&relief, animation.as_ref(), &options)?;
         stage.done(render_summary(&preview));
         (preview, "relief")
-    } else if input.is_file() {
+    } else if input.exists() {
         let is_stl = input.extension().is_some_and(|e| e.eq_ignore_ascii_case("stl"));
         let mesh = if is_stl {
-            hollowface::io::stl::decode_stl(&hollowface::io::fs::read(input)?, &input.display().to_string())?
+            {
+                let bytes = hollowface::io::fs::read_capped(input, hollowface::io::fs::MESH_CAP)?;
+                hollowface::io::stl::decode_stl(&bytes, &input.display().to_string())?
+            }
         } else {
             let (mesh, warnings) = hollowface::io::obj::load_obj(input)?;
             ui.warnings(&warnings);

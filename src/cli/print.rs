@@ -159,12 +159,13 @@ pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
     let (printer, depth_ratio) = printer_of(find_profile(&args.tuning.profile)?)?;
     let input = &args.input;
     let stage = ui.stage("load", "reading the input");
-    let height_map = input.is_file();
+    // Anything but a folder is read as a file, which refuses what is not a regular file by name.
+    let height_map = input.exists() && !input.is_dir();
     let options = options(&args.tuning, depth_ratio, height_map)?;
     let relief = if input.is_dir() {
         load_relief(input)?.0
     } else if height_map {
-        let bytes = hollowface::io::fs::read(input)?;
+        let bytes = hollowface::io::fs::read_capped(input, hollowface::io::fs::IMAGE_CAP)?;
         let image = decode_grey(&bytes).map_err(|e| e.context(input.display()))?;
         // The pixel size follows from the asked size; the depth from --depth-mm (or the ratio).
         let (w, h) = (image.width as f64, image.height as f64);

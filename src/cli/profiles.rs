@@ -27,10 +27,10 @@ pub fn run_profiles(args: &ProfilesArgs, ui: &Ui) -> Result<Value> {
     if !ui.quiet {
         for p in &profiles {
             // The list is the command's output, so it goes to standard output.
-            println!("{:<20} {:<8} {:<28} {}", p.id(), p.kind(), p.name(), p.summary());
+            super::ui::outln!("{:<20} {:<8} {:<28} {}", p.id(), p.kind(), p.name(), p.summary());
         }
         if let Some(path) = &args.check {
-            println!("{} is a valid {} profile", path.display(), profiles[0].kind());
+            super::ui::outln!("{} is a valid {} profile", path.display(), profiles[0].kind());
         }
     }
     Ok(json!({ "profiles": profiles.iter().map(describe).collect::<Vec<_>>() }))

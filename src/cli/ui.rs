@@ -1,5 +1,27 @@
 //! Terminal feedback: one summary line per stage on standard error, and a spinner while a stage runs
 //! (drawn only when standard error is a terminal).
+//!
+//! Every line goes through [`outln!`] (standard output) or [`errln!`] (standard error), which ignore a
+//! closed stream: `hollowface demo 2>&1 | head -1` must not panic once `head` has gone, and the command
+//! ends with its own exit code.
+
+/// Writes a line to standard output; a closed or failing stream is ignored (unlike `println!`, which panics).
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
+/// Writes a line to standard error; a closed or failing stream is ignored (unlike `eprintln!`, which panics).
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
+
+pub(crate) use {errln, outln};
 
 use hollowface::Warning;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -34,7 +56,7 @@ impl Ui {
     pub fn warnings(&self, warnings: &[Warning]) {
         if !self.quiet {
             for w in warnings {
-                eprintln!("warning: {w}");
+                errln!("warning: {w}");
             }
         }
     }
@@ -46,7 +68,7 @@ impl Stage {
             s.finish_and_clear();
         }
         if !self.quiet {
-            eprintln!("{:<8} {summary} ({:.2} s)", self.name, self.started.elapsed().as_secs_f64());
+            errln!("{:<8} {summary} ({:.2} s)", self.name, self.started.elapsed().as_secs_f64());
         }
     }
 }

@@ -2,6 +2,11 @@
 //!
 //! PNG through the `png` crate (16-bit grey height maps, 8-bit grey masks, RGB8 pictures) and JPEG decoding
 //! through `zune-jpeg` (textures).
+//!
+//! Every decoder checks the size an image claims in its header against [`ImageLimits`] before it allocates
+//! any pixel buffer (a 69-byte PNG may claim 65535 × 65535 pixels of 8 bytes), and a truncated or corrupt
+//! image is an error, never a picture with grey or black rows. The default budget is [`DEFAULT_MAX_PIXELS`];
+//! the environment variable [`MAX_PIXELS_VAR`] sets another.
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::mesh::Texture;
@@ -100,7 +105,88 @@ pub fn encode_rgb8(image: &RgbImage) -> Result<Vec<u8>> {
     encode(image.width, image.height, png::ColorType::Rgb, png::BitDepth::Eight, &data)
 }
 
-fn decode_png_raw(bytes: &[u8], expand: bool) -> Result<(png::OutputInfo, Vec<u8>)> {
+/// The default most pixels of a decoded image: 2^28 (16384 × 16384).
+pub const DEFAULT_MAX_PIXELS: u64 = 1 << 28;
+/// The environment variable that sets the most pixels of a decoded image.
+pub const MAX_PIXELS_VAR: &str = "HOLLOWFACE_MAX_PIXELS";
+/// The decoded bytes allowed per pixel of the budget (RGBA8; a 16-bit RGB image needs a larger budget).
+const BYTES_PER_PIXEL: u64 = 4;
+
+/// How large an image the decoders accept, checked from the header before any pixel buffer is allocated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ImageLimits {
+    /// The most pixels (width × height).
+    pub max_pixels: u64,
+    /// The most bytes of the decoded pixels, as the decoder holds them (channels × bit depth).
+    pub max_bytes: u64,
+}
+
+impl Default for ImageLimits {
+    fn default() -> ImageLimits {
+        ImageLimits::with_pixels(DEFAULT_MAX_PIXELS)
+    }
+}
+
+impl ImageLimits {
+    /// A budget of `max_pixels` pixels and 4 bytes per pixel.
+    pub fn with_pixels(max_pixels: u64) -> ImageLimits {
+        ImageLimits { max_pixels, max_bytes: max_pixels.saturating_mul(BYTES_PER_PIXEL) }
+    }
+
+    /// The budget set by [`MAX_PIXELS_VAR`], or the default.
+    pub fn from_env() -> Result<ImageLimits> {
+        let Some(value) = std::env::var_os(MAX_PIXELS_VAR) else { return Ok(ImageLimits::default()) };
+        let text = value.to_string_lossy();
+        match text.trim().parse::<u64>() {
+            Ok(n) if n > 0 => Ok(ImageLimits::with_pixels(n)),
+            _ => Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!(
+                    "{MAX_PIXELS_VAR}=`{text}` is not a pixel count: give a whole number of pixels such as {}",
+                    DEFAULT_MAX_PIXELS * 4
+                ),
+            )),
+        }
+    }
+
+    /// Checks the size an image claims; `what` describes its pixels (`16-bit RGBA`).
+    fn check(&self, width: u64, height: u64, bytes_per_pixel: u64, what: &str) -> Result<()> {
+        let pixels = width.saturating_mul(height);
+        let bytes = pixels.saturating_mul(bytes_per_pixel);
+        if pixels <= self.max_pixels && bytes <= self.max_bytes {
+            return Ok(());
+        }
+        Err(Error::new(
+            ErrorKind::Parse,
+            format!(
+                "the image claims {width} × {height} pixels ({what}, {} to decode), more than hollowface decodes ({} pixels, {}); if the image is right, set {MAX_PIXELS_VAR} to a larger pixel count (and have the memory)",
+                crate::io::fs::human_bytes(bytes),
+                self.max_pixels,
+                crate::io::fs::human_bytes(self.max_bytes)
+            ),
+        ))
+    }
+}
+
+fn png_pixels_in_words(info: &png::Info) -> String {
+    let depth = match info.bit_depth {
+        png::BitDepth::Sixteen => 16,
+        png::BitDepth::Eight => 8,
+        png::BitDepth::Four => 4,
+        png::BitDepth::Two => 2,
+        png::BitDepth::One => 1,
+    };
+    let color = match info.color_type {
+        png::ColorType::Grayscale => "grey",
+        png::ColorType::GrayscaleAlpha => "grey and alpha",
+        png::ColorType::Rgb => "RGB",
+        png::ColorType::Rgba => "RGBA",
+        png::ColorType::Indexed => "palette",
+    };
+    format!("{depth}-bit {color}")
+}
+
+fn decode_png_raw(bytes: &[u8], expand: bool, limits: &ImageLimits) -> Result<(png::OutputInfo, Vec<u8>)> {
     let parse = |e: png::DecodingError| Error::with_source(ErrorKind::Parse, "not a readable PNG image", e);
     let mut decoder = png::Decoder::new(Cursor::new(bytes));
     if expand {
@@ -109,15 +195,25 @@ fn decode_png_raw(bytes: &[u8], expand: bool) -> Result<(png::OutputInfo, Vec<u8
     let mut reader = decoder.read_info().map_err(parse)?;
     let size =
         reader.output_buffer_size().ok_or_else(|| Error::new(ErrorKind::Parse, "png image too large"))?;
+    let info = reader.info();
+    let (width, height) = (info.width as u64, info.height as u64);
+    let per_pixel = (size as u64).div_ceil(width.saturating_mul(height).max(1));
+    limits.check(width, height, per_pixel, &png_pixels_in_words(info))?;
     let mut buf = vec![0; size];
     let info = reader.next_frame(&mut buf).map_err(parse)?;
     buf.truncate(info.line_size * info.height as usize);
     Ok((info, buf))
 }
 
-/// Decodes a greyscale PNG (8 or 16 bits; other depths are expanded) into 16-bit samples.
+/// Decodes a greyscale PNG (8 or 16 bits; other depths are expanded) into 16-bit samples, within the
+/// limits of [`ImageLimits::from_env`].
 pub fn decode_grey(bytes: &[u8]) -> Result<GreyImage> {
-    let (info, buf) = decode_png_raw(bytes, true)?;
+    decode_grey_with(bytes, &ImageLimits::from_env()?)
+}
+
+/// Decodes a greyscale PNG within the given limits.
+pub fn decode_grey_with(bytes: &[u8], limits: &ImageLimits) -> Result<GreyImage> {
+    let (info, buf) = decode_png_raw(bytes, true, limits)?;
     if info.color_type != png::ColorType::Grayscale {
         return Err(Error::new(
             ErrorKind::Parse,
@@ -133,9 +229,15 @@ pub fn decode_grey(bytes: &[u8]) -> Result<GreyImage> {
     Ok(GreyImage { width, height, samples, bit_depth })
 }
 
-/// Decodes any PNG into RGB8 (grey is replicated, alpha dropped, 16 bits reduced).
+/// Decodes any PNG into RGB8 (grey is replicated, alpha dropped, 16 bits reduced), within the limits of
+/// [`ImageLimits::from_env`].
 pub fn decode_png_rgb8(bytes: &[u8]) -> Result<RgbImage> {
-    let (info, buf) = decode_png_raw(bytes, true)?;
+    decode_png_rgb8_with(bytes, &ImageLimits::from_env()?)
+}
+
+/// Decodes any PNG into RGB8 within the given limits.
+pub fn decode_png_rgb8_with(bytes: &[u8], limits: &ImageLimits) -> Result<RgbImage> {
+    let (info, buf) = decode_png_raw(bytes, true, limits)?;
     let (width, height) = (info.width as usize, info.height as usize);
     let depth_bytes = if info.bit_depth == png::BitDepth::Sixteen { 2 } else { 1 };
     let channels = info.color_type.samples();
@@ -153,16 +255,46 @@ pub fn decode_png_rgb8(bytes: &[u8]) -> Result<RgbImage> {
     Ok(RgbImage { width, height, pixels })
 }
 
-/// Decodes a JPEG into RGB8.
+/// True when the JPEG's last scan is followed by its end-of-image marker: entropy-coded data stuffs every
+/// `FF` byte, so the markers `FF DA` (start of scan) and `FF D9` (end of image) appear only as markers.
+fn jpeg_is_complete(bytes: &[u8]) -> bool {
+    let last = |marker: u8| bytes.windows(2).rposition(|w| w == [0xFF, marker]);
+    match (last(0xDA), last(0xD9)) {
+        (Some(scan), Some(end)) => end > scan,
+        _ => false,
+    }
+}
+
+/// Decodes a JPEG into RGB8 within the limits of [`ImageLimits::from_env`]; a truncated or corrupt file
+/// is an error.
 pub fn decode_jpeg_rgb8(bytes: &[u8]) -> Result<RgbImage> {
+    decode_jpeg_rgb8_with(bytes, &ImageLimits::from_env()?)
+}
+
+/// Decodes a JPEG into RGB8 within the given limits.
+pub fn decode_jpeg_rgb8_with(bytes: &[u8], limits: &ImageLimits) -> Result<RgbImage> {
     use zune_core::{bytestream::ZCursor, colorspace::ColorSpace, options::DecoderOptions};
-    let options = DecoderOptions::default().jpeg_set_out_colorspace(ColorSpace::RGB);
+    let parse = |e: zune_jpeg::errors::DecodeErrors| {
+        Error::new(ErrorKind::Parse, format!("not a readable JPEG image ({e})"))
+    };
+    // Strict: a corrupt or short scan is an error, not rows of grey. The size limits are ours, below.
+    let options = DecoderOptions::default()
+        .jpeg_set_out_colorspace(ColorSpace::RGB)
+        .set_strict_mode(true)
+        .set_max_width(usize::from(u16::MAX))
+        .set_max_height(usize::from(u16::MAX));
     let mut decoder = zune_jpeg::JpegDecoder::new_with_options(ZCursor::new(bytes), options);
-    let data = decoder
-        .decode()
-        .map_err(|e| Error::new(ErrorKind::Parse, format!("not a readable JPEG image: {e:?}")))?;
+    decoder.decode_headers().map_err(parse)?;
     let (width, height) =
         decoder.dimensions().ok_or_else(|| Error::new(ErrorKind::Parse, "jpeg without dimensions"))?;
+    limits.check(width as u64, height as u64, 3, "8-bit RGB")?;
+    if !jpeg_is_complete(bytes) {
+        return Err(Error::new(
+            ErrorKind::Parse,
+            "not a complete JPEG image (it ends before its end-of-image marker: the file is truncated)",
+        ));
+    }
+    let data = decoder.decode().map_err(parse)?;
     if data.len() != width * height * 3 {
         return Err(Error::new(ErrorKind::Parse, "jpeg decoded to an unexpected size"));
     }
@@ -170,12 +302,18 @@ pub fn decode_jpeg_rgb8(bytes: &[u8]) -> Result<RgbImage> {
     Ok(RgbImage { width, height, pixels })
 }
 
-/// Decodes a PNG or JPEG picture (told apart by their signatures) into RGB8.
+/// Decodes a PNG or JPEG picture (told apart by their signatures) into RGB8, within the limits of
+/// [`ImageLimits::from_env`].
 pub fn decode_picture(bytes: &[u8]) -> Result<RgbImage> {
+    decode_picture_with(bytes, &ImageLimits::from_env()?)
+}
+
+/// Decodes a PNG or JPEG picture within the given limits.
+pub fn decode_picture_with(bytes: &[u8], limits: &ImageLimits) -> Result<RgbImage> {
     if bytes.starts_with(b"\x89PNG") {
-        decode_png_rgb8(bytes)
+        decode_png_rgb8_with(bytes, limits)
     } else if bytes.starts_with(&[0xFF, 0xD8]) {
-        decode_jpeg_rgb8(bytes)
+        decode_jpeg_rgb8_with(bytes, limits)
     } else {
         Err(Error::new(ErrorKind::Parse, "not a PNG or JPEG image"))
     }

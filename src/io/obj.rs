@@ -10,6 +10,7 @@ use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::io::image::decode_texture;
 use crate::math::Vec3;
 use crate::mesh::{Material, Mesh, MeshParts};
+use std::borrow::Cow;
 
 /// Reads an auxiliary file (MTL, texture) named by an OBJ, relative to the OBJ's folder.
 pub type ResourceReader<'a> = &'a dyn Fn(&str) -> std::io::Result<Vec<u8>>;
@@ -20,84 +21,167 @@ struct Scan {
     colors: Vec<[f32; 3]>,
     colors_complete: bool,
     triangles: Vec<[u32; 3]>,
+    /// The first large face that visits a vertex more than once (its line, corners and triangles dropped).
+    repeating_face: Option<(usize, usize, usize)>,
 }
 
 fn parse_error(name: &str, line: usize, message: impl std::fmt::Display) -> Error {
     Error::new(ErrorKind::Parse, format!("{name}: line {line}: {message}"))
 }
 
+/// Polygons of up to this many corners are split into a fan from their first corner, as `tobj` does.
+const FAN_MAX: usize = 16;
+
+/// Splits a polygon's corners (vertex indices, in order) into triangles of corner positions.
+///
+/// Small polygons become a fan from the first corner. Larger ones are split in linear time into balanced
+/// triangles: `(0, n/3, 2n/3)`, then each arc between two corners of a triangle at its middle corner, so a
+/// large convex polygon gives no fan of slivers (each as long as the polygon), whose bounding boxes would
+/// make every later rasterisation quadratic. A large polygon that visits a vertex more than once (not a
+/// simple polygon) keeps only the first of equal triangles, and none with a repeated vertex; the result is
+/// a function of the indices' equality pattern only, so both readings of a face (ours and `tobj`'s)
+/// agree. Returns how many triangles were dropped.
+fn triangulate(corners: &[u32], out: &mut Vec<[usize; 3]>) -> usize {
+    let n = corners.len();
+    let start = out.len();
+    if n <= FAN_MAX {
+        out.extend((1..n.saturating_sub(1)).map(|k| [0, k, k + 1]));
+        return 0;
+    }
+    let (a, b) = (n / 3, 2 * n / 3);
+    out.push([0, a, b]);
+    let mut arcs = vec![(0, a), (a, b), (b, n)];
+    while let Some((i, j)) = arcs.pop() {
+        if j - i >= 2 {
+            let m = (i + j) / 2;
+            out.push([i, m, j % n]);
+            arcs.push((m, j));
+            arcs.push((i, m));
+        }
+    }
+    let mut sorted = corners.to_vec();
+    sorted.sort_unstable();
+    if sorted.windows(2).all(|w| w[0] != w[1]) {
+        return 0;
+    }
+    drop(sorted);
+    let before = out.len();
+    let key = |t: &[usize; 3]| {
+        let mut k = t.map(|c| corners[c]);
+        k.sort_unstable();
+        k
+    };
+    // Keep the first of equal triangles, in their order.
+    let mut order: Vec<([u32; 3], usize)> =
+        out[start..].iter().enumerate().map(|(p, t)| (key(t), p)).collect();
+    order.sort_unstable();
+    order.dedup_by_key(|e| e.0);
+    order.retain(|(k, _)| k[0] != k[1] && k[1] != k[2]);
+    order.sort_unstable_by_key(|e| e.1);
+    let kept: Vec<[usize; 3]> = order.iter().map(|&(_, p)| out[start + p]).collect();
+    out.truncate(start);
+    out.extend(kept);
+    before - out.len()
+}
+
+/// Parses the numbers of a `v` line into the scan.
+fn scan_vertex<'a>(
+    tokens: impl Iterator<Item = &'a str>,
+    s: &mut Scan,
+    name: &str,
+    number: usize,
+) -> Result<()> {
+    let mut values = [0.0f64; 6];
+    let mut count = 0;
+    for token in tokens.take(6) {
+        values[count] = token
+            .parse::<f64>()
+            .map_err(|_| parse_error(name, number, format!("`{token}` is not a number in a vertex")))?;
+        count += 1;
+    }
+    if count < 3 {
+        return Err(parse_error(name, number, "a vertex needs three coordinates"));
+    }
+    if !values[..3].iter().all(|v| v.is_finite()) {
+        return Err(parse_error(
+            name,
+            number,
+            format!(
+                "vertex {} has a non-finite coordinate (NaN or infinity); repair or re-export the mesh",
+                s.positions.len() + 1
+            ),
+        ));
+    }
+    s.positions.push(Vec3::new(values[0], values[1], values[2]));
+    if count == 6 && values[3..].iter().all(|v| v.is_finite()) {
+        s.colors.push([values[3] as f32, values[4] as f32, values[5] as f32]);
+    } else {
+        s.colors_complete = false;
+    }
+    Ok(())
+}
+
+/// Parses the vertex references of an `f` line into `corners` (0-based; they may refer to vertices of
+/// later lines, checked at the end).
+fn scan_corners<'a>(
+    tokens: impl Iterator<Item = &'a str>,
+    vertex_count: usize,
+    corners: &mut Vec<u32>,
+    name: &str,
+    number: usize,
+) -> Result<()> {
+    corners.clear();
+    for token in tokens {
+        let first = token.split('/').next().unwrap_or("");
+        let index: i64 = first.parse().map_err(|_| {
+            parse_error(name, number, format!("`{token}` is not a vertex reference in a face"))
+        })?;
+        let resolved = match index {
+            0 => return Err(parse_error(name, number, "a face refers to vertex 0 (OBJ counts from 1)")),
+            i if i > 0 => i - 1,
+            i => vertex_count as i64 + i,
+        };
+        if resolved < 0 || resolved > u32::MAX as i64 {
+            return Err(parse_error(
+                name,
+                number,
+                format!("a face refers to vertex {index}, which does not exist"),
+            ));
+        }
+        corners.push(resolved as u32);
+    }
+    if corners.len() < 3 {
+        return Err(parse_error(name, number, "a face needs at least three vertices"));
+    }
+    Ok(())
+}
+
 fn scan(text: &str, name: &str) -> Result<Scan> {
-    let mut s =
-        Scan { positions: Vec::new(), colors: Vec::new(), colors_complete: true, triangles: Vec::new() };
+    let mut s = Scan {
+        positions: Vec::new(),
+        colors: Vec::new(),
+        colors_complete: true,
+        triangles: Vec::new(),
+        repeating_face: None,
+    };
     let mut corners: Vec<u32> = Vec::new();
-    let mut pending: Vec<(usize, i64)> = Vec::new(); // (line, 0-based index) to check once all vertices are known
+    let mut local: Vec<[usize; 3]> = Vec::new();
+    // The largest vertex reference of each face, with its line, to check once all vertices are known.
+    let mut pending: Vec<(usize, u32)> = Vec::new();
     for (number, line) in text.lines().enumerate() {
         let number = number + 1;
         let mut tokens = line.split_whitespace();
         match tokens.next() {
-            Some("v") => {
-                let mut values = [0.0f64; 6];
-                let mut count = 0;
-                for token in tokens.by_ref().take(6) {
-                    values[count] = token.parse::<f64>().map_err(|_| {
-                        parse_error(name, number, format!("`{token}` is not a number in a vertex"))
-                    })?;
-                    count += 1;
-                }
-                if count < 3 {
-                    return Err(parse_error(name, number, "a vertex needs three coordinates"));
-                }
-                if !values[..3].iter().all(|v| v.is_finite()) {
-                    return Err(parse_error(
-                        name,
-                        number,
-                        format!(
-                            "vertex {} has a non-finite coordinate (NaN or infinity); repair or re-export the mesh",
-                            s.positions.len() + 1
-                        ),
-                    ));
-                }
-                s.positions.push(Vec3::new(values[0], values[1], values[2]));
-                if count == 6 && values[3..].iter().all(|v| v.is_finite()) {
-                    s.colors.push([values[3] as f32, values[4] as f32, values[5] as f32]);
-                } else {
-                    s.colors_complete = false;
-                }
-            }
+            Some("v") => scan_vertex(tokens, &mut s, name, number)?,
             Some("f") => {
-                corners.clear();
-                for token in tokens {
-                    let first = token.split('/').next().unwrap_or("");
-                    let index: i64 = first.parse().map_err(|_| {
-                        parse_error(name, number, format!("`{token}` is not a vertex reference in a face"))
-                    })?;
-                    let resolved = match index {
-                        0 => {
-                            return Err(parse_error(
-                                name,
-                                number,
-                                "a face refers to vertex 0 (OBJ counts from 1)",
-                            ));
-                        }
-                        i if i > 0 => i - 1,
-                        i => s.positions.len() as i64 + i,
-                    };
-                    if resolved < 0 || resolved > u32::MAX as i64 {
-                        return Err(parse_error(
-                            name,
-                            number,
-                            format!("a face refers to vertex {index}, which does not exist"),
-                        ));
-                    }
-                    pending.push((number, resolved));
-                    corners.push(resolved as u32);
+                scan_corners(tokens, s.positions.len(), &mut corners, name, number)?;
+                pending.push((number, corners.iter().copied().max().unwrap_or(0)));
+                local.clear();
+                let dropped = triangulate(&corners, &mut local);
+                if dropped > 0 && s.repeating_face.is_none() {
+                    s.repeating_face = Some((number, corners.len(), dropped));
                 }
-                if corners.len() < 3 {
-                    return Err(parse_error(name, number, "a face needs at least three vertices"));
-                }
-                for k in 1..corners.len() - 1 {
-                    s.triangles.push([corners[0], corners[k], corners[k + 1]]);
-                }
+                s.triangles.extend(local.iter().map(|t| t.map(|c| corners[c])));
             }
             _ => {}
         }
@@ -107,23 +191,49 @@ fn scan(text: &str, name: &str) -> Result<Scan> {
         return Err(parse_error(
             name,
             line,
-            format!("a face refers to vertex {} but the file has only {count} vertices", index + 1),
+            format!("a face refers to vertex {} but the file has only {count} vertices", index as u64 + 1),
         ));
     }
     Ok(s)
 }
 
-fn as_text<'a>(bytes: &'a [u8], name: &str) -> Result<&'a str> {
+/// The file as text. Bytes that are not UTF-8 (a Latin-1 comment or object name) are accepted in comments
+/// and names only, where they are decoded lossily; anywhere else, or a NUL byte near the start, means the
+/// file is not an OBJ.
+fn as_text<'a>(bytes: &'a [u8], name: &str) -> Result<Cow<'a, str>> {
     let head = &bytes[..bytes.len().min(4096)];
-    let text = std::str::from_utf8(bytes).ok().filter(|_| !head.contains(&0));
-    text.ok_or_else(|| {
-        Error::new(ErrorKind::Parse, format!("{name}: not a Wavefront OBJ file (it holds binary data)"))
-    })
+    if head.contains(&0) {
+        return Err(Error::new(
+            ErrorKind::Parse,
+            format!("{name}: not a Wavefront OBJ file (it holds binary data)"),
+        ));
+    }
+    if let Ok(text) = std::str::from_utf8(bytes) {
+        return Ok(Cow::Borrowed(text));
+    }
+    for (k, line) in bytes.split(|&b| b == b'\n').enumerate() {
+        if std::str::from_utf8(line).is_err() && !is_free_text(line) {
+            return Err(parse_error(
+                name,
+                k + 1,
+                "bytes that are not UTF-8 text outside a comment or a name (is it a Wavefront OBJ file? re-export it as UTF-8)",
+            ));
+        }
+    }
+    Ok(String::from_utf8_lossy(bytes))
+}
+
+/// True for a line whose words are free text: a comment, or an object, group or material name.
+fn is_free_text(line: &[u8]) -> bool {
+    let start = line.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(line.len());
+    let line = &line[start..];
+    let word_end = line.iter().position(|b| b.is_ascii_whitespace()).unwrap_or(line.len());
+    line.starts_with(b"#") || matches!(&line[..word_end], b"o" | b"g" | b"usemtl" | b"mtllib" | b"s")
 }
 
 /// Reads only the vertex positions of an OBJ (for poses), in file order.
 pub fn decode_obj_positions(bytes: &[u8], name: &str) -> Result<Vec<Vec3>> {
-    let s = scan(as_text(bytes, name)?, name)?;
+    let s = scan(&as_text(bytes, name)?, name)?;
     if s.positions.is_empty() {
         return Err(Error::new(ErrorKind::Parse, format!("{name}: not a Wavefront OBJ file (no `v` lines)")));
     }
@@ -136,7 +246,7 @@ pub fn decode_obj_positions(bytes: &[u8], name: &str) -> Result<Vec<Vec3>> {
 /// resource that cannot be read gives a [`Warning`], not an error (the mesh is then uncoloured).
 pub fn decode_obj(bytes: &[u8], name: &str, read_resource: ResourceReader) -> Result<(Mesh, Vec<Warning>)> {
     let text = as_text(bytes, name)?;
-    let s = scan(text, name)?;
+    let s = scan(&text, name)?;
     if s.positions.is_empty() && s.triangles.is_empty() {
         return Err(Error::new(
             ErrorKind::InvalidMesh,
@@ -144,6 +254,14 @@ pub fn decode_obj(bytes: &[u8], name: &str, read_resource: ResourceReader) -> Re
         ));
     }
     let mut warnings = Vec::new();
+    if let Some((line, corners, dropped)) = s.repeating_face {
+        warnings.push(Warning::new(
+            "obj",
+            format!(
+                "{name}: line {line}: the face of {corners} corners visits a vertex more than once (it is not a simple polygon); {dropped} of its triangles repeat another or a vertex and were dropped"
+            ),
+        ));
+    }
     let mut parts = MeshParts {
         vertex_colors: if s.colors_complete { s.colors } else { Vec::new() },
         positions: s.positions,
@@ -151,7 +269,7 @@ pub fn decode_obj(bytes: &[u8], name: &str, read_resource: ResourceReader) -> Re
         ..Default::default()
     };
     if !parts.triangles.is_empty() {
-        attributes_from_tobj(text, name, read_resource, &mut parts, &mut warnings);
+        attributes_from_tobj(&text, name, read_resource, &mut parts, &mut warnings);
     }
     let mesh =
         Mesh::new(parts).map_err(|e| Error::with_source(ErrorKind::InvalidMesh, name.to_string(), e))?;
@@ -178,17 +296,23 @@ fn attributes_from_tobj(
 ) {
     // `..Default::default()` keeps this compiling when a tobj feature adds fields (see CRATES.md).
     #[allow(clippy::needless_update)]
+    // Polygons are kept whole and split by [`triangulate`], as in the scan.
     let options = tobj::LoadOptions {
-        triangulate: true,
+        triangulate: false,
         single_index: false,
         ignore_points: true,
         ignore_lines: true,
         ..Default::default()
     };
     let mut reader = std::io::BufReader::new(text.as_bytes());
+    let mtl_failure = std::cell::RefCell::new(None);
     let loaded = tobj::load_obj_buf(&mut reader, &options, |path| {
-        let bytes = read_resource(&path.to_string_lossy()).map_err(|_| tobj::LoadError::OpenFileFailed)?;
-        tobj::load_mtl_buf(&mut std::io::BufReader::new(&bytes[..]))
+        let bytes = read_resource(&path.to_string_lossy()).map_err(|e| {
+            *mtl_failure.borrow_mut() = Some(e.to_string());
+            tobj::LoadError::OpenFileFailed
+        })?;
+        // Like the OBJ, a Latin-1 comment or name does not make the library unreadable.
+        tobj::load_mtl_buf(&mut std::io::BufReader::new(String::from_utf8_lossy(&bytes).as_bytes()))
     });
     let (models, materials) = match loaded {
         Ok(x) => x,
@@ -203,6 +327,7 @@ fn attributes_from_tobj(
     let materials = match materials {
         Ok(m) => m,
         Err(e) => {
+            let e = mtl_failure.into_inner().unwrap_or_else(|| e.to_string());
             if text.lines().any(|l| l.trim_start().starts_with("mtllib")) {
                 warnings.push(Warning::new(
                     "obj",
@@ -212,7 +337,8 @@ fn attributes_from_tobj(
             Vec::new()
         }
     };
-    let total: usize = models.iter().map(|m| m.mesh.indices.len() / 3).sum();
+    let faces = tobj_triangles(&models);
+    let total: usize = faces.iter().map(Vec::len).sum();
     if total != parts.triangles.len() {
         warnings.push(Warning::new(
             "obj",
@@ -228,13 +354,14 @@ fn attributes_from_tobj(
     let mut corner_uv = Vec::with_capacity(if any_uv { 3 * total } else { 0 });
     let mut triangle_materials = Vec::with_capacity(if any_material { total } else { 0 });
     let mut triangle = 0usize;
-    for model in &models {
+    for (model, corners) in models.iter().zip(&faces) {
         let mesh = &model.mesh;
         let material = mesh.material_id.filter(|&id| id < materials.len());
-        for (k, &local) in mesh.indices.iter().enumerate() {
+        for (k, &corner) in corners.iter().flatten().enumerate() {
             // The corner must be the same vertex position in both readings.
             let ours = parts.positions[parts.triangles[triangle + k / 3][k % 3] as usize];
-            let p = &mesh.positions[3 * local as usize..3 * local as usize + 3];
+            let local = mesh.indices[corner] as usize;
+            let p = &mesh.positions[3 * local..3 * local + 3];
             let same = (0..3).all(|c| (p[c] as f64 - ours[c]).abs() <= 1e-5 * (1.0 + ours[c].abs()));
             if !same {
                 warnings.push(Warning::new(
@@ -246,13 +373,13 @@ fn attributes_from_tobj(
             if any_uv {
                 let uv = mesh
                     .texcoord_indices
-                    .get(k)
+                    .get(corner)
                     .and_then(|&t| mesh.texcoords.get(2 * t as usize..2 * t as usize + 2))
                     .map_or([0.0, 0.0], |t| [t[0], t[1]]);
                 corner_uv.push(uv);
             }
         }
-        let count = mesh.indices.len() / 3;
+        let count = corners.len();
         if any_material {
             // Triangles without a material get the last, default one.
             triangle_materials.extend(std::iter::repeat_n(material.unwrap_or(materials.len()) as u32, count));
@@ -275,6 +402,34 @@ fn attributes_from_tobj(
             .collect();
         parts.materials.push(Material { name: "default".into(), diffuse: [0.8, 0.8, 0.8], texture: None });
     }
+}
+
+/// The triangles of each `tobj` model, as positions into its corner arrays, split like the scan's.
+fn tobj_triangles(models: &[tobj::Model]) -> Vec<Vec<[usize; 3]>> {
+    let mut local = Vec::new();
+    models
+        .iter()
+        .map(|model| {
+            let mesh = &model.mesh;
+            let mut triangles = Vec::new();
+            let mut start = 0usize;
+            let arities = mesh.face_arities.iter().map(|&a| a as usize);
+            // No arities: every face is a triangle.
+            let arities: Box<dyn Iterator<Item = usize>> = if mesh.face_arities.is_empty() {
+                Box::new(std::iter::repeat_n(3, mesh.indices.len() / 3))
+            } else {
+                Box::new(arities)
+            };
+            for arity in arities {
+                let Some(corners) = mesh.indices.get(start..start + arity) else { break };
+                local.clear();
+                triangulate(corners, &mut local);
+                triangles.extend(local.iter().map(|t| t.map(|c| start + c)));
+                start += arity;
+            }
+            triangles
+        })
+        .collect()
 }
 
 fn load_texture(
@@ -305,15 +460,20 @@ fn load_texture(
 /// Reads an OBJ file and the MTL files and textures it names (relative to its folder).
 pub fn load_obj(path: &std::path::Path) -> Result<(Mesh, Vec<Warning>)> {
     let name = path.display().to_string();
-    let bytes = crate::io::fs::read(path)?;
+    let bytes = crate::io::fs::read_capped(path, crate::io::fs::MESH_CAP)?;
     let dir = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
-    let reader = move |rel: &str| std::fs::read(dir.join(rel.replace('\\', "/")));
+    // Material libraries and textures: regular files only, at most an image's cap.
+    let reader = move |rel: &str| {
+        crate::io::fs::read_capped(&dir.join(rel.replace('\\', "/")), crate::io::fs::IMAGE_CAP)
+            .map_err(|e| std::io::Error::other(e.to_string()))
+    };
     decode_obj(&bytes, &name, &reader)
 }
 
 /// Reads the vertex positions of an OBJ file (a pose).
 pub fn load_obj_positions(path: &std::path::Path) -> Result<Vec<Vec3>> {
-    decode_obj_positions(&crate::io::fs::read(path)?, &path.display().to_string())
+    let bytes = crate::io::fs::read_capped(path, crate::io::fs::MESH_CAP)?;
+    decode_obj_positions(&bytes, &path.display().to_string())
 }
 
 #[cfg(test)]

@@ -111,6 +111,50 @@ pub fn encode_relief(
     Ok(files)
 }
 
+/// The largest height, slope or right-hand side a relief may hold: the solvers work in `f32`.
+const MAX_MAGNITUDE: Real = 1e30;
+
+/// Checks the sidecar's grid and height encoding, naming the key that is wrong: the cells must be a
+/// plausible count of a positive size, and the heights, slopes and the Poisson solve's right-hand side
+/// (of the order of `scale / cell_size²`) finite with room to spare.
+fn check_sidecar(sidecar: &ReliefSidecar) -> Result<()> {
+    let g = sidecar.grid;
+    let bad = |key: &str, value: String, why: &str| {
+        Err(Error::new(
+            ErrorKind::Parse,
+            format!(
+                "{SIDECAR_NAME}: `{key}` is {value}: {why} (was the sidecar edited? make the relief again with `hollowface relief`)"
+            ),
+        ))
+    };
+    if g.width == 0 || g.height == 0 || g.cell_count() > 1 << 28 {
+        return bad("grid", format!("{} × {} cells", g.width, g.height), "a grid has 1 to 2^28 cells");
+    }
+    if !(g.cell_size.is_finite() && g.cell_size > 0.0) {
+        return bad("grid.cell_size", g.cell_size.to_string(), "it must be a positive number");
+    }
+    if !(g.origin_x.is_finite() && g.origin_y.is_finite()) {
+        return bad(
+            "grid.origin_x",
+            format!("{} (origin_y {})", g.origin_x, g.origin_y),
+            "it must be finite",
+        );
+    }
+    let (offset, scale) = (sidecar.height.offset, sidecar.height.scale);
+    if !(offset.abs() <= MAX_MAGNITUDE) {
+        return bad("height.offset", format!("{offset:e}"), "heights must be below 1e30");
+    }
+    let steepest = scale / (g.cell_size * g.cell_size.min(1.0));
+    if !(scale >= 0.0 && scale <= MAX_MAGNITUDE && steepest <= MAX_MAGNITUDE) {
+        return bad(
+            "height.scale",
+            format!("{scale:e}"),
+            "it must be at least 0, with heights and slopes (scale / grid.cell_size) below 1e30",
+        );
+    }
+    Ok(())
+}
+
 /// Decodes a relief from its files; `read` returns the bytes of a file of the folder by name.
 pub fn decode_relief(read: &dyn Fn(&str) -> Result<Vec<u8>>) -> Result<(Relief, ReliefSidecar)> {
     let sidecar: ReliefSidecar = serde_json::from_slice(&read(SIDECAR_NAME)?).map_err(|e| {
@@ -125,15 +169,8 @@ pub fn decode_relief(read: &dyn Fn(&str) -> Result<Vec<u8>>) -> Result<(Relief, 
             ),
         ));
     }
+    check_sidecar(&sidecar)?;
     let g = sidecar.grid;
-    if g.width == 0
-        || g.height == 0
-        || !g.cell_size.is_finite()
-        || g.cell_size <= 0.0
-        || g.cell_count() > 1 << 28
-    {
-        return Err(Error::new(ErrorKind::Parse, format!("{SIDECAR_NAME}: impossible grid {g:?}")));
-    }
     let grey = |name: &str| -> Result<Vec<u16>> {
         let image = decode_grey(&read(name)?).map_err(|e| e.context(name))?;
         if (image.width, image.height) != (g.width, g.height) {
@@ -185,6 +222,9 @@ pub fn load_relief(dir: &std::path::Path) -> Result<(Relief, ReliefSidecar)> {
             ),
         ));
     }
-    decode_relief(&|name| crate::io::fs::read(&dir.join(name)))
-        .map_err(|e| if e.kind() == ErrorKind::Io { e } else { e.context(dir.display()) })
+    let read = |name: &str| {
+        let cap = if name == SIDECAR_NAME { crate::io::fs::TEXT_CAP } else { crate::io::fs::IMAGE_CAP };
+        crate::io::fs::read_capped(&dir.join(name), cap)
+    };
+    decode_relief(&read).map_err(|e| if e.kind() == ErrorKind::Io { e } else { e.context(dir.display()) })
 }
