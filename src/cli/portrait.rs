@@ -10,7 +10,7 @@ use hollowface::face::{Alignment, FacePrior};
 use hollowface::flat::{FlatOptions, make_flat};
 use hollowface::heightfield::{RasterOptions, rasterize};
 use hollowface::io::face_space::load_face_space;
-use hollowface::io::fs::{OutputDir, read, read_text};
+use hollowface::io::fs::{IMAGE_CAP, OutputDir, read_capped, read_text};
 use hollowface::io::image::decode_picture;
 use hollowface::io::landmarks::decode_landmarks;
 use hollowface::io::profile::find_profile;
@@ -28,7 +28,8 @@ pub fn run_portrait(args: &PortraitArgs, ui: &Ui) -> Result<Value> {
     let started = Instant::now();
     let stage = ui.stage("load", "reading the picture, landmarks and face space");
     let image_name = args.image.display().to_string();
-    let picture = decode_picture(&read(&args.image)?).map_err(|e| e.context(&image_name))?;
+    let picture =
+        decode_picture(&read_capped(&args.image, IMAGE_CAP)?).map_err(|e| e.context(&image_name))?;
     let (w, h) = (picture.width, picture.height);
     let texture = Texture::new(w, h, picture.pixels.clone())
         .ok_or_else(|| Error::new(ErrorKind::Parse, format!("{image_name} has no pixels")))?;

@@ -40,7 +40,10 @@ pub fn run_relief(args: &ReliefArgs, ui: &Ui) -> Result<Value> {
     let source = match &args.weights {
         Some(path) => {
             let name = path.display().to_string();
-            let values = weights_io::decode_weights(&hollowface::io::fs::read_text(path)?, &name)?;
+            let values = weights_io::decode_weights(
+                &hollowface::io::fs::read_text_capped(path, hollowface::io::fs::WEIGHTS_CAP)?,
+                &name,
+            )?;
             check_weights(&values, animation.rest().vertex_count(), &name)?;
             WeightSource::Given(values, name)
         }

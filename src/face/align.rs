@@ -404,7 +404,11 @@ pub fn parse_landmark_map(text: &str) -> Result<LandmarkMap, FaceSpaceError> {
         return Err(terr(W, at, format!("array {key} is not closed")));
     }
     if map.mappings.is_empty() {
-        return Err(terr(W, 0, "no [landmark_mappings] entries"));
+        return Err(terr(
+            W,
+            0,
+            "no [landmark_mappings] entries (is it a landmark map such as eos' ibug_to_sfm.txt?)",
+        ));
     }
     map.mappings.sort_unstable();
     Ok(map)

@@ -44,11 +44,11 @@ pub enum FaceSpaceError {
         reason: String,
     },
     /// A text input (landmark map, contour list) is malformed.
-    #[error("{what}, line {line}: {reason}")]
+    #[error("{what}{}: {reason}", at_line(*.line))]
     Text {
         /// Which input.
         what: String,
-        /// 1-based line.
+        /// 1-based line, or 0 for the file as a whole.
         line: usize,
         /// What is wrong.
         reason: String,
@@ -59,6 +59,11 @@ pub enum FaceSpaceError {
     /// Wrong argument for an operation (lengths, empty input, degenerate geometry).
     #[error("{0}")]
     Argument(String),
+}
+
+/// `, line N` for a 1-based line; nothing for 0 (the file as a whole).
+fn at_line(line: usize) -> String {
+    if line == 0 { String::new() } else { format!(", line {line}") }
 }
 
 pub(crate) fn model_err(s: impl Into<String>) -> FaceSpaceError {

@@ -7,17 +7,47 @@ use crate::face::format::{MAGIC, read_facespace, write_facespace};
 use crate::face::{Expression, FaceSpace};
 use std::path::Path;
 
+/// The formats a face-space file may be in, told by its first bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Format {
+    /// hollowface's own: a text header whose first line is [`MAGIC`].
+    Hollowface,
+    /// eos / Surrey binary: a little-endian `u32` cereal class version, 1 to 4.
+    Eos,
+}
+
+/// Tells the format from the first bytes: a text line starting `hollowface` is ours (whatever its version,
+/// so that a damaged first line is reported as ours), a class version 1 to 4 is eos.
+fn format_of(bytes: &[u8]) -> Option<Format> {
+    let magic_word = MAGIC.split(' ').next().unwrap_or(MAGIC);
+    if bytes.starts_with(b"hollowface") || bytes.starts_with(magic_word.as_bytes()) {
+        return Some(Format::Hollowface);
+    }
+    let version = bytes.get(..4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+    version.filter(|v| (1..=4).contains(v)).map(|_| Format::Eos)
+}
+
 /// Decodes a face space from its bytes; `name` names the file in messages.
 pub fn decode_face_space(bytes: &[u8], name: &str) -> Result<FaceSpace> {
-    let ours = bytes.starts_with(MAGIC.as_bytes());
-    let fs = if ours { read_facespace(bytes) } else { read_morphable_model(bytes) };
-    let fs = fs.map_err(|e| {
-        Error::new(
+    let formats = format!("hollowface reads eos/Surrey `.bin` model files and its own `{MAGIC}` files");
+    let Some(format) = format_of(bytes) else {
+        let shown: String = bytes.iter().take(16).map(|b| format!("{b:02x}")).collect::<Vec<_>>().join(" ");
+        return Err(Error::new(
             ErrorKind::Parse,
             format!(
-                "{name} is not a readable face space ({} format: {e}); hollowface reads eos/Surrey `.bin` model files and its own `{MAGIC}` files",
-                if ours { "hollowface" } else { "eos" }
+                "{name} is not a face space: it starts neither with `{MAGIC}` nor with an eos class version (1 to 4) but with the bytes {shown}; {formats}"
             ),
+        ));
+    };
+    let fs = match format {
+        Format::Hollowface => read_facespace(bytes),
+        Format::Eos => read_morphable_model(bytes),
+    };
+    let fs = fs.map_err(|e| {
+        let kind = if format == Format::Hollowface { "hollowface" } else { "eos" };
+        Error::new(
+            ErrorKind::Parse,
+            format!("{name} is not a readable face space ({kind} format: {e}); {formats}"),
         )
     })?;
     fs.validate().map_err(|e| Error::new(ErrorKind::Parse, format!("{name}: {e}")))?;
@@ -26,9 +56,12 @@ pub fn decode_face_space(bytes: &[u8], name: &str) -> Result<FaceSpace> {
 
 /// Reads a face space, and expression blendshapes into it when a file is given.
 pub fn load_face_space(path: &Path, blendshapes: Option<&Path>) -> Result<FaceSpace> {
-    let mut fs = decode_face_space(&crate::io::fs::read(path)?, &path.display().to_string())?;
+    let bytes = crate::io::fs::read_capped(path, crate::io::fs::FACE_SPACE_CAP)?;
+    let mut fs = decode_face_space(&bytes, &path.display().to_string())?;
+    drop(bytes);
     if let Some(b) = blendshapes {
-        let shapes = read_blendshapes(&crate::io::fs::read(b)?).map_err(|e| {
+        let bytes = crate::io::fs::read_capped(b, crate::io::fs::FACE_SPACE_CAP)?;
+        let shapes = read_blendshapes(&bytes).map_err(|e| {
             Error::new(
                 ErrorKind::Parse,
                 format!("{} is not a readable eos blendshapes file: {e}", b.display()),
@@ -59,5 +92,24 @@ pub fn encode_face_space(fs: &FaceSpace, file_name: &str) -> Result<Vec<u8>> {
             .map_err(|e| Error::new(ErrorKind::InvalidOptions, format!("{file_name}: {e}")))
     } else {
         Ok(write_facespace(fs))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn formats_are_told_by_their_first_bytes() {
+        let err = decode_face_space(b"hollowface-facespace 2\nend\n", "f.hfs").unwrap_err().to_string();
+        assert!(
+            err.contains("f.hfs") && err.contains("hollowface format") && err.contains("line 1"),
+            "{err}"
+        );
+        assert!(!err.contains("class version"), "{err}");
+        let err = decode_face_space(&[9, 0, 0, 0, 1, 2], "g.bin").unwrap_err().to_string();
+        assert!(err.contains("g.bin is not a face space") && err.contains("09 00 00 00"), "{err}");
+        let err = decode_face_space(&[1, 0, 0, 0, 1, 2], "h.bin").unwrap_err().to_string();
+        assert!(err.contains("eos format"), "{err}");
     }
 }

@@ -275,7 +275,7 @@ pub fn decode_jpeg_rgb8(bytes: &[u8]) -> Result<RgbImage> {
 pub fn decode_jpeg_rgb8_with(bytes: &[u8], limits: &ImageLimits) -> Result<RgbImage> {
     use zune_core::{bytestream::ZCursor, colorspace::ColorSpace, options::DecoderOptions};
     let parse = |e: zune_jpeg::errors::DecodeErrors| {
-        Error::new(ErrorKind::Parse, format!("not a readable JPEG image ({e})"))
+        Error::new(ErrorKind::Parse, format!("not a readable JPEG image ({})", e.to_string().trim()))
     };
     // Strict: a corrupt or short scan is an error, not rows of grey. The size limits are ours, below.
     let options = DecoderOptions::default()

@@ -9,7 +9,7 @@
 use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::io::image::decode_texture;
 use crate::math::Vec3;
-use crate::mesh::{Material, Mesh, MeshParts};
+use crate::mesh::{MAX_COORDINATE, Material, Mesh, MeshParts};
 use std::borrow::Cow;
 
 /// Reads an auxiliary file (MTL, texture) named by an OBJ, relative to the OBJ's folder.
@@ -108,6 +108,16 @@ fn scan_vertex<'a>(
             number,
             format!(
                 "vertex {} has a non-finite coordinate (NaN or infinity); repair or re-export the mesh",
+                s.positions.len() + 1
+            ),
+        ));
+    }
+    if let Some(v) = values[..3].iter().find(|v| v.abs() > MAX_COORDINATE) {
+        return Err(parse_error(
+            name,
+            number,
+            format!(
+                "vertex {} has a coordinate of {v:e}, beyond the {MAX_COORDINATE:e} that hollowface computes with; scale the mesh down (e.g. to millimetres)",
                 s.positions.len() + 1
             ),
         ));
@@ -268,7 +278,7 @@ pub fn decode_obj(bytes: &[u8], name: &str, read_resource: ResourceReader) -> Re
         triangles: s.triangles,
         ..Default::default()
     };
-    if !parts.triangles.is_empty() {
+    if !parts.triangles.is_empty() && has_attributes(&text) {
         attributes_from_tobj(&text, name, read_resource, &mut parts, &mut warnings);
     }
     let mesh =
@@ -286,6 +296,15 @@ pub fn decode_obj(bytes: &[u8], name: &str, read_resource: ResourceReader) -> Re
     Ok((mesh, warnings))
 }
 
+/// True when the file has texture coordinates or materials, the attributes read through `tobj` (a second
+/// reading, spared to plain meshes).
+fn has_attributes(text: &str) -> bool {
+    text.lines().any(|l| {
+        let word = l.split_whitespace().next();
+        matches!(word, Some("vt" | "mtllib" | "usemtl"))
+    })
+}
+
 /// Fills texture coordinates and materials from `tobj`, matched with the scanned triangles.
 fn attributes_from_tobj(
     text: &str,
@@ -294,9 +313,9 @@ fn attributes_from_tobj(
     parts: &mut MeshParts,
     warnings: &mut Vec<Warning>,
 ) {
+    // Polygons are kept whole and split by [`triangulate`], as in the scan.
     // `..Default::default()` keeps this compiling when a tobj feature adds fields (see CRATES.md).
     #[allow(clippy::needless_update)]
-    // Polygons are kept whole and split by [`triangulate`], as in the scan.
     let options = tobj::LoadOptions {
         triangulate: false,
         single_index: false,

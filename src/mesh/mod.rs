@@ -12,6 +12,10 @@ pub use texture::Texture;
 use crate::math::{DEGENERATE_AREA_EPSILON, Real, Vec3};
 use std::fmt;
 
+/// The largest coordinate magnitude of a mesh: beyond it, squared lengths, areas and the solvers' `f32`
+/// values would overflow.
+pub const MAX_COORDINATE: Real = 1e15;
+
 /// A material: a diffuse colour and an optional diffuse texture (`Kd` and `map_Kd` of an MTL file).
 #[derive(Clone, Debug)]
 pub struct Material {
@@ -60,6 +64,13 @@ pub enum MeshError {
         /// How many vertices there are.
         vertex_count: usize,
     },
+    /// A coordinate is beyond [`MAX_COORDINATE`]. How to fix: scale the mesh down (e.g. to millimetres).
+    TooLarge {
+        /// The vertex.
+        vertex: usize,
+        /// Its largest coordinate magnitude.
+        magnitude: Real,
+    },
     /// Every triangle has zero area. How to fix: check the export (a flattened or collapsed mesh).
     AllDegenerate {
         /// How many triangles there are.
@@ -96,6 +107,11 @@ impl fmt::Display for MeshError {
                 triangle + 1,
                 *index as usize + 1
             ),
+            MeshError::TooLarge { vertex, magnitude } => write!(
+                f,
+                "vertex {} has a coordinate of {magnitude:e}, beyond the {MAX_COORDINATE:e} that hollowface computes with (scale the mesh down, e.g. to millimetres)",
+                vertex + 1
+            ),
             MeshError::AllDegenerate { triangle_count } => {
                 write!(f, "all {triangle_count} triangles have zero area")
             }
@@ -130,6 +146,9 @@ impl Mesh {
         if let Some(vertex) = parts.positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
             return Err(MeshError::NonFinite { vertex });
         }
+        if let Some(vertex) = parts.positions.iter().position(|p| p.amax() > MAX_COORDINATE) {
+            return Err(MeshError::TooLarge { vertex, magnitude: parts.positions[vertex].amax() });
+        }
         let vertex_count = parts.positions.len();
         for (triangle, t) in parts.triangles.iter().enumerate() {
             if let Some(&index) = t.iter().find(|&&i| i as usize >= vertex_count) {
@@ -151,13 +170,7 @@ impl Mesh {
                 return Err(MeshError::MaterialOutOfRange { triangle, material });
             }
         }
-        let (lo, hi) = bounds(&parts.positions);
-        let scale = (hi - lo).norm_squared().max(Real::MIN_POSITIVE);
-        let degenerate_count = parts
-            .triangles
-            .iter()
-            .filter(|t| triangle_area(&parts.positions, t) <= DEGENERATE_AREA_EPSILON * scale)
-            .count();
+        let degenerate_count = count_degenerate(&parts.positions, &parts.triangles);
         if degenerate_count == parts.triangles.len() {
             return Err(MeshError::AllDegenerate { triangle_count: parts.triangles.len() });
         }
@@ -275,6 +288,20 @@ pub fn triangle_area(positions: &[Vec3], t: &[u32; 3]) -> Real {
     0.5 * (b - a).cross(&(c - a)).norm()
 }
 
+/// Counts the triangles whose area is negligible against the mesh's extent. The coordinates are scaled by
+/// the largest magnitude first, so that neither the areas nor the extent overflow (a mesh 1e200 wide is
+/// not flat) or underflow.
+fn count_degenerate(positions: &[Vec3], triangles: &[[u32; 3]]) -> usize {
+    let magnitude = positions.iter().map(|p| p.amax()).fold(0.0, Real::max);
+    // By a power of two in two steps, so that a subnormal magnitude does not overflow the factor.
+    let e = if magnitude > 0.0 { magnitude.log2().ceil() as i32 } else { 0 };
+    let (s1, s2) = ((2.0 as Real).powi(-e / 2), (2.0 as Real).powi(-e - (-e / 2)));
+    let scaled: Vec<Vec3> = positions.iter().map(|p| p * s1 * s2).collect();
+    let (lo, hi) = bounds(&scaled);
+    let extent = (hi - lo).norm_squared().max(Real::MIN_POSITIVE);
+    triangles.iter().filter(|t| triangle_area(&scaled, t) <= DEGENERATE_AREA_EPSILON * extent).count()
+}
+
 fn bounds(positions: &[Vec3]) -> (Vec3, Vec3) {
     let mut lo = Vec3::repeat(Real::INFINITY);
     let mut hi = Vec3::repeat(Real::NEG_INFINITY);
@@ -386,6 +413,23 @@ mod tests {
             MeshParts { vertex_colors: vec![[1.0; 3]], ..triangle() },
             Err(MeshError::AttributeLength { what: "vertex colours", expected: 3, got: 1 }),
         );
+    }
+
+    #[test]
+    fn huge_and_tiny_meshes_are_not_flat() {
+        for scale in [1e15, 1e-200, 1e-310] {
+            let mut parts = triangle();
+            parts.positions.iter_mut().for_each(|p| *p *= scale);
+            let mesh = Mesh::new(parts).unwrap_or_else(|e| panic!("scale {scale}: {e}"));
+            assert_eq!(mesh.degenerate_count(), 0, "scale {scale}");
+        }
+        let mut flat = triangle();
+        flat.positions[2] = Vec3::new(2e-200, 0.0, 0.0);
+        flat.positions[1] *= 1e-200;
+        check(flat, Err(MeshError::AllDegenerate { triangle_count: 1 }));
+        let mut huge = triangle();
+        huge.positions[2].y = 1e200;
+        check(huge, Err(MeshError::TooLarge { vertex: 2, magnitude: 1e200 }));
     }
 
     #[test]

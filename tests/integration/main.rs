@@ -4,6 +4,7 @@ mod cli;
 mod face;
 mod flat;
 mod golden;
+mod limits;
 mod obj;
 mod papercraft;
 mod portrait;
