@@ -305,6 +305,20 @@ fn has_attributes(text: &str) -> bool {
     })
 }
 
+/// Checks what `tobj` 4 would panic on in a material library: a colour (`Ka`, `Kd`, `Ks`, `Ke`) with
+/// fewer than three numbers.
+fn check_mtl(text: &str) -> std::result::Result<(), String> {
+    for (k, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        if let Some(key @ ("Ka" | "Kd" | "Ks" | "Ke")) = words.next()
+            && words.take(3).count() < 3
+        {
+            return Err(format!("line {}: `{key}` needs three numbers (r g b)", k + 1));
+        }
+    }
+    Ok(())
+}
+
 /// Fills texture coordinates and materials from `tobj`, matched with the scanned triangles.
 fn attributes_from_tobj(
     text: &str,
@@ -331,7 +345,12 @@ fn attributes_from_tobj(
             tobj::LoadError::OpenFileFailed
         })?;
         // Like the OBJ, a Latin-1 comment or name does not make the library unreadable.
-        tobj::load_mtl_buf(&mut std::io::BufReader::new(String::from_utf8_lossy(&bytes).as_bytes()))
+        let text = String::from_utf8_lossy(&bytes);
+        if let Err(why) = check_mtl(&text) {
+            *mtl_failure.borrow_mut() = Some(format!("{}: {why}", path.display()));
+            return Err(tobj::LoadError::MaterialParseError);
+        }
+        tobj::load_mtl_buf(&mut std::io::BufReader::new(text.as_bytes()))
     });
     let (models, materials) = match loaded {
         Ok(x) => x,

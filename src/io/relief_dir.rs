@@ -11,7 +11,9 @@
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::heightfield::{Grid, HeightField};
-use crate::io::image::{RgbImage, decode_grey, decode_picture, encode_grey8, encode_grey16, encode_rgb8};
+use crate::io::image::{
+    ImageLimits, RgbImage, decode_grey_with, decode_picture_with, encode_grey8, encode_grey16, encode_rgb8,
+};
 use crate::math::Real;
 use crate::relief::{Relief, ReliefMode, lambda_field};
 use serde::{Deserialize, Serialize};
@@ -141,11 +143,11 @@ fn check_sidecar(sidecar: &ReliefSidecar) -> Result<()> {
         );
     }
     let (offset, scale) = (sidecar.height.offset, sidecar.height.scale);
-    if !(offset.abs() <= MAX_MAGNITUDE) {
+    if !(-MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&offset) {
         return bad("height.offset", format!("{offset:e}"), "heights must be below 1e30");
     }
     let steepest = scale / (g.cell_size * g.cell_size.min(1.0));
-    if !(scale >= 0.0 && scale <= MAX_MAGNITUDE && steepest <= MAX_MAGNITUDE) {
+    if !((0.0..=MAX_MAGNITUDE).contains(&scale) && steepest <= MAX_MAGNITUDE) {
         return bad(
             "height.scale",
             format!("{scale:e}"),
@@ -155,8 +157,17 @@ fn check_sidecar(sidecar: &ReliefSidecar) -> Result<()> {
     Ok(())
 }
 
-/// Decodes a relief from its files; `read` returns the bytes of a file of the folder by name.
+/// Decodes a relief from its files; `read` returns the bytes of a file of the folder by name. Its pictures
+/// are decoded within the limits of [`ImageLimits::from_env`].
 pub fn decode_relief(read: &dyn Fn(&str) -> Result<Vec<u8>>) -> Result<(Relief, ReliefSidecar)> {
+    decode_relief_with(read, &ImageLimits::from_env()?)
+}
+
+/// Decodes a relief from its files, its pictures within the given limits.
+pub fn decode_relief_with(
+    read: &dyn Fn(&str) -> Result<Vec<u8>>,
+    limits: &ImageLimits,
+) -> Result<(Relief, ReliefSidecar)> {
     let sidecar: ReliefSidecar = serde_json::from_slice(&read(SIDECAR_NAME)?).map_err(|e| {
         Error::with_source(ErrorKind::Parse, format!("{SIDECAR_NAME} is not a hollowface relief sidecar"), e)
     })?;
@@ -172,7 +183,7 @@ pub fn decode_relief(read: &dyn Fn(&str) -> Result<Vec<u8>>) -> Result<(Relief, 
     check_sidecar(&sidecar)?;
     let g = sidecar.grid;
     let grey = |name: &str| -> Result<Vec<u16>> {
-        let image = decode_grey(&read(name)?).map_err(|e| e.context(name))?;
+        let image = decode_grey_with(&read(name)?, limits).map_err(|e| e.context(name))?;
         if (image.width, image.height) != (g.width, g.height) {
             return Err(Error::new(
                 ErrorKind::Parse,
@@ -198,7 +209,7 @@ pub fn decode_relief(read: &dyn Fn(&str) -> Result<Vec<u8>>) -> Result<(Relief, 
         .collect();
     let albedo = match &sidecar.albedo {
         Some(name) => {
-            let image = decode_picture(&read(name)?).map_err(|e| e.context(name))?;
+            let image = decode_picture_with(&read(name)?, limits).map_err(|e| e.context(name))?;
             if (image.width, image.height) != (g.width, g.height) {
                 return Err(Error::new(ErrorKind::Parse, format!("{name} does not match the grid size")));
             }

@@ -300,6 +300,9 @@ fn messages_name_the_file_and_the_problem_once() {
     let (mesh, warnings) = hollowface::io::obj::load_obj(&bad("latin1_comment.obj")).unwrap();
     assert_eq!((mesh.vertex_count(), mesh.triangle_count()), (4, 4));
     assert!(warnings.is_empty(), "{warnings:?}");
+    // A material colour with one number: a warning naming the library's line, not a panic.
+    let (_, warnings) = hollowface::io::obj::load_obj(&bad("short_kd.obj")).unwrap();
+    assert!(warnings.iter().any(|w| w.message.contains("short_kd.mtl: line 3: `Kd`")), "{warnings:?}");
     let binary = tmp.join("binary.obj");
     std::fs::write(&binary, b"v 0 0 0\nv 1 0 \xff\xfe\n").unwrap();
     let err = hollowface::io::obj::load_obj(&binary).unwrap_err().to_string();
