@@ -41,13 +41,15 @@ const FAN_MAX: usize = 16;
 /// simple polygon) keeps only the first of equal triangles, and none with a repeated vertex; the result is
 /// a function of the indices' equality pattern only, so both readings of a face (ours and `tobj`'s)
 /// agree. Returns how many triangles were dropped.
-fn triangulate(corners: &[u32], out: &mut Vec<[usize; 3]>) -> usize {
+fn triangulate(corners: &[u32], out: &mut Vec<[u32; 3]>) -> usize {
     let n = corners.len();
     let start = out.len();
     if n <= FAN_MAX {
-        out.extend((1..n.saturating_sub(1)).map(|k| [0, k, k + 1]));
+        out.extend((1..n.saturating_sub(1) as u32).map(|k| [0, k, k + 1]));
         return 0;
     }
+    // Corner positions fit in u32: a face's line is shorter than the 2 GiB a mesh file may have.
+    let n = n as u32;
     let (a, b) = (n / 3, 2 * n / 3);
     out.push([0, a, b]);
     let mut arcs = vec![(0, a), (a, b), (b, n)];
@@ -66,19 +68,19 @@ fn triangulate(corners: &[u32], out: &mut Vec<[usize; 3]>) -> usize {
     }
     drop(sorted);
     let before = out.len();
-    let key = |t: &[usize; 3]| {
-        let mut k = t.map(|c| corners[c]);
+    let key = |t: &[u32; 3]| {
+        let mut k = t.map(|c| corners[c as usize]);
         k.sort_unstable();
         k
     };
     // Keep the first of equal triangles, in their order.
-    let mut order: Vec<([u32; 3], usize)> =
-        out[start..].iter().enumerate().map(|(p, t)| (key(t), p)).collect();
+    let mut order: Vec<([u32; 3], u32)> =
+        out[start..].iter().enumerate().map(|(p, t)| (key(t), p as u32)).collect();
     order.sort_unstable();
     order.dedup_by_key(|e| e.0);
     order.retain(|(k, _)| k[0] != k[1] && k[1] != k[2]);
     order.sort_unstable_by_key(|e| e.1);
-    let kept: Vec<[usize; 3]> = order.iter().map(|&(_, p)| out[start + p]).collect();
+    let kept: Vec<[u32; 3]> = order.iter().map(|&(_, p)| out[start + p as usize]).collect();
     out.truncate(start);
     out.extend(kept);
     before - out.len()
@@ -175,7 +177,7 @@ fn scan(text: &str, name: &str) -> Result<Scan> {
         repeating_face: None,
     };
     let mut corners: Vec<u32> = Vec::new();
-    let mut local: Vec<[usize; 3]> = Vec::new();
+    let mut local: Vec<[u32; 3]> = Vec::new();
     // The largest vertex reference of each face, with its line, to check once all vertices are known.
     let mut pending: Vec<(usize, u32)> = Vec::new();
     for (number, line) in text.lines().enumerate() {
@@ -191,7 +193,7 @@ fn scan(text: &str, name: &str) -> Result<Scan> {
                 if dropped > 0 && s.repeating_face.is_none() {
                     s.repeating_face = Some((number, corners.len(), dropped));
                 }
-                s.triangles.extend(local.iter().map(|t| t.map(|c| corners[c])));
+                s.triangles.extend(local.iter().map(|t| t.map(|c| corners[c as usize])));
             }
             _ => {}
         }
@@ -462,7 +464,7 @@ fn tobj_triangles(models: &[tobj::Model]) -> Vec<Vec<[usize; 3]>> {
                 let Some(corners) = mesh.indices.get(start..start + arity) else { break };
                 local.clear();
                 triangulate(corners, &mut local);
-                triangles.extend(local.iter().map(|t| t.map(|c| start + c)));
+                triangles.extend(local.iter().map(|t| t.map(|c| start + c as usize)));
                 start += arity;
             }
             triangles
