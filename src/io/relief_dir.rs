@@ -11,7 +11,9 @@
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::heightfield::{Grid, HeightField};
-use crate::io::image::{RgbImage, decode_grey, decode_picture, encode_grey8, encode_grey16, encode_rgb8};
+use crate::io::image::{
+    ImageLimits, RgbImage, decode_grey_with, decode_picture_with, encode_grey8, encode_grey16, encode_rgb8,
+};
 use crate::math::Real;
 use crate::relief::{Relief, ReliefMode, lambda_field};
 use serde::{Deserialize, Serialize};
@@ -111,8 +113,61 @@ pub fn encode_relief(
     Ok(files)
 }
 
-/// Decodes a relief from its files; `read` returns the bytes of a file of the folder by name.
+/// The largest height, slope or right-hand side a relief may hold: the solvers work in `f32`.
+const MAX_MAGNITUDE: Real = 1e30;
+
+/// Checks the sidecar's grid and height encoding, naming the key that is wrong: the cells must be a
+/// plausible count of a positive size, and the heights, slopes and the Poisson solve's right-hand side
+/// (of the order of `scale / cell_size²`) finite with room to spare.
+fn check_sidecar(sidecar: &ReliefSidecar) -> Result<()> {
+    let g = sidecar.grid;
+    let bad = |key: &str, value: String, why: &str| {
+        Err(Error::new(
+            ErrorKind::Parse,
+            format!(
+                "{SIDECAR_NAME}: `{key}` is {value}: {why} (was the sidecar edited? make the relief again with `hollowface relief`)"
+            ),
+        ))
+    };
+    if g.width == 0 || g.height == 0 || g.cell_count() > 1 << 28 {
+        return bad("grid", format!("{} × {} cells", g.width, g.height), "a grid has 1 to 2^28 cells");
+    }
+    if !(g.cell_size.is_finite() && g.cell_size > 0.0) {
+        return bad("grid.cell_size", g.cell_size.to_string(), "it must be a positive number");
+    }
+    if !(g.origin_x.is_finite() && g.origin_y.is_finite()) {
+        return bad(
+            "grid.origin_x",
+            format!("{} (origin_y {})", g.origin_x, g.origin_y),
+            "it must be finite",
+        );
+    }
+    let (offset, scale) = (sidecar.height.offset, sidecar.height.scale);
+    if !(-MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&offset) {
+        return bad("height.offset", format!("{offset:e}"), "heights must be below 1e30");
+    }
+    let steepest = scale / (g.cell_size * g.cell_size.min(1.0));
+    if !((0.0..=MAX_MAGNITUDE).contains(&scale) && steepest <= MAX_MAGNITUDE) {
+        return bad(
+            "height.scale",
+            format!("{scale:e}"),
+            "it must be at least 0, with heights and slopes (scale / grid.cell_size) below 1e30",
+        );
+    }
+    Ok(())
+}
+
+/// Decodes a relief from its files; `read` returns the bytes of a file of the folder by name. Its pictures
+/// are decoded within the limits of [`ImageLimits::from_env`].
 pub fn decode_relief(read: &dyn Fn(&str) -> Result<Vec<u8>>) -> Result<(Relief, ReliefSidecar)> {
+    decode_relief_with(read, &ImageLimits::from_env()?)
+}
+
+/// Decodes a relief from its files, its pictures within the given limits.
+pub fn decode_relief_with(
+    read: &dyn Fn(&str) -> Result<Vec<u8>>,
+    limits: &ImageLimits,
+) -> Result<(Relief, ReliefSidecar)> {
     let sidecar: ReliefSidecar = serde_json::from_slice(&read(SIDECAR_NAME)?).map_err(|e| {
         Error::with_source(ErrorKind::Parse, format!("{SIDECAR_NAME} is not a hollowface relief sidecar"), e)
     })?;
@@ -125,17 +180,10 @@ pub fn decode_relief(read: &dyn Fn(&str) -> Result<Vec<u8>>) -> Result<(Relief, 
             ),
         ));
     }
+    check_sidecar(&sidecar)?;
     let g = sidecar.grid;
-    if g.width == 0
-        || g.height == 0
-        || !g.cell_size.is_finite()
-        || g.cell_size <= 0.0
-        || g.cell_count() > 1 << 28
-    {
-        return Err(Error::new(ErrorKind::Parse, format!("{SIDECAR_NAME}: impossible grid {g:?}")));
-    }
     let grey = |name: &str| -> Result<Vec<u16>> {
-        let image = decode_grey(&read(name)?).map_err(|e| e.context(name))?;
+        let image = decode_grey_with(&read(name)?, limits).map_err(|e| e.context(name))?;
         if (image.width, image.height) != (g.width, g.height) {
             return Err(Error::new(
                 ErrorKind::Parse,
@@ -161,7 +209,7 @@ pub fn decode_relief(read: &dyn Fn(&str) -> Result<Vec<u8>>) -> Result<(Relief, 
         .collect();
     let albedo = match &sidecar.albedo {
         Some(name) => {
-            let image = decode_picture(&read(name)?).map_err(|e| e.context(name))?;
+            let image = decode_picture_with(&read(name)?, limits).map_err(|e| e.context(name))?;
             if (image.width, image.height) != (g.width, g.height) {
                 return Err(Error::new(ErrorKind::Parse, format!("{name} does not match the grid size")));
             }
@@ -185,6 +233,9 @@ pub fn load_relief(dir: &std::path::Path) -> Result<(Relief, ReliefSidecar)> {
             ),
         ));
     }
-    decode_relief(&|name| crate::io::fs::read(&dir.join(name)))
-        .map_err(|e| if e.kind() == ErrorKind::Io { e } else { e.context(dir.display()) })
+    let read = |name: &str| {
+        let cap = if name == SIDECAR_NAME { crate::io::fs::TEXT_CAP } else { crate::io::fs::IMAGE_CAP };
+        crate::io::fs::read_capped(&dir.join(name), cap)
+    };
+    decode_relief(&read).map_err(|e| if e.kind() == ErrorKind::Io { e } else { e.context(dir.display()) })
 }
