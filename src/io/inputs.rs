@@ -41,16 +41,20 @@ fn file_id(path: &Path) -> Option<FileId> {
 pub fn note(path: &Path) {
     let Some(id) = file_id(path) else { return };
     let mut inputs = INPUTS.lock().unwrap_or_else(|e| e.into_inner());
+    // An entry whose file is gone (its inode free for reuse) is dropped.
+    inputs.retain(|i| file_id(&i.path).as_ref() == Some(&i.id));
     if !inputs.iter().any(|i| i.id == id) {
         inputs.push(Input { id, path: path.to_path_buf() });
     }
 }
 
-/// The path by which this run read `path` as an input, if it did (the same file under any name).
+/// The path by which this run read `path` as an input, if it did (the same file under any name). An input
+/// must still be there under its own name: a file that reuses a deleted input's inode is not that input.
 pub fn read_as(path: &Path) -> Option<PathBuf> {
     let id = file_id(path)?;
     let inputs = INPUTS.lock().unwrap_or_else(|e| e.into_inner());
-    inputs.iter().find(|i| i.id == id).map(|i| i.path.clone())
+    let input = inputs.iter().find(|i| i.id == id && file_id(&i.path).as_ref() == Some(&id))?;
+    Some(input.path.clone())
 }
 
 #[cfg(test)]
@@ -68,6 +72,11 @@ mod tests {
         let other = dir.join(".").join("mesh.obj");
         assert_eq!(read_as(&other), Some(file.clone()));
         assert!(read_as(&dir.join("missing.obj")).is_none());
+        // Deleted, its inode may be reused by a new file, which is not the input.
+        std::fs::remove_file(&file).unwrap();
+        let new = dir.join("new.obj");
+        std::fs::write(&new, b"v 1 1 1\n").unwrap();
+        assert!(read_as(&new).is_none());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
