@@ -183,6 +183,13 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
     let craft = make_papercraft(&positions, &triangles, &mapping, &options)
         .map_err(|e| e.context(input.display()))?;
     stage.done(summary(&craft));
+    if craft.report.reoriented_faces > 0 && !ui.quiet {
+        super::ui::errln!(
+            "note: {} faces of {} disagreed with their neighbours' orientation or faced inwards: they were turned so the printed side is the outside",
+            craft.report.reoriented_faces,
+            input.display()
+        );
+    }
     if craft.report.texture_dropped && !ui.quiet {
         super::ui::errln!(
             "note: the simplification drops the mesh's texture coordinates, so the nets are not textured (keep every face with a larger --faces to keep the texture)"

@@ -8,6 +8,7 @@
 //!   hinges, piece growth without overlaps, tabs and labels.
 //! * `layout`: each piece turned to its smallest bounding rectangle and packed onto pages (MaxRects).
 //! * [`cut_path`]: the cut line of a piece (its outline with its tabs) and the tab bases to score.
+//! * `orient`: faces re-oriented to agree with their neighbours, closed parts turned outwards.
 //! * `geom`: 2-D geometry (triangle overlap tests, hulls, rectangles).
 //!
 //! Page coordinates are millimetres, y down (as in SVG); the printed side is the outside of the model.
@@ -16,6 +17,7 @@ pub mod cut_path;
 pub(crate) mod geom;
 mod layout;
 pub mod net;
+mod orient;
 mod topology;
 mod unfold;
 
@@ -80,6 +82,8 @@ pub struct PapercraftReport {
     pub input_faces: usize,
     /// Degenerate input faces removed before unfolding (a repair).
     pub removed_degenerate_faces: usize,
+    /// Faces turned to agree with their neighbours and face outwards (a repair).
+    pub reoriented_faces: usize,
     /// The simplification, when one ran.
     pub simplify: Option<SimplifyReport>,
     /// Its Hausdorff distance to the input, in the model's mm.
@@ -160,6 +164,16 @@ pub fn make_papercraft(
         }
         _ => None,
     };
+    // Repair: faces that disagree with their neighbours, or closed parts inside out, are turned outwards.
+    let mut tris = tris;
+    let flipped = orient::orient_consistently(positions, &mut tris);
+    let reoriented_faces = flipped.iter().filter(|&&f| f).count();
+    let corner_uv = corner_uv.map(|mut uv| {
+        for f in (0..flipped.len()).filter(|&f| flipped[f]) {
+            uv.swap(3 * f + 1, 3 * f + 2);
+        }
+        uv
+    });
     let budget = options.faces.filter(|&f| f < tris.len());
     if let Some(faces) = budget.filter(|&f| f < 4) {
         return Err(Error::new(
@@ -231,6 +245,7 @@ pub fn make_papercraft(
     let report = PapercraftReport {
         input_faces: triangles.len(),
         removed_degenerate_faces: removed,
+        reoriented_faces,
         hausdorff_relative: hd.as_ref().map(|h| h.symmetric / diagonal.max(Real::MIN_POSITIVE)),
         hausdorff: hd.map(|h| HausdorffReport {
             a_to_b: h.a_to_b * scale,

@@ -194,6 +194,25 @@ fn inconsistent_orientation_is_cut_not_folded() {
 }
 
 #[test]
+fn flipped_faces_and_inside_out_meshes_are_repaired_before_unfolding() {
+    use hollowface::papercraft::{PapercraftOptions, TextureMapping, make_papercraft};
+    let (p, good) = cube(30.0);
+    let mut one_flipped = good.clone();
+    one_flipped[3] = [one_flipped[3][0], one_flipped[3][2], one_flipped[3][1]];
+    let inside_out: Vec<[u32; 3]> = good.iter().map(|t| [t[0], t[2], t[1]]).collect();
+    for (f, flipped) in [(&one_flipped, 1), (&inside_out, 12)] {
+        let craft =
+            make_papercraft(&p, f, &TextureMapping::None, &PapercraftOptions::new([210.0, 297.0], 10.0))
+                .unwrap();
+        assert_eq!(craft.report.reoriented_faces, flipped);
+        assert_eq!(craft.report.net.inconsistent_edges, 0);
+        // The printed side is the outside: every fold of a convex cube is a mountain.
+        assert!(craft.net.folds.iter().all(|f| f.kind == FoldKind::Mountain));
+        check_geometry(&(craft.positions.clone(), craft.triangles.clone()), &craft.net);
+    }
+}
+
+#[test]
 fn odd_inputs_do_not_panic() {
     // two disconnected cubes
     let (p, f) = cube(20.0);
