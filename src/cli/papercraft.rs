@@ -120,7 +120,8 @@ pub fn page_name(page: usize, pages: usize) -> String {
     format!("page-{:0digits$}.svg", page + 1)
 }
 
-/// The files of a papercraft: one SVG per page, the net as JSON; `title` names the model on every page.
+/// The files of a papercraft: one SVG per page, all pages in one PDF, the net as JSON; `title` names the model
+/// on every page.
 pub fn papercraft_files(
     p: &Papercraft,
     texture: Option<&RgbImage>,
@@ -137,6 +138,8 @@ pub fn papercraft_files(
     for page in 0..p.net.pages {
         files.push((page_name(page, p.net.pages), page_svg(&p.net, page, tex, title).into_bytes()));
     }
+    let pdf_texture = texture.filter(|_| !p.report.texture_dropped);
+    files.push(("nets.pdf".into(), hollowface::io::net_pdf::nets_pdf(&p.net, pdf_texture, title)));
     let net = json!({
         "format": "hollowface-net",
         "version": 1,

@@ -7,6 +7,8 @@ pub mod image;
 pub mod inputs;
 pub mod landmarks;
 pub mod memory;
+pub mod net_page;
+pub mod net_pdf;
 pub mod net_svg;
 pub mod obj;
 pub mod output;

@@ -1,5 +1,6 @@
 //! SVG output of one page.
 
+use crate::io::net_page::*;
 use crate::papercraft::cut_path::{cut_loops, tab_bases};
 use crate::papercraft::geom::*;
 use crate::papercraft::{FoldKind, Net};
@@ -54,43 +55,6 @@ pub fn uv_affine(p: &[P2; 3], uv: &[[f32; 2]; 3], tw: u32, th: u32) -> Option<[f
     Some([a, b, c, d, e, ff])
 }
 
-/// How a kind of line is drawn: on the page and in the legend.
-struct LineStyle {
-    id: &'static str,
-    layer: &'static str,
-    stroke: &'static str,
-    width: &'static str,
-    dash: Option<&'static str>,
-    legend: &'static str,
-}
-
-const CUT: LineStyle =
-    LineStyle { id: "cut", layer: "Cut", stroke: "#000", width: "0.25", dash: None, legend: "cut" };
-const MOUNTAIN: LineStyle = LineStyle {
-    id: "fold-mountain",
-    layer: "Fold mountain",
-    stroke: "#a33",
-    width: "0.2",
-    dash: Some("2 0.6 0.3 0.6"),
-    legend: "mountain fold (ridge up)",
-};
-const VALLEY: LineStyle = LineStyle {
-    id: "fold-valley",
-    layer: "Fold valley",
-    stroke: "#33a",
-    width: "0.2",
-    dash: Some("1 0.6"),
-    legend: "valley fold (crease down)",
-};
-const TAB_BASE: LineStyle = LineStyle {
-    id: "score-tabs",
-    layer: "Score tab bases",
-    stroke: "#777",
-    width: "0.2",
-    dash: Some("0.4 0.5"),
-    legend: "tab: fold back, glue under the same number",
-};
-
 /// An Inkscape layer (a plain group elsewhere) drawn in a line style.
 fn layer(style: &LineStyle) -> Group {
     let g = Group::new()
@@ -98,13 +62,14 @@ fn layer(style: &LineStyle) -> Group {
         .set("inkscape:groupmode", "layer")
         .set("inkscape:label", style.layer)
         .set("fill", "none")
-        .set("stroke", style.stroke)
-        .set("stroke-width", style.width)
+        .set("stroke", style.hex())
+        .set("stroke-width", f(style.width))
         .set("stroke-linecap", "round")
         .set("stroke-linejoin", "round");
-    match style.dash {
-        Some(d) => g.set("stroke-dasharray", d),
-        None => g,
+    if style.dash.is_empty() {
+        g
+    } else {
+        g.set("stroke-dasharray", style.dash.iter().map(|&d| f(d)).collect::<Vec<_>>().join(" "))
     }
 }
 
@@ -118,47 +83,36 @@ fn text(s: &str, x: f64, y: f64, size: f64) -> Text {
 
 /// The page's footer band: a 50 mm scale bar, the model and page number, and the legend of lines and marks.
 fn footer(net: &Net, page: usize, title: &str) -> Group {
-    let o = &net.options;
-    let [pw, ph] = o.page_mm;
-    let (x0, x1) = (o.margin_mm, pw - o.margin_mm);
-    let y0 = ph - o.margin_mm - o.footer_mm;
-    let size = (o.footer_mm / 5.0).clamp(1.8, 2.5);
-    let mut g = Group::new().set("id", "footer").set("font-family", "sans-serif").set("fill", "#222");
-    // The scale bar: five 10 mm blocks, alternately filled.
-    let (by, bh) = (y0 + 1.0, 0.4 * size);
+    let mut g = Group::new().set("id", "footer").set("font-family", "sans-serif").set("fill", hex(TEXT_RGB));
     let mut bar = Group::new().set("id", "scale-bar").set("stroke", "#000").set("stroke-width", "0.15");
-    for k in 0..5 {
-        let fill = if k % 2 == 0 { "#000" } else { "#fff" };
-        bar = bar.add(
-            svg::node::element::Rectangle::new()
-                .set("x", f(x0 + 10.0 * k as f64))
-                .set("y", f(by))
-                .set("width", 10)
-                .set("height", f(bh))
-                .set("fill", fill),
-        );
-    }
-    g = g.add(bar).add(text(
-        "50 mm: measure it to check that the page printed at 100 %",
-        x0 + 52.0,
-        by + bh,
-        size,
-    ));
-    let pages = format!("{title} · page {} of {}", page + 1, net.pages);
-    g = g.add(text(&pages, x1, by + bh, size).set("text-anchor", "end"));
-    // The legend, one sample per kind of line, and the mark.
-    let (ly, mut x) = (by + bh + 1.8 * size, x0);
     let mut legend = Group::new().set("id", "legend");
-    for style in [&CUT, &MOUNTAIN, &VALLEY, &TAB_BASE] {
-        let sample = layer(style).set("id", format!("legend-{}", style.id)).set("inkscape:groupmode", "none");
-        legend = legend.add(sample.add(line([x, ly - 0.35 * size], [x + 7.0, ly - 0.35 * size])));
-        legend = legend.add(text(style.legend, x + 8.0, ly, size));
-        x += 10.0 + 0.52 * size * style.legend.chars().count() as f64;
+    for item in footer_items(net, page, title) {
+        match item {
+            FooterItem::Block([x, y, w, h], black) => {
+                let block = svg::node::element::Rectangle::new()
+                    .set("x", f(x))
+                    .set("y", f(y))
+                    .set("width", f(w))
+                    .set("height", f(h))
+                    .set("fill", if black { "#000" } else { "#fff" });
+                bar = bar.add(block);
+            }
+            FooterItem::Text { text: s, at, size, end } => {
+                let t = text(&s, at[0], at[1], size);
+                g = g.add(if end { t.set("text-anchor", "end") } else { t });
+            }
+            FooterItem::Sample(style, a, b) => {
+                let sample =
+                    layer(style).set("id", format!("legend-{}", style.id)).set("inkscape:groupmode", "none");
+                legend = legend.add(sample.add(line(a, b)));
+            }
+            FooterItem::Mark(c, r) => {
+                let dot = Circle::new().set("cx", f(c[0])).set("cy", f(c[1])).set("r", f(r));
+                legend = legend.add(dot.set("fill", hex(MARK_RGB)));
+            }
+        }
     }
-    let dot =
-        Circle::new().set("cx", f(x + 0.6)).set("cy", f(ly - 0.35 * size)).set("r", 0.6).set("fill", "#c00");
-    legend = legend.add(dot).add(text("no tab: tape the two edges together", x + 2.0, ly, size));
-    g.add(legend)
+    g.add(bar).add(legend)
 }
 
 /// Render one page (0-based) as an SVG document sized in mm, with Inkscape layers: `Print` (faces, tabs,
@@ -218,7 +172,7 @@ fn faces_group(
     texture: Option<(&[u8], u32, u32)>,
 ) -> (Option<Definitions>, Group) {
     let mut defs = Definitions::new();
-    let mut faces = Group::new().set("id", "faces").set("fill", "#f2f2ee").set("stroke", "none");
+    let mut faces = Group::new().set("id", "faces").set("fill", hex(FACE_RGB)).set("stroke", "none");
     if let Some((png, tw, th)) = texture {
         let img = Image::new()
             .set("id", "tex")
@@ -261,15 +215,15 @@ fn faces_group(
 
 /// The tabs' fill (their outline is the cut line, their base a score line), the edge numbers and the marks.
 fn annotations(net: &Net, page: usize) -> Group {
-    let mut tabs = Group::new().set("id", "tabs").set("fill", "#dcdcdc").set("stroke", "none");
+    let mut tabs = Group::new().set("id", "tabs").set("fill", hex(TAB_RGB)).set("stroke", "none");
     let mut labels = Group::new()
         .set("id", "labels")
         .set("font-family", "sans-serif")
         .set("text-anchor", "middle")
         .set("dominant-baseline", "central")
-        .set("fill", "#222");
-    let mut marks = Group::new().set("id", "marks").set("fill", "#c00");
-    for ce in &net.cut_edges {
+        .set("fill", hex(TEXT_RGB));
+    let mut marks = Group::new().set("id", "marks").set("fill", hex(MARK_RGB));
+    for (e, ce) in net.cut_edges.iter().enumerate() {
         for (si, s) in ce.sides.iter().enumerate() {
             if net.pieces[s.piece].page != page {
                 continue;
@@ -279,12 +233,8 @@ fn annotations(net: &Net, page: usize) -> Group {
             labels =
                 labels.add(text(&l.number.to_string(), l.pos[0], l.pos[1], l.size).set("transform", rotate));
             if ce.mark {
-                let fc = &net.pieces[s.piece].faces[s.face].corners;
-                let c = mul(add(add(fc[0], fc[1]), fc[2]), 1.0 / 3.0);
-                let q = add(mul(s.a, 0.8), mul(s.b, 0.2));
-                let m = add(q, mul(sub(c, q), 0.25));
-                let r = f((0.25 * l.size).max(0.15));
-                marks = marks.add(Circle::new().set("cx", f(m[0])).set("cy", f(m[1])).set("r", r));
+                let (m, r) = mark_position(net, e, si);
+                marks = marks.add(Circle::new().set("cx", f(m[0])).set("cy", f(m[1])).set("r", f(r)));
             }
             if ce.tab_side == Some(si)
                 && let Some(t) = &ce.tab

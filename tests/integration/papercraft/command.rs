@@ -138,6 +138,7 @@ fn the_command_writes_pages_in_mm_and_a_net_that_agrees() {
         .map(|w| w.parse::<f64>().unwrap())
         .sum();
     assert_eq!(bar, 50.0);
+    check_pdf(&tmp.join("nets/nets.pdf"), pages, [215.9, 279.4]);
     // A re-run with fewer pages leaves exactly its own pages.
     let out = hollowface(
         tmp.path(),
@@ -202,4 +203,30 @@ fn an_error_bound_simplifies_as_far_as_it_allows() {
     let (fine, coarse) = (faces(0.2), faces(2.0));
     println!("{} faces in, {fine} at 0.2 mm, {coarse} at 2 mm", t.len());
     assert!(coarse < fine && fine < t.len(), "{coarse} {fine} {}", t.len());
+}
+
+/// The PDF holds one page per SVG page, each at the paper's size: counted in the file, and read back by
+/// poppler's `pdfinfo` when it is installed (`.ci/run` installs it).
+fn check_pdf(pdf: &std::path::Path, pages: usize, size_mm: [f64; 2]) {
+    let bytes = std::fs::read(pdf).unwrap();
+    assert!(bytes.starts_with(b"%PDF-") && bytes.trim_ascii_end().ends_with(b"%%EOF"));
+    let count = |needle: &[u8]| bytes.windows(needle.len()).filter(|w| *w == needle).count();
+    assert_eq!(count(b"/Type /Page") - count(b"/Type /Pages"), pages);
+    let Ok(out) = std::process::Command::new("pdfinfo").arg(pdf).output() else {
+        eprintln!(
+            "skipping the pdfinfo check of {}: pdfinfo is not installed (apt-get install poppler-utils)",
+            pdf.display()
+        );
+        return;
+    };
+    let info = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "pdfinfo: {}", String::from_utf8_lossy(&out.stderr));
+    let field = |name: &str| {
+        info.lines().find_map(|l| l.strip_prefix(name)).map(str::trim).unwrap_or_default().to_string()
+    };
+    assert_eq!(field("Pages:"), pages.to_string());
+    let pt: Vec<f64> = field("Page size:").split_whitespace().filter_map(|w| w.parse().ok()).collect();
+    for (got, mm) in pt.iter().zip(size_mm) {
+        assert!((got - mm * 72.0 / 25.4).abs() < 0.01, "{info}");
+    }
 }

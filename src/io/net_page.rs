@@ -1,0 +1,137 @@
+//! What a papercraft page shows, shared by its SVG and PDF writers: the line styles (one per kind of line,
+//! with its layer and legend) and the footer's layout (scale bar, model and page number, legend).
+
+use crate::papercraft::Net;
+use crate::papercraft::geom::*;
+
+/// How a kind of line is drawn: on the page and in the legend.
+pub struct LineStyle {
+    /// The SVG id of its layer.
+    pub id: &'static str,
+    /// The layer's name in Inkscape.
+    pub layer: &'static str,
+    /// Its colour, RGB in [0, 1].
+    pub rgb: [f32; 3],
+    /// Its width, mm.
+    pub width: f64,
+    /// Its dash pattern (mm on, mm off, …); empty for a solid line.
+    pub dash: &'static [f64],
+    /// What the legend calls it.
+    pub legend: &'static str,
+}
+
+/// The cut line: solid black, the only solid line outside the print layer.
+pub const CUT: LineStyle =
+    LineStyle { id: "cut", layer: "Cut", rgb: [0.0, 0.0, 0.0], width: 0.25, dash: &[], legend: "cut" };
+/// Mountain folds: red dash-dot (told from valleys in greyscale too, by the dash).
+pub const MOUNTAIN: LineStyle = LineStyle {
+    id: "fold-mountain",
+    layer: "Fold mountain",
+    rgb: [0.667, 0.2, 0.2],
+    width: 0.2,
+    dash: &[2.0, 0.6, 0.3, 0.6],
+    legend: "mountain fold (ridge up)",
+};
+/// Valley folds: blue dashes.
+pub const VALLEY: LineStyle = LineStyle {
+    id: "fold-valley",
+    layer: "Fold valley",
+    rgb: [0.2, 0.2, 0.667],
+    width: 0.2,
+    dash: &[1.0, 0.6],
+    legend: "valley fold (crease down)",
+};
+/// Tab bases: grey dots, scored and folded back.
+pub const TAB_BASE: LineStyle = LineStyle {
+    id: "score-tabs",
+    layer: "Score tab bases",
+    rgb: [0.467, 0.467, 0.467],
+    width: 0.2,
+    dash: &[0.4, 0.5],
+    legend: "tab: fold back, glue under the same number",
+};
+
+/// The colour of the marks on cut edges without a tab.
+pub const MARK_RGB: [f32; 3] = [0.8, 0.0, 0.0];
+/// The colour of the faces without texture.
+pub const FACE_RGB: [f32; 3] = [0.949, 0.949, 0.933];
+/// The colour of the tabs' fill.
+pub const TAB_RGB: [f32; 3] = [0.863, 0.863, 0.863];
+/// The colour of text.
+pub const TEXT_RGB: [f32; 3] = [0.133, 0.133, 0.133];
+
+impl LineStyle {
+    /// The colour as `#rrggbb`.
+    pub fn hex(&self) -> String {
+        hex(self.rgb)
+    }
+}
+
+/// A colour as `#rrggbb`.
+pub fn hex(rgb: [f32; 3]) -> String {
+    let [r, g, b] = rgb.map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8);
+    format!("#{r:02x}{g:02x}{b:02x}")
+}
+
+/// One element of a page's footer, in page mm.
+pub enum FooterItem {
+    /// A block of the scale bar (`x, y, width, height`), filled black or white.
+    Block([f64; 4], bool),
+    /// A line of text.
+    Text {
+        /// What it says.
+        text: String,
+        /// Its left end (or, when `end`, its right end) on its baseline.
+        at: P2,
+        /// Its height, mm.
+        size: f64,
+        /// Whether `at` is its right end.
+        end: bool,
+    },
+    /// A sample of a line style.
+    Sample(&'static LineStyle, P2, P2),
+    /// A sample of the mark: its centre and radius.
+    Mark(P2, f64),
+}
+
+/// The footer of page `page` (0-based): a 50 mm scale bar, the model and page number, and the legend; empty
+/// when the net keeps no footer band (`footer_mm` below 8).
+pub fn footer_items(net: &Net, page: usize, title: &str) -> Vec<FooterItem> {
+    let o = &net.options;
+    if o.footer_mm < 8.0 {
+        return Vec::new();
+    }
+    let [pw, ph] = o.page_mm;
+    let (x0, x1) = (o.margin_mm, pw - o.margin_mm);
+    let size = (o.footer_mm / 5.0).clamp(1.8, 2.5);
+    let (by, bh) = (ph - o.margin_mm - o.footer_mm + 1.0, 0.4 * size);
+    let mut items: Vec<FooterItem> =
+        (0..5).map(|k| FooterItem::Block([x0 + 10.0 * k as f64, by, 10.0, bh], k % 2 == 0)).collect();
+    let text = |text: &str, at: P2, end: bool| FooterItem::Text { text: text.into(), at, size, end };
+    items.push(text(
+        "50 mm: measure it to check that the page printed at 100 %",
+        [x0 + 52.0, by + bh],
+        false,
+    ));
+    let pages = format!("{title} · page {} of {}", page + 1, net.pages);
+    items.push(text(&pages, [x1, by + bh], true));
+    let (ly, mut x) = (by + bh + 1.8 * size, x0);
+    for style in [&CUT, &MOUNTAIN, &VALLEY, &TAB_BASE] {
+        items.push(FooterItem::Sample(style, [x, ly - 0.35 * size], [x + 7.0, ly - 0.35 * size]));
+        items.push(text(style.legend, [x + 8.0, ly], false));
+        x += 10.0 + 0.52 * size * style.legend.chars().count() as f64;
+    }
+    items.push(FooterItem::Mark([x + 0.6, ly - 0.35 * size], 0.6));
+    items.push(text("no tab: tape the two edges together", [x + 2.0, ly], false));
+    items
+}
+
+/// Where the mark of a cut edge without a tab goes on side `side` of it: inside the face, near one end.
+pub fn mark_position(net: &Net, edge: usize, side: usize) -> (P2, f64) {
+    let ce = &net.cut_edges[edge];
+    let s = &ce.sides[side];
+    let fc = &net.pieces[s.piece].faces[s.face].corners;
+    let c = mul(add(add(fc[0], fc[1]), fc[2]), 1.0 / 3.0);
+    let q = add(mul(s.a, 0.8), mul(s.b, 0.2));
+    (add(q, mul(sub(c, q), 0.25)), (0.25 * s.label.size).max(0.15))
+}
