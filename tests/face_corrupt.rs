@@ -2,29 +2,16 @@
 #[path = "integration/face/common.rs"]
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::Ordering;
 
 use hollowface::face::FaceSpaceError;
 use hollowface::face::eos::*;
 use hollowface::face::format::{read_facespace, write_facespace};
 
-/// Records the largest single allocation request.
-struct Counting;
-static MAX_ALLOC: AtomicUsize = AtomicUsize::new(0);
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        MAX_ALLOC.fetch_max(l.size(), Ordering::Relaxed);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        MAX_ALLOC.fetch_max(n, Ordering::Relaxed);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
+#[path = "alloc_counter.rs"]
+mod alloc_counter;
+use alloc_counter::{Counting, MAX_ALLOC};
+
 #[global_allocator]
 static A: Counting = Counting;
 
