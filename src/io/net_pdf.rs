@@ -154,6 +154,14 @@ fn annotations(c: &mut Content, net: &Net, page: usize) {
             }
             let l = &s.label;
             text(c, &l.number.to_string(), l.pos, l.size, l.rotation_deg, [0.5, 0.35]);
+            if let Some(underline) = label_underline(l) {
+                let [r, g, b] = TEXT_RGB;
+                c.save_state();
+                c.set_stroke_rgb(r, g, b).set_line_width((0.08 * l.size) as f32);
+                path(c, &underline, false);
+                c.stroke();
+                c.restore_state();
+            }
             if ce.mark {
                 let (m, r) = mark_position(net, e, si);
                 disc(c, MARK_RGB, m, r);

@@ -223,6 +223,7 @@ fn annotations(net: &Net, page: usize) -> Group {
         .set("dominant-baseline", "central")
         .set("fill", hex(TEXT_RGB));
     let mut marks = Group::new().set("id", "marks").set("fill", hex(MARK_RGB));
+    let mut underlines = Group::new().set("id", "underlines").set("stroke", hex(TEXT_RGB));
     for (e, ce) in net.cut_edges.iter().enumerate() {
         for (si, s) in ce.sides.iter().enumerate() {
             if net.pieces[s.piece].page != page {
@@ -232,6 +233,10 @@ fn annotations(net: &Net, page: usize) -> Group {
             let rotate = format!("rotate({} {} {})", f(l.rotation_deg), f(l.pos[0]), f(l.pos[1]));
             labels =
                 labels.add(text(&l.number.to_string(), l.pos[0], l.pos[1], l.size).set("transform", rotate));
+            if let Some([a, b]) = label_underline(l) {
+                let width = f(0.08 * l.size);
+                underlines = underlines.add(line(a, b).set("stroke-width", width));
+            }
             if ce.mark {
                 let (m, r) = mark_position(net, e, si);
                 marks = marks.add(Circle::new().set("cx", f(m[0])).set("cy", f(m[1])).set("r", f(r)));
@@ -243,5 +248,5 @@ fn annotations(net: &Net, page: usize) -> Group {
             }
         }
     }
-    Group::new().add(tabs).add(labels).add(marks)
+    Group::new().add(tabs).add(labels).add(underlines).add(marks)
 }

@@ -465,6 +465,22 @@ pub fn check_svg(net: &Net, page: usize, svg: &str) {
     want.sort_unstable();
     got.sort_unstable();
     assert_eq!(got, want, "label numbers agree");
+    // A number that reads as another one upside down (6 and 9, 16 and 91) is underlined; none else is.
+    let turns = |n: &usize| {
+        let s = n.to_string();
+        let t: String = s
+            .chars()
+            .rev()
+            .map(|c| match c {
+                '6' => '9',
+                '9' => '6',
+                c => c,
+            })
+            .collect();
+        s.chars().all(|c| "01689".contains(c)) && t != s && !t.starts_with('0')
+    };
+    let underlined = group("underlines").children().filter(|n| n.has_tag_name("line")).count();
+    assert_eq!(underlined, want.iter().filter(|n| turns(n)).count(), "underlined labels");
     assert_eq!(group("tabs").children().filter(|n| n.is_element()).count(), tabs);
     let folds =
         |kind| net.folds.iter().filter(|f| net.pieces[f.piece].page == page && f.kind == kind).count();
