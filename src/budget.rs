@@ -89,6 +89,29 @@ pub fn preview_bytes(cells: usize, albedo: bool, samples: usize) -> u64 {
     grid_estimate(cells, per_cell, PREVIEW_BYTES_PER_SAMPLE * samples as u64)
 }
 
+/// Peak bytes per cell of the `flat` command while it compresses the relief and meshes the inserts.
+pub const FLAT_BYTES_PER_CELL: u64 = 160;
+/// Bytes per cell of the `flat` command still held while it draws the poster.
+pub const FLAT_POSTER_BYTES_PER_CELL: u64 = 85;
+/// Bytes per pixel of the poster, and of a sheet of paper, while they are drawn and encoded (the pictures and
+/// their PNGs).
+pub const FLAT_BYTES_PER_POSTER_PIXEL: u64 = 7;
+/// Bytes per pixel of the raised regions' decals (their pictures at the paper's resolution and PNGs).
+pub const FLAT_BYTES_PER_DECAL_PIXEL: u64 = 10;
+/// Bytes of the `flat` command besides its grid and poster while it draws (the encoders, the inserts).
+pub const FLAT_POSTER_BASE_BYTES: u64 = 32 << 20;
+
+/// Peak of `flat` of a relief of `cells` cells drawn on a poster of at most `poster_pixels` pixels, printed
+/// on sheets of `sheet_pixels`, of which the fraction `raised` (of the object's cells) leaves the plane: the
+/// larger of its two phases, the solves and the drawing of the poster, a sheet and the inserts' decals.
+pub fn flat_bytes(cells: usize, poster_pixels: u64, sheet_pixels: u64, raised: f64) -> u64 {
+    let solve = grid_estimate(cells, FLAT_BYTES_PER_CELL, 0);
+    let draw = FLAT_POSTER_BASE_BYTES + FLAT_POSTER_BYTES_PER_CELL * cells as u64;
+    let pictures = FLAT_BYTES_PER_POSTER_PIXEL * (poster_pixels + sheet_pixels);
+    let decals = (FLAT_BYTES_PER_DECAL_PIXEL as f64 * raised.clamp(0.0, 1.0) * poster_pixels as f64) as u64;
+    solve.max(draw + pictures + decals)
+}
+
 /// Refuses an estimate above the smallest limit, with a message that says what needs how much, what is
 /// available and from where, and how to need less; else returns the budget for the report.
 pub fn check(estimate: &Estimate, limits: &[MemoryLimit]) -> Result<MemoryReport> {

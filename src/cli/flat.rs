@@ -132,6 +132,35 @@ pub fn flat_of(relief: &Relief, tuning: &FlatTuning) -> Result<FlatPrint> {
     Ok(make_flat(relief, &paper, &printer, &options(tuning), &mut PoissonSolver::new())?)
 }
 
+/// The memory budget of a flat print, checked before its solves: the poster is at most the size asked
+/// (`--height-mm`, `--width-mm`) or the paper's printable area, at the paper's resolution.
+fn flat_budget(relief: &Relief, paper: &PaperProfile, tuning: &FlatTuning) -> Result<Value> {
+    let g = relief.field.grid;
+    let [top, right, bottom, left] = paper.margins_mm;
+    let (pw, ph) = (paper.size_mm[0] - left - right, paper.size_mm[1] - top - bottom);
+    let aspect = g.width as f64 / g.height.max(1) as f64;
+    // Fitted to one sheet, upright or turned: the larger of the two fits of the grid's aspect.
+    let fit = |w: f64, h: f64| aspect * h.min(w / aspect).powi(2);
+    let poster_mm2 = match (tuning.height_mm, tuning.width_mm) {
+        (Some(h), _) => h * h * aspect,
+        (None, Some(w)) => w * w / aspect,
+        (None, None) => fit(pw, ph).max(fit(ph, pw)),
+    };
+    let px_per_mm2 = (paper.dpi / 25.4).powi(2);
+    let pixels = (poster_mm2.max(0.0) * px_per_mm2).min(u64::MAX as f64 / 2.0) as u64;
+    let sheet = (paper.size_mm[0] * paper.size_mm[1] * px_per_mm2) as u64;
+    let f = &relief.field;
+    let object = f.mask.iter().filter(|&&m| m).count().max(1);
+    let raised = (0..g.cell_count()).filter(|&k| f.mask[k] && f.weight[k] > 0.01).count();
+    let bytes = hollowface::budget::flat_bytes(g.cell_count(), pixels, sheet, raised as f64 / object as f64);
+    let what = format!(
+        "a flat print of a relief of {} × {} cells on a poster of {pixels} pixels",
+        g.width, g.height
+    );
+    let advice = "make the relief at a lower --resolution, or the poster smaller (--height-mm)".to_string();
+    super::memory::check_budget(hollowface::budget::Estimate { bytes, what, advice })
+}
+
 pub fn run_flat(args: &FlatArgs, ui: &Ui) -> Result<Value> {
     let started = Instant::now();
     let (paper, printer) = profiles(&args.tuning)?;
@@ -145,6 +174,7 @@ pub fn run_flat(args: &FlatArgs, ui: &Ui) -> Result<Value> {
         paper.name,
         printer.name
     ));
+    let memory = flat_budget(&relief, &paper, &args.tuning)?;
     let stage = ui.stage("flat", "sizing the poster, finding the raised regions, meshing the inserts");
     let flat = make_flat(&relief, &paper, &printer, &options(&args.tuning), &mut PoissonSolver::new())
         .map_err(|e| e.context(args.input.display()))?;
@@ -166,6 +196,7 @@ pub fn run_flat(args: &FlatArgs, ui: &Ui) -> Result<Value> {
         "sheets": flat.sheets,
         "files": files.clone(),
         "timings_s": { "total": started.elapsed().as_secs_f64() },
+        "memory": super::memory::with_peak(memory),
     });
     out.write("report.json", &serde_json::to_vec_pretty(&report)?)?;
     files.push("report.json".into());

@@ -124,4 +124,14 @@ fn the_estimates_are_within_a_quarter_of_the_measured_peaks() {
     check_estimate("print at 1024", &hollowface(tmp.path(), &args));
     let args = ["--json", "preview", &rel, "--angles", "-10,0,10", "-o", "pv"];
     check_estimate("preview at 1024", &hollowface(tmp.path(), &args));
+    // The flat print: its solves and its poster at the paper's resolution, on A4 and on A3.
+    let args = [&relief_args(&mesh, &weights, "1024", "flat-rel")[..], &["--mode", "flat"]].concat();
+    assert!(hollowface(tmp.path(), &args).status.success());
+    for (paper, size) in [("a4", None), ("a3", Some("180"))] {
+        let mut args = vec!["--json", "flat", "flat-rel", "--paper", paper, "-o", "fl"];
+        args.extend(size.map(|mm| ["--height-mm", mm]).into_iter().flatten());
+        check_estimate(&format!("flat at 1024 on {paper}"), &hollowface(tmp.path(), &args));
+    }
+    let out = hollowface(tmp.path(), &["flat", "flat-rel", "-o", "fl-refused", "--max-memory", "20M"]);
+    check_refused(&out, "--height-mm", &tmp.join("fl-refused"));
 }
