@@ -132,24 +132,33 @@ pub fn flat_of(relief: &Relief, tuning: &FlatTuning) -> Result<FlatPrint> {
     Ok(make_flat(relief, &paper, &printer, &options(tuning), &mut PoissonSolver::new())?)
 }
 
-/// The memory budget of a flat print, checked before its solves: the poster is at most the size asked
-/// (`--height-mm`, `--width-mm`) or the paper's printable area, at the paper's resolution.
-fn flat_budget(relief: &Relief, paper: &PaperProfile, tuning: &FlatTuning) -> Result<Value> {
-    let g = relief.field.grid;
+/// The pixels of a flat print's poster (at most: as large as asked, or as one sheet allows, upright or
+/// turned) and of one sheet, at the paper's resolution, for a grid of `width` × `height` cells.
+pub fn poster_pixels(
+    width: usize,
+    height: usize,
+    paper: &PaperProfile,
+    size: (Option<f64>, Option<f64>),
+) -> (u64, u64) {
     let [top, right, bottom, left] = paper.margins_mm;
     let (pw, ph) = (paper.size_mm[0] - left - right, paper.size_mm[1] - top - bottom);
-    let aspect = g.width as f64 / g.height.max(1) as f64;
-    // Fitted to one sheet, upright or turned: the larger of the two fits of the grid's aspect.
+    let aspect = width as f64 / height.max(1) as f64;
     let fit = |w: f64, h: f64| aspect * h.min(w / aspect).powi(2);
-    let poster_mm2 = match (tuning.height_mm, tuning.width_mm) {
+    let poster_mm2 = match size {
         (Some(h), _) => h * h * aspect,
         (None, Some(w)) => w * w / aspect,
         (None, None) => fit(pw, ph).max(fit(ph, pw)),
     };
     let px_per_mm2 = (paper.dpi / 25.4).powi(2);
-    let pixels = (poster_mm2.max(0.0) * px_per_mm2).min(u64::MAX as f64 / 2.0) as u64;
-    let sheet = (paper.size_mm[0] * paper.size_mm[1] * px_per_mm2) as u64;
+    let poster = (poster_mm2.max(0.0) * px_per_mm2).min(u64::MAX as f64 / 2.0) as u64;
+    (poster, (paper.size_mm[0] * paper.size_mm[1] * px_per_mm2) as u64)
+}
+
+/// The memory budget of a flat print, checked before its solves.
+fn flat_budget(relief: &Relief, paper: &PaperProfile, tuning: &FlatTuning) -> Result<Value> {
     let f = &relief.field;
+    let g = f.grid;
+    let (pixels, sheet) = poster_pixels(g.width, g.height, paper, (tuning.height_mm, tuning.width_mm));
     let object = f.mask.iter().filter(|&&m| m).count().max(1);
     let raised = (0..g.cell_count()).filter(|&k| f.mask[k] && f.weight[k] > 0.01).count();
     let bytes = hollowface::budget::flat_bytes(g.cell_count(), pixels, sheet, raised as f64 / object as f64);

@@ -4,6 +4,7 @@
 use super::args::PortraitArgs;
 use super::ui::Ui;
 use anyhow::Result;
+use hollowface::budget;
 use hollowface::face::align::{parse_landmark_map, parse_model_contours};
 use hollowface::face::fit2d::LandmarkFitOptions;
 use hollowface::face::{Alignment, FacePrior};
@@ -24,6 +25,34 @@ use hollowface::weights::{WeightsOptions, solve_weights};
 use hollowface::{Error, ErrorKind};
 use serde_json::{Value, json};
 use std::time::Instant;
+
+/// The memory budget of a portrait, checked before its raster: the relief with the face prior, then the
+/// canvas print, the flat print and the preview of it, with the raster kept beside them, and the picture.
+fn portrait_budget(
+    animation: &Animation,
+    options: &RasterOptions,
+    resolution: usize,
+    paper: &hollowface::profile::PaperProfile,
+    picture_pixels: usize,
+) -> Result<Value> {
+    let Ok(grid) = hollowface::heightfield::raster_grid(animation.rest(), options) else {
+        return Ok(Value::Null);
+    };
+    let cells = grid.cell_count();
+    // The flat print raises the eyes only: a few per cent of the picture.
+    let (poster, sheet) = super::flat::poster_pixels(grid.width, grid.height, paper, (None, None));
+    let flat = budget::flat_bytes(cells, poster, sheet, 0.05);
+    let rest = animation.rest();
+    let mesh = (rest.vertex_count() * (animation.poses().len() + 1) + rest.triangle_count()) as u64
+        * budget::MESH_BYTES_PER_ELEMENT;
+    // The flat print is made while the portrait's raster, relief and eye relief are kept (about 240 bytes a cell), and
+    // the picture is held as a picture and as a texture (16 bytes a pixel).
+    let solves = budget::relief_bytes(cells, true, true).max(budget::print_bytes(cells, true));
+    let bytes = solves.max(flat + 200 * cells as u64) + 42 * cells as u64 + 16 * picture_pixels as u64;
+    let what = format!("a portrait relief of {} × {} cells", grid.width, grid.height);
+    let advice = format!("lower --resolution (now {resolution})");
+    super::memory::check_budget(budget::Estimate { bytes: bytes + mesh, what, advice })
+}
 
 pub fn run_portrait(args: &PortraitArgs, ui: &Ui) -> Result<Value> {
     let started = Instant::now();
@@ -91,6 +120,13 @@ pub fn run_portrait(args: &PortraitArgs, ui: &Ui) -> Result<Value> {
     let animation = &scene.animation;
     let weights = solve_weights(animation, &WeightsOptions::default())?;
     let raster_options = RasterOptions::default().with_resolution(args.resolution);
+    let memory = portrait_budget(
+        animation,
+        &raster_options,
+        args.resolution,
+        &paper,
+        texture.width() * texture.height(),
+    )?;
     let (field, raster, warnings) = rasterize(animation.rest(), &weights.values, &raster_options)?;
     ui.warnings(&warnings);
     let mut options = ReliefOptions::default();
@@ -215,6 +251,7 @@ pub fn run_portrait(args: &PortraitArgs, ui: &Ui) -> Result<Value> {
         "preview": preview_report,
         "files": names,
         "timings_s": { "total": started.elapsed().as_secs_f64() },
+        "memory": super::memory::with_peak(memory),
     });
     out.write("report.json", &serde_json::to_vec_pretty(&report)?)?;
     let dir = out.path().display().to_string();

@@ -149,6 +149,12 @@ fn the_command_reaches_the_canvas_depth_and_writes_everything() {
     assert!(report["fit"]["reprojection_mean_relative"].as_f64().unwrap() <= 0.03);
     // The eyes are the flat print's two raised regions.
     assert_eq!(report["flat"]["regions"].as_array().unwrap().len(), 2, "{}", report["flat"]);
+    // The memory estimate made before the raster is within 25 % of the run's measured peak.
+    let memory = &report["memory"];
+    if let (Some(estimate), Some(peak)) = (memory["estimate_bytes"].as_f64(), memory["peak_bytes"].as_f64()) {
+        let ratio = estimate / peak;
+        assert!((0.75..=1.25).contains(&ratio), "estimate {estimate} vs peak {peak}: {ratio:.3}");
+    }
     let files = tmp.files();
     for f in [
         "ml/portrait_canvas.stl",
