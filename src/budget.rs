@@ -112,6 +112,9 @@ pub fn flat_bytes(cells: usize, poster_pixels: u64, sheet_pixels: u64, raised: f
     solve.max(draw + pictures + decals)
 }
 
+/// Peak bytes per cell of `papercraft` of a relief (the relief, and its surface meshed before simplification).
+pub const PAPERCRAFT_BYTES_PER_CELL: u64 = 64;
+
 /// Refuses an estimate above the smallest limit, with a message that says what needs how much, what is
 /// available and from where, and how to need less; else returns the budget for the report.
 pub fn check(estimate: &Estimate, limits: &[MemoryLimit]) -> Result<MemoryReport> {

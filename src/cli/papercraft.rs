@@ -157,8 +157,19 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
     let input = &args.input;
     let stage = ui.stage("load", "reading the input");
     let is_relief = input.is_dir();
+    let mut memory = Value::Null;
     let (positions, triangles, mapping, texture) = if is_relief {
-        relief_mesh(&load_relief(input)?.0)?
+        let relief = load_relief(input)?.0;
+        let g = relief.field.grid;
+        let bytes = hollowface::budget::grid_estimate(
+            g.cell_count(),
+            hollowface::budget::PAPERCRAFT_BYTES_PER_CELL,
+            0,
+        );
+        let what = format!("the papercraft of a relief of {} × {} cells", g.width, g.height);
+        let advice = "make the relief at a lower --resolution".to_string();
+        memory = super::memory::check_budget(hollowface::budget::Estimate { bytes, what, advice })?;
+        relief_mesh(&relief)?
     } else {
         let name = input.display().to_string();
         let lower = name.to_ascii_lowercase();
@@ -212,6 +223,7 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
         "input": input.display().to_string(),
         "paper": paper.id,
         "papercraft": craft.report,
+        "memory": super::memory::with_peak(memory),
         "files": files.clone(),
         "timings_s": { "total": started.elapsed().as_secs_f64() },
     });

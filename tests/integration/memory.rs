@@ -86,6 +86,8 @@ fn max_memory_refuses_every_grid_command_with_its_option() {
     check_refused(&out, "--resolution", &tmp.join("p"));
     let out = hollowface(tmp.path(), &["preview", "rel", "-o", "pv", "--max-memory", "1M"]);
     check_refused(&out, "--size", &tmp.join("pv"));
+    let out = hollowface(tmp.path(), &["papercraft", "rel", "-o", "pc", "--max-memory", "1M"]);
+    check_refused(&out, "--resolution", &tmp.join("pc"));
     for bad in ["2X", "0", "1.5.2G"] {
         let out = hollowface(tmp.path(), &["--max-memory", bad, "profiles"]);
         assert_eq!(out.status.code(), Some(1), "{bad}: {}", stderr(&out));
