@@ -331,6 +331,10 @@ pub struct PapercraftTuning {
     /// Folds flatter than this many degrees are not drawn.
     #[arg(long, value_name = "DEG", default_value_t = 1.0)]
     pub fold_threshold_deg: f64,
+    /// Add Silhouette-style registration marks (a 5 mm square top left, 20 mm L marks top right and bottom
+    /// left, 10 mm from the edges) and keep their corners free: margins of at least 32 mm.
+    #[arg(long)]
+    pub print_and_cut: bool,
 }
 
 /// `hollowface face-space`.

@@ -4,6 +4,8 @@ use super::args::{PapercraftArgs, PapercraftTuning};
 use super::ui::Ui;
 use anyhow::Result;
 use hollowface::io::image::{RgbImage, encode_rgb8};
+use hollowface::io::net_dxf::page_dxf;
+use hollowface::io::net_page::regmarks;
 use hollowface::io::net_svg::page_svg;
 use hollowface::io::output::OutputSet;
 use hollowface::io::profile::find_profile;
@@ -48,6 +50,10 @@ pub fn options(tuning: &PapercraftTuning, paper: &PaperProfile, relief: bool) ->
     }
     options.net.tab_mm = tuning.tab_mm;
     options.net.fold_threshold_deg = tuning.fold_threshold_deg;
+    if tuning.print_and_cut {
+        // The registration marks' corners are kept free of pieces and of the footer.
+        options.net.margin_mm = options.net.margin_mm.max(regmarks::margin_mm());
+    }
     Ok(options)
 }
 
@@ -114,18 +120,20 @@ pub fn summary(p: &Papercraft) -> String {
     )
 }
 
-/// The name of page `page` (0-based) of `pages`: zero-padded to at least two digits, so they sort.
-pub fn page_name(page: usize, pages: usize) -> String {
+/// The name of page `page` (0-based) of `pages` with extension `ext`: zero-padded to at least two digits, so
+/// they sort.
+pub fn page_name(page: usize, pages: usize, ext: &str) -> String {
     let digits = pages.to_string().len().max(2);
-    format!("page-{:0digits$}.svg", page + 1)
+    format!("page-{:0digits$}.{ext}", page + 1)
 }
 
-/// The files of a papercraft: one SVG per page, all pages in one PDF, the net as JSON; `title` names the model
-/// on every page.
+/// The files of a papercraft: one SVG and one DXF per page, all pages in one PDF, the net as JSON; `title`
+/// names the model on every page; `print_and_cut` adds the registration marks to the SVG and PDF pages.
 pub fn papercraft_files(
     p: &Papercraft,
     texture: Option<&RgbImage>,
     title: &str,
+    print_and_cut: bool,
 ) -> Result<Vec<(String, Vec<u8>)>> {
     let png = texture.map(encode_rgb8).transpose()?;
     let tex = match (&png, texture) {
@@ -136,10 +144,17 @@ pub fn papercraft_files(
     };
     let mut files = Vec::new();
     for page in 0..p.net.pages {
-        files.push((page_name(page, p.net.pages), page_svg(&p.net, page, tex, title).into_bytes()));
+        let svg = page_svg(&p.net, page, tex, title, print_and_cut);
+        files.push((page_name(page, p.net.pages, "svg"), svg.into_bytes()));
+    }
+    for page in 0..p.net.pages {
+        files.push((page_name(page, p.net.pages, "dxf"), page_dxf(&p.net, page).into_bytes()));
     }
     let pdf_texture = texture.filter(|_| !p.report.texture_dropped);
-    files.push(("nets.pdf".into(), hollowface::io::net_pdf::nets_pdf(&p.net, pdf_texture, title)));
+    files.push((
+        "nets.pdf".into(),
+        hollowface::io::net_pdf::nets_pdf(&p.net, pdf_texture, title, print_and_cut),
+    ));
     let net = json!({
         "format": "hollowface-net",
         "version": 1,
@@ -202,7 +217,7 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
     let mut out = OutputSet::folder(&args.output, "papercraft")?;
     let mut files = Vec::new();
     let title = input.file_stem().map_or_else(|| input.display().to_string(), |s| s.to_string_lossy().into());
-    for (name, bytes) in papercraft_files(&craft, texture.as_ref(), &title)? {
+    for (name, bytes) in papercraft_files(&craft, texture.as_ref(), &title, args.tuning.print_and_cut)? {
         out.write(&name, &bytes)?;
         files.push(name);
     }

@@ -329,6 +329,7 @@ fn build(
             size_mm: None,
             tab_mm: 5.0,
             fold_threshold_deg: 1.0,
+            print_and_cut: false,
         };
         let (positions, triangles, mapping, texture) = super::papercraft::relief_mesh(&relief)?;
         let craft = hollowface::papercraft::make_papercraft(
@@ -339,7 +340,7 @@ fn build(
         )?;
         stage.done(super::papercraft::summary(&craft));
         for (name, bytes) in
-            super::papercraft::papercraft_files(&craft, texture.as_ref(), "hollowface bunny")?
+            super::papercraft::papercraft_files(&craft, texture.as_ref(), "hollowface bunny", false)?
         {
             files.push((format!("papercraft/{name}"), bytes));
         }

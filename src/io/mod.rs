@@ -7,6 +7,7 @@ pub mod image;
 pub mod inputs;
 pub mod landmarks;
 pub mod memory;
+pub mod net_dxf;
 pub mod net_page;
 pub mod net_pdf;
 pub mod net_svg;

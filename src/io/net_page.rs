@@ -126,6 +126,49 @@ pub fn footer_items(net: &Net, page: usize, title: &str) -> Vec<FooterItem> {
     items
 }
 
+/// Print-and-cut registration marks, in the Silhouette standard style (inkscape-silhouette's "Regmarks"):
+/// a filled 5 mm square at the top left and L marks with 20 mm arms at the top right and bottom left, lines
+/// 0.3 mm wide, their outer edges 10 mm from the page's edges. The cutter's optical sensor finds them and
+/// takes them as its origin: give it these offsets (10 mm) and the mark-to-mark distances (page − 20 mm).
+pub mod regmarks {
+    use crate::papercraft::geom::P2;
+
+    /// The marks' outer edges from the page's left, top, right and bottom edges, mm.
+    pub const INSET_MM: f64 = 10.0;
+    /// The side of the filled square at the top left, mm.
+    pub const SQUARE_MM: f64 = 5.0;
+    /// The arms of the L marks, mm.
+    pub const ARM_MM: f64 = 20.0;
+    /// The L marks' line width, mm.
+    pub const LINE_MM: f64 = 0.3;
+    /// The clear gap between a keep-out corner and the nearest piece, mm.
+    pub const CLEARANCE_MM: f64 = 2.0;
+
+    /// The margin that keeps every piece (and the footer) out of the marks' corners: the inset, an arm and
+    /// the clearance, 32 mm. A uniform margin wastes the middle of the page's edges, but the packing knows
+    /// only one margin, and it keeps the sensor's view of each mark clear.
+    pub fn margin_mm() -> f64 {
+        INSET_MM + ARM_MM + CLEARANCE_MM
+    }
+
+    /// The filled square (`x, y, width, height`) and the two L marks of a page of `page_mm`: polylines along
+    /// the lines' middles, so that with square caps and mitred corners the ink spans exactly the arms.
+    pub fn marks(page_mm: [f64; 2]) -> ([f64; 4], [[P2; 3]; 2]) {
+        let [w, h] = page_mm;
+        let (i, a) = (INSET_MM + 0.5 * LINE_MM, ARM_MM - LINE_MM);
+        let top_right = [[w - i - a, i], [w - i, i], [w - i, i + a]];
+        let bottom_left = [[i, h - i - a], [i, h - i], [i + a, h - i]];
+        ([INSET_MM, INSET_MM, SQUARE_MM, SQUARE_MM], [top_right, bottom_left])
+    }
+
+    /// The areas (`x0, y0, x1, y1`) where no piece may lie: the three marked corners, from the page's
+    /// corner to the mark's far end plus the clearance.
+    pub fn keep_out(page_mm: [f64; 2]) -> [[f64; 4]; 3] {
+        let ([w, h], m) = (page_mm, margin_mm());
+        [[0.0, 0.0, m, m], [w - m, 0.0, w, m], [0.0, h - m, m, h]]
+    }
+}
+
 /// Where the mark of a cut edge without a tab goes on side `side` of it: inside the face, near one end.
 pub fn mark_position(net: &Net, edge: usize, side: usize) -> (P2, f64) {
     let ce = &net.cut_edges[edge];

@@ -22,8 +22,9 @@ const HELVETICA: [u16; 95] = [
 ];
 
 /// Every page of a net in one PDF: faces (textured by `texture` where they have texture coordinates), tab
-/// fills, labels, marks and the footer, then the folds, the tab bases and, on top, the cut lines.
-pub fn nets_pdf(net: &Net, texture: Option<&RgbImage>, title: &str) -> Vec<u8> {
+/// fills, labels, marks and the footer, then (with `print_and_cut`) the registration marks, the folds, the tab
+/// bases and, on top, the cut lines.
+pub fn nets_pdf(net: &Net, texture: Option<&RgbImage>, title: &str, print_and_cut: bool) -> Vec<u8> {
     let mut pdf = Pdf::new();
     let (catalog, tree, font, image, info) =
         (Ref::new(1), Ref::new(2), Ref::new(3), Ref::new(4), Ref::new(5));
@@ -44,7 +45,10 @@ pub fn nets_pdf(net: &Net, texture: Option<&RgbImage>, title: &str) -> Vec<u8> {
     let [w, h] = net.options.page_mm;
     for (page, &(id, content_id)) in ids.iter().enumerate() {
         let tex = texture.map(|t| (t.width as u32, t.height as u32));
-        let content = miniz_oxide::deflate::compress_to_vec_zlib(&page_content(net, page, tex, title), 6);
+        let content = miniz_oxide::deflate::compress_to_vec_zlib(
+            &page_content(net, page, tex, title, print_and_cut),
+            6,
+        );
         let mut p = pdf.page(id);
         p.parent(tree).media_box(Rect::new(0.0, 0.0, (w * PT_PER_MM) as f32, (h * PT_PER_MM) as f32));
         p.contents(content_id);
@@ -61,7 +65,7 @@ pub fn nets_pdf(net: &Net, texture: Option<&RgbImage>, title: &str) -> Vec<u8> {
 }
 
 /// The drawing of one page, in millimetres with y down (the first operator maps them to points).
-fn page_content(net: &Net, page: usize, texture: Option<(u32, u32)>, title: &str) -> Vec<u8> {
+fn page_content(net: &Net, page: usize, texture: Option<(u32, u32)>, title: &str, marks: bool) -> Vec<u8> {
     let mut c = Content::new();
     let h = net.options.page_mm[1];
     let k = PT_PER_MM as f32;
@@ -70,12 +74,31 @@ fn page_content(net: &Net, page: usize, texture: Option<(u32, u32)>, title: &str
     faces(&mut c, net, &on_page, texture);
     annotations(&mut c, net, page);
     footer(&mut c, net, page, title);
+    if marks {
+        regmarks(&mut c, net.options.page_mm);
+    }
     let folds = |kind| net.folds.iter().filter(move |f| net.pieces[f.piece].page == page && f.kind == kind);
     stroke(&mut c, &MOUNTAIN, folds(FoldKind::Mountain).map(|f| vec![f.a, f.b]), false);
     stroke(&mut c, &VALLEY, folds(FoldKind::Valley).map(|f| vec![f.a, f.b]), false);
     stroke(&mut c, &TAB_BASE, tab_bases(net, page).into_iter().map(|ab| ab.to_vec()), false);
     stroke(&mut c, &CUT, on_page.iter().flat_map(|&p| cut_loops(net, p)), true);
     c.finish().to_vec()
+}
+
+/// The print-and-cut registration marks: the filled square and the two L marks, black.
+fn regmarks(c: &mut Content, page_mm: [f64; 2]) {
+    let ([x, y, w, h], ls) = regmarks::marks(page_mm);
+    c.save_state();
+    c.set_fill_rgb(0.0, 0.0, 0.0).set_stroke_rgb(0.0, 0.0, 0.0);
+    c.rect(x as f32, y as f32, w as f32, h as f32).fill_nonzero();
+    c.set_line_width(regmarks::LINE_MM as f32);
+    c.set_line_cap(pdf_writer::types::LineCapStyle::ProjectingSquareCap);
+    c.set_line_join(pdf_writer::types::LineJoinStyle::MiterJoin);
+    for l in ls {
+        path(c, &l, false);
+        c.stroke();
+    }
+    c.restore_state();
 }
 
 fn path(c: &mut Content, points: &[P2], close: bool) {

@@ -118,8 +118,15 @@ fn footer(net: &Net, page: usize, title: &str) -> Group {
 /// Render one page (0-based) as an SVG document sized in mm, with Inkscape layers: `Print` (faces, tabs,
 /// labels, marks and the footer), the folds, the tab bases to score, and on top `Cut` (one closed path per
 /// piece: its outline with its tabs, and nothing else).
-/// `texture`: PNG bytes with pixel width and height, used for faces with uv; `title` names the model.
-pub fn page_svg(net: &Net, page: usize, texture: Option<(&[u8], u32, u32)>, title: &str) -> String {
+/// `texture`: PNG bytes with pixel width and height, used for faces with uv; `title` names the model;
+/// `print_and_cut` adds the registration marks' layer `Regmarks` (printed, locked, never cut).
+pub fn page_svg(
+    net: &Net,
+    page: usize,
+    texture: Option<(&[u8], u32, u32)>,
+    title: &str,
+    print_and_cut: bool,
+) -> String {
     let [pw, ph] = net.options.page_mm;
     let mut doc = Document::new()
         .set("width", format!("{}mm", f(pw)))
@@ -161,8 +168,44 @@ pub fn page_svg(net: &Net, page: usize, texture: Option<(&[u8], u32, u32)>, titl
     if let Some(defs) = defs {
         doc = doc.add(defs);
     }
-    doc = doc.add(print).add(mountain).add(valley).add(bases).add(cut);
+    doc = doc.add(print);
+    if print_and_cut {
+        doc = doc.set("xmlns:sodipodi", "http://sodipodi.sourceforge.net/DTD/sodipodi-0.dtd");
+        doc = doc.add(regmarks_layer(net.options.page_mm));
+    }
+    doc = doc.add(mountain).add(valley).add(bases).add(cut);
     doc.to_string()
+}
+
+/// The registration marks as inkscape-silhouette makes them: a locked layer `Regmarks` (id `regmark`),
+/// which its "Send to Silhouette" skips, holding the filled square and the two L marks.
+fn regmarks_layer(page_mm: [f64; 2]) -> Group {
+    let ([x, y, w, h], ls) = regmarks::marks(page_mm);
+    let square = svg::node::element::Rectangle::new()
+        .set("x", f(x))
+        .set("y", f(y))
+        .set("width", f(w))
+        .set("height", f(h))
+        .set("fill", "#000")
+        .set("stroke", "none");
+    let mut g = Group::new()
+        .set("id", "regmark")
+        .set("inkscape:groupmode", "layer")
+        .set("inkscape:label", "Regmarks")
+        .set("sodipodi:insensitive", "true")
+        .add(square);
+    for l in ls {
+        let d = format!("M{}", pts(&l).replace(' ', " L"));
+        g = g.add(
+            svg::node::element::Path::new()
+                .set("d", d)
+                .set("fill", "none")
+                .set("stroke", "#000")
+                .set("stroke-width", f(regmarks::LINE_MM))
+                .set("stroke-linecap", "square"),
+        );
+    }
+    g
 }
 
 /// The faces of the pieces on a page, textured where there is a texture, and the definitions they use.

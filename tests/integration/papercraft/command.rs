@@ -40,7 +40,11 @@ fn a_relief_becomes_a_faithful_low_poly_net_without_overlaps() {
     assert_eq!(geo_overlaps(&craft.net), 0);
     assert_eq!(r.net.overlaps, 0);
     for page in 0..craft.net.pages {
-        check_svg(&craft.net, page, &hollowface::io::net_svg::page_svg(&craft.net, page, None, "test"));
+        check_svg(
+            &craft.net,
+            page,
+            &hollowface::io::net_svg::page_svg(&craft.net, page, None, "test", false),
+        );
     }
 }
 
@@ -153,7 +157,7 @@ fn the_command_writes_pages_in_mm_and_a_net_that_agrees() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let files = tmp.files();
     let pages: Vec<&String> = files.iter().filter(|f| f.starts_with("nets/page-")).collect();
-    assert_eq!(pages, ["nets/page-01.svg"], "{files:?}");
+    assert_eq!(pages, ["nets/page-01.dxf", "nets/page-01.svg"], "{files:?}");
 }
 
 #[test]

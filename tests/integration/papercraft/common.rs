@@ -587,7 +587,7 @@ pub fn check_cut_layer(polys: &[Vec<[f64; 2]>], doc: &roxmltree::Document) {
     }
     for g in doc.descendants().filter(|n| n.attribute("stroke").is_some_and(|s| s != "none")) {
         let solid = g.attribute("stroke-dasharray").is_none();
-        let in_print = g.ancestors().any(|n| n.attribute("id") == Some("print"));
+        let in_print = g.ancestors().any(|n| matches!(n.attribute("id"), Some("print" | "regmark")));
         assert!(!solid || in_print || g.attribute("id") == Some("cut"), "a solid line outside the cut layer");
     }
 }
@@ -598,7 +598,7 @@ pub fn check_all(mesh: &Mesh, opts: &NetOptions) -> (Net, NetReport) {
     check_annotations(mesh, &net, &rep);
     assert_eq!(geo_overlaps(&net), 0, "geo finds overlaps");
     for p in 0..net.pages {
-        check_svg(&net, p, &hollowface::io::net_svg::page_svg(&net, p, None, "test"));
+        check_svg(&net, p, &hollowface::io::net_svg::page_svg(&net, p, None, "test", false));
     }
     (net, rep)
 }

@@ -106,7 +106,7 @@ fn textured_svg_affine_maps_uv_to_corners() {
         .collect();
     let (net, _) = unfold(&p, &f, Some(&uv), &a4()).unwrap();
     let png = b"\x89PNG\r\n\x1a\nfake";
-    let svg = page_svg(&net, 0, Some((png, 64, 32)), "test");
+    let svg = page_svg(&net, 0, Some((png, 64, 32)), "test", false);
     let doc = roxmltree::Document::parse(&svg).unwrap();
     let uses: Vec<_> = doc.descendants().filter(|n| n.has_tag_name("use")).collect();
     assert_eq!(uses.len(), 12);
