@@ -12,11 +12,15 @@ const L_PRISM: &str = "v 0 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\n\
                        f 6 5 4 3 2 1\nf 7 8 9 10 11 12\n\
                        f 1 2 8 7\nf 2 3 9 8\nf 3 4 10 9\nf 4 5 11 10\nf 5 6 12 11\nf 6 1 7 12\n";
 
+/// A cube: its square pieces reach into the page's corners.
+const CUBE: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
+                    f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+
 type Segment = ([f64; 2], [f64; 2]);
 
-/// Runs the papercraft of the L prism on letter paper at `size` mm into `nets/`; returns the page count.
-fn papercraft(tmp: &TempDir, size: &str, extra: &[&str]) -> usize {
-    std::fs::write(tmp.join("l.obj"), L_PRISM).unwrap();
+/// Runs the papercraft of `mesh` (OBJ text) on letter paper at `size` mm into `nets/`; returns the page count.
+fn papercraft(tmp: &TempDir, mesh: &str, size: &str, extra: &[&str]) -> usize {
+    std::fs::write(tmp.join("l.obj"), mesh).unwrap();
     let mut args = vec!["papercraft", "l.obj", "--paper", "letter", "--size-mm", size, "-o", "nets"];
     args.extend_from_slice(extra);
     let out = hollowface(tmp.path(), &args);
@@ -116,7 +120,7 @@ fn same(s: Segment, t: Segment) -> bool {
 #[test]
 fn every_page_has_a_dxf_in_mm_with_the_svg_cut_and_score_lines_on_their_layers() {
     let tmp = TempDir::new("papercraft-dxf");
-    let pages = papercraft(&tmp, "90", &[]);
+    let pages = papercraft(&tmp, L_PRISM, "90", &[]);
     assert!(pages >= 1);
     let [w, h] = [215.9, 279.4];
     let (mut cuts, mut scores) = (0, 0);
@@ -197,49 +201,53 @@ fn ink_box(n: &roxmltree::Node) -> [f64; 4] {
 
 #[test]
 fn print_and_cut_adds_silhouette_marks_and_keeps_their_corners_free() {
-    let tmp = TempDir::new("papercraft-regmarks");
     let [w, h] = [215.9, 279.4];
-    let pages = papercraft(&tmp, "90", &["--print-and-cut"]);
     // Where inkscape-silhouette puts them, 10 mm from the edges: the 5 mm square top left, the L marks with
     // 20 mm arms top right and bottom left, 0.3 mm lines.
     let expected =
         [[10.0, 10.0, 15.0, 15.0], [w - 30.0, 10.0, w - 10.0, 30.0], [10.0, h - 30.0, 30.0, h - 10.0]];
-    for page in 1..=pages {
-        let svg = std::fs::read_to_string(tmp.join(&format!("nets/page-{page:02}.svg"))).unwrap();
-        let doc = roxmltree::Document::parse(&svg).unwrap();
-        let layer =
-            doc.descendants().find(|n| n.attribute("id") == Some("regmark")).expect("a regmark layer");
-        let ink = "http://www.inkscape.org/namespaces/inkscape";
-        assert_eq!(layer.attribute((ink, "label")), Some("Regmarks"));
-        assert_eq!(layer.attribute((ink, "groupmode")), Some("layer"));
-        let marks: Vec<roxmltree::Node> = layer.children().filter(|n| n.is_element()).collect();
-        assert_eq!(marks.len(), 3);
-        assert_eq!(marks[0].attribute("fill"), Some("#000"), "the square is filled");
-        for (m, want) in marks.iter().zip(expected) {
-            let got = ink_box(m);
-            assert!(got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-6), "{got:?} ≠ {want:?}");
-            if m.has_tag_name("path") {
-                assert_eq!(m.attribute("stroke-width"), Some("0.3"));
+    for mesh in [CUBE, L_PRISM] {
+        let tmp = TempDir::new("papercraft-regmarks");
+        let pages = papercraft(&tmp, mesh, "90", &["--print-and-cut"]);
+        for page in 1..=pages {
+            let svg = std::fs::read_to_string(tmp.join(&format!("nets/page-{page:02}.svg"))).unwrap();
+            let doc = roxmltree::Document::parse(&svg).unwrap();
+            let layer =
+                doc.descendants().find(|n| n.attribute("id") == Some("regmark")).expect("a regmark layer");
+            let ink = "http://www.inkscape.org/namespaces/inkscape";
+            assert_eq!(layer.attribute((ink, "label")), Some("Regmarks"));
+            assert_eq!(layer.attribute((ink, "groupmode")), Some("layer"));
+            let marks: Vec<roxmltree::Node> = layer.children().filter(|n| n.is_element()).collect();
+            assert_eq!(marks.len(), 3);
+            assert_eq!(marks[0].attribute("fill"), Some("#000"), "the square is filled");
+            for (m, want) in marks.iter().zip(expected) {
+                let got = ink_box(m);
+                assert!(got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-6), "{got:?} ≠ {want:?}");
+                if m.has_tag_name("path") {
+                    assert_eq!(m.attribute("stroke-width"), Some("0.3"));
+                }
+            }
+            // No cut line, and no footer, in the marks' corners (from the page's corner to 1 mm past the L marks).
+            let corners = [[0.0, 0.0, 31.0, 31.0], [w - 31.0, 0.0, w, 31.0], [0.0, h - 31.0, 31.0, h]];
+            let clear = |p: [f64; 2]| {
+                corners.iter().all(|c| !(c[0]..=c[2]).contains(&p[0]) || !(c[1]..=c[3]).contains(&p[1]))
+            };
+            let cut = svg_segments(&doc, "cut");
+            assert!(!cut.is_empty());
+            assert!(cut.iter().all(|s| clear(s.0) && clear(s.1)), "a piece in a mark's corner");
+            let footer =
+                doc.descendants().filter(|n| n.ancestors().any(|a| a.attribute("id") == Some("footer")));
+            for n in footer.filter(|n| n.has_tag_name("rect") || n.has_tag_name("text")) {
+                let p =
+                    [n.attribute("x").unwrap().parse().unwrap(), n.attribute("y").unwrap().parse().unwrap()];
+                assert!(clear(p), "the footer at {p:?} is in a mark's corner");
             }
         }
-        // No cut line, and no footer, in the marks' corners (from the page's corner to 1 mm past the L marks).
-        let corners = [[0.0, 0.0, 31.0, 31.0], [w - 31.0, 0.0, w, 31.0], [0.0, h - 31.0, 31.0, h]];
-        let clear = |p: [f64; 2]| {
-            corners.iter().all(|c| !(c[0]..=c[2]).contains(&p[0]) || !(c[1]..=c[3]).contains(&p[1]))
-        };
-        let cut = svg_segments(&doc, "cut");
-        assert!(!cut.is_empty());
-        assert!(cut.iter().all(|s| clear(s.0) && clear(s.1)), "a piece in a mark's corner");
-        let footer = doc.descendants().filter(|n| n.ancestors().any(|a| a.attribute("id") == Some("footer")));
-        for n in footer.filter(|n| n.has_tag_name("rect") || n.has_tag_name("text")) {
-            let p = [n.attribute("x").unwrap().parse().unwrap(), n.attribute("y").unwrap().parse().unwrap()];
-            assert!(clear(p), "the footer at {p:?} is in a mark's corner");
-        }
+        check_pdf_marks(&tmp.join("nets/nets.pdf"), &expected, true);
     }
-    check_pdf_marks(&tmp.join("nets/nets.pdf"), &expected, true);
     // Without the flag: no marks.
     let tmp = TempDir::new("papercraft-no-regmarks");
-    papercraft(&tmp, "90", &[]);
+    papercraft(&tmp, L_PRISM, "90", &[]);
     let svg = std::fs::read_to_string(tmp.join("nets/page-01.svg")).unwrap();
     assert!(!svg.contains("regmark"));
     check_pdf_marks(&tmp.join("nets/nets.pdf"), &expected, false);
