@@ -3,8 +3,9 @@
 //! Positions, faces and vertex colours (`v x y z r g b`) are read in the file's own vertex order, so that
 //! vertex `k` of the mesh is the `k`-th `v` line of the file: poses, weight files and other tools agree on
 //! the numbering. `tobj` reads the texture coordinates and the materials (`mtllib`, `usemtl`, `Kd`,
-//! `map_Kd`); its triangles are matched corner by corner with ours. Polygons are split into fans from their
-//! first vertex, like `tobj` does; points and lines are ignored. Several objects and groups are merged.
+//! `map_Kd`); its triangles are matched corner by corner with ours. Polygons are split into fans (balanced
+//! triangles above 16 corners) from a corner chosen so that no diagonal is an edge of the mesh or another
+//! polygon's diagonal (a manifold quad mesh stays manifold); points and lines are ignored. Several objects and groups are merged.
 
 use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::io::image::decode_texture;
@@ -21,6 +22,8 @@ struct Scan {
     colors: Vec<[f32; 3]>,
     colors_complete: bool,
     triangles: Vec<[u32; 3]>,
+    /// Where each polygon's split starts (see [`fan_starts`]), in file order.
+    fan_starts: Vec<u32>,
     /// The first large face that visits a vertex more than once (its line, corners and triangles dropped).
     repeating_face: Option<(usize, usize, usize)>,
 }
@@ -29,34 +32,39 @@ fn parse_error(name: &str, line: usize, message: impl std::fmt::Display) -> Erro
     Error::new(ErrorKind::Parse, format!("{name}: line {line}: {message}"))
 }
 
-/// Polygons of up to this many corners are split into a fan from their first corner, as `tobj` does.
+/// Polygons of up to this many corners are split into a fan.
 const FAN_MAX: usize = 16;
 
-/// Splits a polygon's corners (vertex indices, in order) into triangles of corner positions.
+/// Fan starts tried for a larger polygon (each try is linear in its corners).
+const LARGE_STARTS: usize = 3;
+
+/// Splits a polygon's corners (vertex indices, in order) into triangles of corner positions, starting at
+/// corner `first` (see [`fan_starts`]).
 ///
-/// Small polygons become a fan from the first corner. Larger ones are split in linear time into balanced
-/// triangles: `(0, n/3, 2n/3)`, then each arc between two corners of a triangle at its middle corner, so a
-/// large convex polygon gives no fan of slivers (each as long as the polygon), whose bounding boxes would
-/// make every later rasterisation quadratic. A large polygon that visits a vertex more than once (not a
-/// simple polygon) keeps only the first of equal triangles, and none with a repeated vertex; the result is
-/// a function of the indices' equality pattern only, so both readings of a face (ours and `tobj`'s)
-/// agree. Returns how many triangles were dropped.
-fn triangulate(corners: &[u32], out: &mut Vec<[u32; 3]>) -> usize {
+/// Small polygons become a fan from corner `first`. Larger ones are split in linear time into balanced
+/// triangles: `(0, n/3, 2n/3)`, then each arc between two corners of a triangle at its middle corner (corner
+/// positions counted from `first`), so a large convex polygon gives no fan of slivers (each as long as the
+/// polygon), whose bounding boxes would make every later rasterisation quadratic. A large polygon that visits
+/// a vertex more than once (not a simple polygon) keeps only the first of equal triangles, and none with a
+/// repeated vertex; the result is a function of the indices' equality pattern and `first` only, so both
+/// readings of a face (ours and `tobj`'s) agree. Returns how many triangles were dropped.
+fn triangulate(corners: &[u32], first: u32, out: &mut Vec<[u32; 3]>) -> usize {
     let n = corners.len();
     let start = out.len();
+    // Corner positions fit in u32: a face's line is shorter than the 2 GiB a mesh file may have.
+    let turn = |t: [u32; 3]| t.map(|c| (c + first) % n as u32);
     if n <= FAN_MAX {
-        out.extend((1..n.saturating_sub(1) as u32).map(|k| [0, k, k + 1]));
+        out.extend((1..n.saturating_sub(1) as u32).map(|k| turn([0, k, k + 1])));
         return 0;
     }
-    // Corner positions fit in u32: a face's line is shorter than the 2 GiB a mesh file may have.
     let n = n as u32;
     let (a, b) = (n / 3, 2 * n / 3);
-    out.push([0, a, b]);
+    out.push(turn([0, a, b]));
     let mut arcs = vec![(0, a), (a, b), (b, n)];
     while let Some((i, j)) = arcs.pop() {
         if j - i >= 2 {
             let m = (i + j) / 2;
-            out.push([i, m, j % n]);
+            out.push(turn([i, m, j % n]));
             arcs.push((m, j));
             arcs.push((i, m));
         }
@@ -84,6 +92,71 @@ fn triangulate(corners: &[u32], out: &mut Vec<[u32; 3]>) -> usize {
     out.truncate(start);
     out.extend(kept);
     before - out.len()
+}
+
+/// The diagonals (vertex pairs) of a polygon split from corner `first`, into `diagonals`.
+fn diagonals_of(c: &[u32], first: u32, tris: &mut Vec<[u32; 3]>, diagonals: &mut Vec<(u32, u32)>) {
+    tris.clear();
+    triangulate(c, first, tris);
+    diagonals.clear();
+    let n = c.len() as u32;
+    for t in tris.iter() {
+        for (i, j) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let gap = (j + n - i) % n;
+            if gap != 1 && gap != n - 1 {
+                diagonals.push((c[i as usize], c[j as usize]));
+            }
+        }
+    }
+}
+
+/// An undirected edge between two vertices, as one key.
+fn edge_key(a: u32, b: u32) -> u64 {
+    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+    (lo as u64) << 32 | hi as u64
+}
+
+/// The corner ranges of the polygons, from their end offsets.
+fn polygon_ranges(ends: &[usize]) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+    ends.iter().scan(0, |from, &end| {
+        let r = *from..end;
+        *from = end;
+        Some(r)
+    })
+}
+
+/// The corner each polygon's split starts at (0 for triangles): the first whose diagonals are neither a
+/// side of any polygon of the file nor a diagonal already chosen for an earlier one, nor join a vertex to
+/// itself. A quad's fan diagonal may be an existing edge of the mesh (Blender's Suzanne has such quads);
+/// splitting along it would make an edge of four faces out of a manifold polygon mesh. Where no start
+/// avoids them, the first corner is kept.
+fn fan_starts(corners: &[u32], ends: &[usize]) -> Vec<u32> {
+    let mut starts = vec![0u32; ends.len()];
+    if polygon_ranges(ends).all(|r| r.len() <= 3) {
+        return starts;
+    }
+    let mut edges = std::collections::HashSet::new();
+    for r in polygon_ranges(ends) {
+        let c = &corners[r];
+        edges.extend((0..c.len()).map(|k| edge_key(c[k], c[(k + 1) % c.len()])));
+    }
+    let mut tris = Vec::new();
+    let mut diagonals = Vec::new();
+    for (face, r) in polygon_ranges(ends).enumerate() {
+        let c = &corners[r];
+        if c.len() <= 3 {
+            continue;
+        }
+        let tries = if c.len() <= FAN_MAX { c.len() } else { LARGE_STARTS } as u32;
+        let free = (0..tries).find(|&first| {
+            diagonals_of(c, first, &mut tris, &mut diagonals);
+            diagonals.iter().all(|&(a, b)| a != b && !edges.contains(&edge_key(a, b)))
+        });
+        starts[face] = free.unwrap_or(0);
+        diagonals_of(c, starts[face], &mut tris, &mut diagonals);
+        edges.extend(diagonals.iter().map(|&(a, b)| edge_key(a, b)));
+    }
+    starts
 }
 
 /// Parses the numbers of a `v` line into the scan.
@@ -174,10 +247,12 @@ fn scan(text: &str, name: &str) -> Result<Scan> {
         colors: Vec::new(),
         colors_complete: true,
         triangles: Vec::new(),
+        fan_starts: Vec::new(),
         repeating_face: None,
     };
     let mut corners: Vec<u32> = Vec::new();
-    let mut local: Vec<[u32; 3]> = Vec::new();
+    // Every face's corners, one after another, with each face's end and line.
+    let (mut all, mut ends, mut lines) = (Vec::new(), Vec::new(), Vec::new());
     // The largest vertex reference of each face, with its line, to check once all vertices are known.
     let mut pending: Vec<(usize, u32)> = Vec::new();
     for (number, line) in text.lines().enumerate() {
@@ -188,12 +263,9 @@ fn scan(text: &str, name: &str) -> Result<Scan> {
             Some("f") => {
                 scan_corners(tokens, s.positions.len(), &mut corners, name, number)?;
                 pending.push((number, corners.iter().copied().max().unwrap_or(0)));
-                local.clear();
-                let dropped = triangulate(&corners, &mut local);
-                if dropped > 0 && s.repeating_face.is_none() {
-                    s.repeating_face = Some((number, corners.len(), dropped));
-                }
-                s.triangles.extend(local.iter().map(|t| t.map(|c| corners[c as usize])));
+                all.extend_from_slice(&corners);
+                ends.push(all.len());
+                lines.push(number);
             }
             _ => {}
         }
@@ -205,6 +277,17 @@ fn scan(text: &str, name: &str) -> Result<Scan> {
             line,
             format!("a face refers to vertex {} but the file has only {count} vertices", index as u64 + 1),
         ));
+    }
+    s.fan_starts = fan_starts(&all, &ends);
+    let mut local: Vec<[u32; 3]> = Vec::new();
+    for ((r, &first), &number) in polygon_ranges(&ends).zip(&s.fan_starts).zip(&lines) {
+        let corners = &all[r];
+        local.clear();
+        let dropped = triangulate(corners, first, &mut local);
+        if dropped > 0 && s.repeating_face.is_none() {
+            s.repeating_face = Some((number, corners.len(), dropped));
+        }
+        s.triangles.extend(local.iter().map(|t| t.map(|c| corners[c as usize])));
     }
     Ok(s)
 }
@@ -281,7 +364,7 @@ pub fn decode_obj(bytes: &[u8], name: &str, read_resource: ResourceReader) -> Re
         ..Default::default()
     };
     if !parts.triangles.is_empty() && has_attributes(&text) {
-        attributes_from_tobj(&text, name, read_resource, &mut parts, &mut warnings);
+        attributes_from_tobj(&text, name, read_resource, &s.fan_starts, &mut parts, &mut warnings);
     }
     let mesh =
         Mesh::new(parts).map_err(|e| Error::with_source(ErrorKind::InvalidMesh, name.to_string(), e))?;
@@ -326,6 +409,7 @@ fn attributes_from_tobj(
     text: &str,
     name: &str,
     read_resource: ResourceReader,
+    fan_starts: &[u32],
     parts: &mut MeshParts,
     warnings: &mut Vec<Warning>,
 ) {
@@ -377,7 +461,7 @@ fn attributes_from_tobj(
             Vec::new()
         }
     };
-    let faces = tobj_triangles(&models);
+    let faces = tobj_triangles(&models, fan_starts);
     let total: usize = faces.iter().map(Vec::len).sum();
     if total != parts.triangles.len() {
         warnings.push(Warning::new(
@@ -444,9 +528,11 @@ fn attributes_from_tobj(
     }
 }
 
-/// The triangles of each `tobj` model, as positions into its corner arrays, split like the scan's.
-fn tobj_triangles(models: &[tobj::Model]) -> Vec<Vec<[usize; 3]>> {
+/// The triangles of each `tobj` model, as positions into its corner arrays, split like the scan's (the
+/// models' faces, one model after another, are the file's faces in order, each split from its fan start).
+fn tobj_triangles(models: &[tobj::Model], fan_starts: &[u32]) -> Vec<Vec<[usize; 3]>> {
     let mut local = Vec::new();
+    let mut starts = fan_starts.iter().copied();
     models
         .iter()
         .map(|model| {
@@ -463,7 +549,7 @@ fn tobj_triangles(models: &[tobj::Model]) -> Vec<Vec<[usize; 3]>> {
             for arity in arities {
                 let Some(corners) = mesh.indices.get(start..start + arity) else { break };
                 local.clear();
-                triangulate(corners, &mut local);
+                triangulate(corners, starts.next().unwrap_or(0), &mut local);
                 triangles.extend(local.iter().map(|t| t.map(|c| start + c as usize)));
                 start += arity;
             }
@@ -577,6 +663,72 @@ mod tests {
         assert_eq!(mesh.corner_uv().unwrap()[1], [1.0, 0.0]);
         let c = mesh.albedo_at(0, [1.0, 0.0, 0.0]).unwrap();
         assert!((c[2] - 30.0 / 255.0).abs() < 1e-6);
+    }
+
+    /// How many triangles share each undirected edge.
+    fn edge_faces(triangles: &[[u32; 3]]) -> std::collections::HashMap<u64, usize> {
+        let mut counts = std::collections::HashMap::new();
+        for t in triangles {
+            for k in 0..3 {
+                *counts.entry(edge_key(t[k], t[(k + 1) % 3])).or_insert(0) += 1;
+            }
+        }
+        counts
+    }
+
+    /// A unit cube of quads whose top face is split into two quads by a vertex raised above its middle
+    /// (valence 2): a fan from each quad's first corner gives both the same diagonal, an edge of 4 faces.
+    /// Every vertex has a texture coordinate, its x and y.
+    fn split_cube() -> String {
+        let v = [[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.], [0., 0., 1.], [1., 0., 1.]];
+        let v = [&v[..], &[[1., 1., 1.], [0., 1., 1.], [0.5, 0.5, 1.1]]].concat();
+        let faces: [&[u32]; 7] = [
+            &[1, 4, 3, 2],
+            &[1, 2, 6, 5],
+            &[2, 3, 7, 6],
+            &[3, 4, 8, 7],
+            &[4, 1, 5, 8],
+            &[5, 6, 7, 9],
+            &[5, 9, 7, 8],
+        ];
+        let mut obj: String =
+            v.iter().map(|p| format!("v {} {} {}\nvt {} {}\n", p[0], p[1], p[2], p[0], p[1])).collect();
+        for f in faces {
+            obj += &format!("f {}\n", f.iter().map(|i| format!("{i}/{i}")).collect::<Vec<_>>().join(" "));
+        }
+        obj
+    }
+
+    #[test]
+    fn quad_meshes_split_without_non_manifold_edges() {
+        let (mesh, warnings) = decode_obj(split_cube().as_bytes(), "t.obj", &no_resources).unwrap();
+        assert!(warnings.is_empty(), "{warnings:?}");
+        let counts = edge_faces(mesh.triangles());
+        assert_eq!(mesh.triangle_count(), 14);
+        assert!(counts.values().all(|&c| c == 2), "{counts:?}");
+        // Each corner keeps its own texture coordinate: its vertex's x and y.
+        let uv = mesh.corner_uv().unwrap();
+        for (t, tri) in mesh.triangles().iter().enumerate() {
+            for k in 0..3 {
+                let p = mesh.positions()[tri[k] as usize];
+                assert_eq!(uv[3 * t + k], [p[0] as f32, p[1] as f32], "triangle {t} corner {k}");
+            }
+        }
+        // A quad whose fan diagonal is an edge of two triangles: a tetrahedron.
+        let tetra = "v 0 0 0\nv 1 0 1\nv 1 1 0\nv 0 1 1\nf 1 2 3 4\nf 1 3 2\nf 1 4 3\n";
+        let (mesh, _) = decode_obj(tetra.as_bytes(), "t.obj", &no_resources).unwrap();
+        let counts = edge_faces(mesh.triangles());
+        assert_eq!((counts.len(), mesh.triangle_count()), (6, 4));
+        assert!(counts.values().all(|&c| c == 2), "{counts:?}");
+    }
+
+    #[test]
+    fn fan_starts_avoid_existing_edges_and_chosen_diagonals() {
+        // A quad and a pentagon: the quad's diagonal 0-2 is a side of the pentagon, so it starts at 1.
+        let corners = [0, 1, 2, 3, 0, 2, 4, 5, 6];
+        assert_eq!(fan_starts(&corners, &[4, 9]), vec![1, 0]);
+        // Triangles only: no choice to make.
+        assert_eq!(fan_starts(&[0, 1, 2, 2, 1, 3], &[3, 6]), vec![0, 0]);
     }
 
     #[test]
