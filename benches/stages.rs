@@ -315,6 +315,45 @@ fn papercraft() {
             run,
         );
     }
+    papercraft_100k();
+}
+
+/// A 100,000-face bumpy torus, 100 mm across, with no face budget: the automatic buildable budget.
+fn papercraft_100k() {
+    use hollowface::papercraft::{PapercraftOptions, TextureMapping, make_papercraft};
+    let (nu, nv) = (250u32, 200u32);
+    let mut positions = Vec::new();
+    for i in 0..nu {
+        let u = std::f64::consts::TAU * i as f64 / nu as f64;
+        for j in 0..nv {
+            let v = std::f64::consts::TAU * j as f64 / nv as f64;
+            let r = 15.0 * (1.0 + 0.08 * (7.0 * u).sin() * (5.0 * v).sin());
+            positions.push([(35.0 + r * v.cos()) * u.cos(), (35.0 + r * v.cos()) * u.sin(), r * v.sin()]);
+        }
+    }
+    let at = |i: u32, j: u32| (i % nu) * nv + j % nv;
+    let triangles: Vec<[u32; 3]> = (0..nu)
+        .flat_map(|i| (0..nv).map(move |j| (i, j)))
+        .flat_map(|(i, j)| {
+            [[at(i, j), at(i + 1, j), at(i + 1, j + 1)], [at(i, j), at(i + 1, j + 1), at(i, j + 1)]]
+        })
+        .collect();
+    let mut options = PapercraftOptions::new([210.0, 297.0], 5.0);
+    options.auto_faces = true;
+    let run = || make_papercraft(&positions, &triangles, &TextureMapping::None, &options).expect("net");
+    let r = run().report;
+    bench(
+        &format!(
+            "torus of {} faces, no budget: {:?} automatic faces, Hausdorff {:.3} mm, {} pieces, {} overlaps",
+            triangles.len(),
+            r.auto_faces,
+            r.hausdorff.as_ref().map_or(0.0, |h| h.symmetric),
+            r.net.pieces,
+            r.net.overlaps
+        ),
+        1,
+        run,
+    );
 }
 
 fn face_prior() {

@@ -316,10 +316,10 @@ pub struct PapercraftTuning {
     /// The paper: a shipped paper profile's id (a4, letter, a3) or a .toml file.
     #[arg(long, value_name = "NAME|FILE", default_value = "a4")]
     pub paper: String,
-    /// Simplify to at most this many faces (default: 500 for a relief; a mesh is kept as it is).
+    /// Simplify to at most this many faces (default: 500 for a relief; a mesh finer than its print size allows, as many faces of 3 mm features as its surface holds, 100 to 2000, with a note).
     #[arg(long, value_name = "N")]
     pub faces: Option<usize>,
-    /// Simplify as far as the surface moves by at most this many mm (with or instead of --faces).
+    /// Simplify as far as the surface moves by at most this many mm: a bound on the sampled symmetric Hausdorff distance the report gives (with or instead of --faces).
     #[arg(long, value_name = "MM")]
     pub max_error_mm: Option<f64>,
     /// The model's longest side in mm (default: a relief 150 mm; a mesh keeps its units as mm).

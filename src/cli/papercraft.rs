@@ -9,7 +9,7 @@ use hollowface::io::output::OutputSet;
 use hollowface::io::profile::find_profile;
 use hollowface::io::relief_dir::load_relief;
 use hollowface::mesh::Mesh;
-use hollowface::papercraft::{Papercraft, PapercraftOptions, TextureMapping, make_papercraft};
+use hollowface::papercraft::{Papercraft, PapercraftOptions, Step, TextureMapping, make_papercraft_with};
 use hollowface::profile::{PaperProfile, Profile};
 use hollowface::relief::Relief;
 use hollowface::{Error, ErrorKind};
@@ -43,6 +43,8 @@ pub fn options(tuning: &PapercraftTuning, paper: &PaperProfile, relief: bool) ->
     options.faces = tuning.faces.or((relief && tuning.max_error_mm.is_none()).then_some(500));
     options.max_error_mm = tuning.max_error_mm;
     options.size_mm = tuning.size_mm.or(relief.then_some(150.0));
+    // A mesh finer than its print size allows is simplified to a buildable budget (a relief has its own).
+    options.auto_faces = !relief;
     if !(tuning.tab_mm.is_finite() && tuning.tab_mm > 0.0) {
         return Err(Error::new(ErrorKind::InvalidOptions, "--tab-mm must be a positive length").into());
     }
@@ -181,11 +183,30 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
         mesh_parts(&mesh)
     };
     stage.done(format!("{}: {} triangles; paper {}", input.display(), triangles.len(), paper.name));
-    let stage = ui.stage("papercraft", "simplifying, unfolding and laying out the nets");
+    let stage = ui.steps("papercraft", Step::COUNT);
     let options = options(&args.tuning, &paper, is_relief)?;
-    let craft = make_papercraft(&positions, &triangles, &mapping, &options)
+    let mut progress = |step: Step| {
+        let doing = match step {
+            Step::Repair => "repairing degenerate and flipped faces".to_string(),
+            Step::Simplify(1) => "simplifying".to_string(),
+            Step::Simplify(n) => format!("simplifying again, within the error bound (try {n})"),
+            Step::Measure => "measuring the Hausdorff distance".to_string(),
+            Step::Unfold => "unfolding and laying out the nets".to_string(),
+        };
+        stage.step(step.index(), &doing);
+    };
+    let craft = make_papercraft_with(&positions, &triangles, &mapping, &options, &mut progress)
         .map_err(|e| e.context(input.display()))?;
     stage.done(summary(&craft));
+    if let Some(faces) = craft.report.auto_faces.filter(|_| !ui.quiet) {
+        super::ui::errln!(
+            "note: {} has {} faces, finer than a {:.0} mm model can be cut and folded (features of {} mm): simplified to {faces} faces (--faces or --max-error-mm sets another)",
+            input.display(),
+            triangles.len(),
+            craft.report.size_mm.iter().cloned().fold(0.0, f64::max),
+            hollowface::papercraft::MIN_FEATURE_MM
+        );
+    }
     if craft.report.reoriented_faces > 0 && !ui.quiet {
         super::ui::errln!(
             "note: {} faces of {} disagreed with their neighbours' orientation or faced inwards: they were turned so the printed side is the outside",

@@ -1,5 +1,5 @@
-//! Terminal feedback: one summary line per stage on standard error, and a spinner while a stage runs
-//! (drawn only when standard error is a terminal).
+//! Terminal feedback: one summary line per stage on standard error, and a spinner or a progress bar of
+//! steps while a stage runs (drawn only when standard error is a terminal).
 //!
 //! Every line goes through [`outln!`] (standard output) or [`errln!`] (standard error), which ignore a
 //! closed stream: `hollowface demo 2>&1 | head -1` must not panic once `head` has gone, and the command
@@ -39,6 +39,21 @@ pub struct Stage {
 }
 
 impl Ui {
+    /// A stage of `steps` steps shown as a progress bar (its message set by [`Stage::step`]).
+    pub fn steps(&self, name: &'static str, steps: u64) -> Stage {
+        let spinner = (!self.quiet).then(|| {
+            let bar = ProgressBar::new(steps);
+            bar.set_style(
+                ProgressStyle::with_template("{msg:<48} [{bar:24}] {pos}/{len} {elapsed}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar())
+                    .progress_chars("=> "),
+            );
+            bar.enable_steady_tick(Duration::from_millis(120));
+            bar
+        });
+        Stage { name, started: Instant::now(), spinner, quiet: self.quiet }
+    }
+
     pub fn stage(&self, name: &'static str, doing: &str) -> Stage {
         let spinner = (!self.quiet).then(|| {
             let bar = ProgressBar::new_spinner();
@@ -63,6 +78,14 @@ impl Ui {
 }
 
 impl Stage {
+    /// Moves a progress bar to step `index` (0-based), saying what it does.
+    pub fn step(&self, index: u64, doing: &str) {
+        if let Some(s) = &self.spinner {
+            s.set_position(index);
+            s.set_message(format!("{:<8} {doing}", self.name));
+        }
+    }
+
     pub fn done(self, summary: String) {
         if let Some(s) = &self.spinner {
             s.finish_and_clear();

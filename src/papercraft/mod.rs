@@ -57,6 +57,9 @@ pub struct PapercraftOptions {
     pub net: NetOptions,
     /// Samples per mesh for the Hausdorff distance of the simplification. Default value: 200,000.
     pub hausdorff_samples: usize,
+    /// With neither a face budget nor an error bound, simplify a mesh finer than its print size allows to
+    /// [`buildable_faces`] (the report's `auto_faces`). Default value: false.
+    pub auto_faces: bool,
 }
 
 impl PapercraftOptions {
@@ -71,6 +74,7 @@ impl PapercraftOptions {
             size_mm: None,
             net: NetOptions { page_mm, margin_mm, footer_mm: Self::FOOTER_MM, ..NetOptions::default() },
             hausdorff_samples: 200_000,
+            auto_faces: false,
         }
     }
 }
@@ -84,6 +88,10 @@ pub struct PapercraftReport {
     pub removed_degenerate_faces: usize,
     /// Faces turned to agree with their neighbours and face outwards (a repair).
     pub reoriented_faces: usize,
+    /// The face budget chosen from the print size ([`buildable_faces`]), when no budget or bound was given.
+    pub auto_faces: Option<usize>,
+    /// Simplifications run to meet the error bound (each one tighter than the last); 0 without a bound.
+    pub error_bound_attempts: usize,
     /// The simplification, when one ran.
     pub simplify: Option<SimplifyReport>,
     /// Its Hausdorff distance to the input, in the model's mm.
@@ -113,6 +121,52 @@ pub struct Papercraft {
     pub report: PapercraftReport,
 }
 
+/// What [`make_papercraft_with`] is doing, for a progress display.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Step {
+    /// Dropping degenerate faces and orienting the rest.
+    Repair,
+    /// Simplifying (attempt 1, 2, … while an error bound is not met).
+    Simplify(usize),
+    /// Measuring the simplification's Hausdorff distance to the input.
+    Measure,
+    /// Unfolding and laying out the nets.
+    Unfold,
+}
+
+impl Step {
+    /// The steps in order, for a progress bar's length.
+    pub const COUNT: u64 = 4;
+
+    /// This step's place among [`Step::COUNT`].
+    pub fn index(self) -> u64 {
+        match self {
+            Step::Repair => 0,
+            Step::Simplify(_) => 1,
+            Step::Measure => 2,
+            Step::Unfold => 3,
+        }
+    }
+}
+
+/// The smallest feature (face altitude, edge) that can be cut and folded, mm: the automatic budget's unit.
+pub const MIN_FEATURE_MM: Real = 3.0;
+/// The automatic budget never goes above this many faces (a net a person builds in an afternoon, and one
+/// that unfolds in seconds), nor below [`AUTO_FACES_MIN`].
+pub const AUTO_FACES_MAX: usize = 2000;
+/// The automatic budget's floor.
+pub const AUTO_FACES_MIN: usize = 100;
+/// Simplifications tried to meet an error bound before the input is kept as it is.
+const BOUND_ATTEMPTS: usize = 6;
+
+/// The face budget a surface of `area_mm2` allows at print size: as many equilateral faces whose altitude is
+/// the [`MIN_FEATURE_MM`] as cover it (`area / (f² / √3)`), within [`AUTO_FACES_MIN`]..=[`AUTO_FACES_MAX`].
+pub fn buildable_faces(area_mm2: Real) -> usize {
+    let face = MIN_FEATURE_MM * MIN_FEATURE_MM / 3f64.sqrt();
+    let faces = (area_mm2 / face).floor();
+    if faces.is_finite() { (faces as usize).clamp(AUTO_FACES_MIN, AUTO_FACES_MAX) } else { AUTO_FACES_MAX }
+}
+
 fn area2(p: &[[Real; 3]], t: &[u32; 3]) -> Real {
     let [a, b, c] = t.map(|i| p[i as usize]);
     let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
@@ -128,6 +182,18 @@ pub fn make_papercraft(
     texture: &TextureMapping,
     options: &PapercraftOptions,
 ) -> Result<Papercraft> {
+    make_papercraft_with(positions, triangles, texture, options, &mut |_| {})
+}
+
+/// [`make_papercraft`], telling `progress` each [`Step`] as it starts.
+pub fn make_papercraft_with(
+    positions: &[[Real; 3]],
+    triangles: &[[u32; 3]],
+    texture: &TextureMapping,
+    options: &PapercraftOptions,
+    progress: &mut dyn FnMut(Step),
+) -> Result<Papercraft> {
+    progress(Step::Repair);
     let bad = |what: String| Error::new(ErrorKind::InvalidMesh, what);
     if triangles.is_empty() {
         return Err(bad("the mesh has no triangles".into()));
@@ -174,18 +240,24 @@ pub fn make_papercraft(
         }
         uv
     });
-    let budget = options.faces.filter(|&f| f < tris.len());
+    // The error bound is in mm of the final model: in the input's units it is divided by the scale.
+    let input_longest = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, Real::max);
+    let input_scale = options.size_mm.map_or(1.0, |mm| mm / input_longest.max(Real::MIN_POSITIVE));
+    let auto_faces = (options.auto_faces && options.faces.is_none() && options.max_error_mm.is_none())
+        .then(|| {
+            let area: Real = tris.iter().map(|t| 0.5 * area2(positions, t)).sum();
+            buildable_faces(area * input_scale * input_scale)
+        })
+        .filter(|&f| f < tris.len());
+    let budget = options.faces.or(auto_faces).filter(|&f| f < tris.len());
     if let Some(faces) = budget.filter(|&f| f < 4) {
         return Err(Error::new(
             ErrorKind::InvalidOptions,
             format!("a budget of {faces} faces is too small (at least 4)"),
         ));
     }
-    // The error bound is in mm of the final model: in the input's units it is divided by the scale.
-    let input_longest = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, Real::max);
-    let input_scale = options.size_mm.map_or(1.0, |mm| mm / input_longest.max(Real::MIN_POSITIVE));
-    let max_error = match options.max_error_mm {
-        Some(e) if e.is_finite() && e > 0.0 => Some(e / input_scale),
+    let max_error_mm = match options.max_error_mm {
+        Some(e) if e.is_finite() && e > 0.0 => Some(e),
         Some(e) => {
             return Err(Error::new(
                 ErrorKind::InvalidOptions,
@@ -194,14 +266,12 @@ pub fn make_papercraft(
         }
         None => None,
     };
-    let (pos, tris, simplify_report, hd) = match (budget, max_error) {
-        (None, None) => (positions.to_vec(), tris, None, None),
-        (faces, max_error) => {
-            let o = SimplifyOptions { target_faces: faces, max_error, ..SimplifyOptions::default() };
-            let (p, t, r) =
-                simplify(positions, &tris, &o).map_err(|e| bad(format!("cannot simplify the mesh: {e}")))?;
-            let h = hausdorff((positions, &tris), (&p, &t), options.hausdorff_samples);
-            (p, t, Some(r), Some(h))
+    let (pos, tris, simplify_report, hd, attempts) = match (budget, max_error_mm) {
+        (None, None) => (positions.to_vec(), tris, None, None, 0),
+        (faces, bound) => {
+            let (p, t, r, h, attempts) =
+                simplify_within(positions, tris, faces, bound, options, progress).map_err(bad)?;
+            (p, t, Some(r), Some(h), attempts)
         }
     };
     let texture_dropped = corner_uv.is_some() && simplify_report.is_some();
@@ -230,6 +300,7 @@ pub fn make_papercraft(
         None => 1.0,
     };
     let pos_mm: Vec<[Real; 3]> = pos.iter().map(|p| p.map(|v| v * scale)).collect();
+    progress(Step::Unfold);
     let (net, net_report) = unfold(&pos_mm, &tris, uv.as_deref(), &options.net).map_err(|e| match e {
         UnfoldError::FaceTooLarge { face, max_scale } => Error::new(
             ErrorKind::InvalidOptions,
@@ -246,6 +317,8 @@ pub fn make_papercraft(
         input_faces: triangles.len(),
         removed_degenerate_faces: removed,
         reoriented_faces,
+        auto_faces,
+        error_bound_attempts: attempts,
         hausdorff_relative: hd.as_ref().map(|h| h.symmetric / diagonal.max(Real::MIN_POSITIVE)),
         hausdorff: hd.map(|h| HausdorffReport {
             a_to_b: h.a_to_b * scale,
@@ -260,6 +333,59 @@ pub fn make_papercraft(
         net: net_report,
     };
     Ok(Papercraft { positions: pos_mm, triangles: tris, net, report })
+}
+
+/// The scale from a mesh's units to mm at the options' size (1 without one).
+fn scale_of(p: &[[Real; 3]], options: &PapercraftOptions) -> Real {
+    let (lo, hi) = bounds(p);
+    let longest = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, Real::max);
+    options.size_mm.map_or(1.0, |mm| mm / longest.max(Real::MIN_POSITIVE))
+}
+
+/// A simplified mesh, its reports and the number of simplifications run.
+type Simplified = (Vec<[Real; 3]>, Vec<[u32; 3]>, SimplifyReport, HausdorffReport, usize);
+
+/// Simplifies to the face budget, or as far as the error bound (mm at print size) allows: the quadric
+/// error only estimates the distance, so the sampled symmetric Hausdorff distance (the one reported) is
+/// measured after each run, and a run above the bound is redone with a proportionally tighter quadric
+/// bound. After [`BOUND_ATTEMPTS`] runs the input is kept (distance 0). Returns the mesh, the reports (the
+/// distance in the input's units) and the number of runs.
+fn simplify_within(
+    positions: &[[Real; 3]],
+    tris: Vec<[u32; 3]>,
+    faces: Option<usize>,
+    bound_mm: Option<Real>,
+    options: &PapercraftOptions,
+    progress: &mut dyn FnMut(Step),
+) -> std::result::Result<Simplified, String> {
+    let input_scale = scale_of(positions, options);
+    let mut quadric_bound = bound_mm.map(|e| e / input_scale);
+    for attempt in 1..=BOUND_ATTEMPTS {
+        progress(Step::Simplify(attempt));
+        let o =
+            SimplifyOptions { target_faces: faces, max_error: quadric_bound, ..SimplifyOptions::default() };
+        let (p, t, r) =
+            simplify(positions, &tris, &o).map_err(|e| format!("cannot simplify the mesh: {e}"))?;
+        progress(Step::Measure);
+        let h = hausdorff((positions, &tris), (&p, &t), options.hausdorff_samples);
+        let measured_mm = h.symmetric * scale_of(&p, options);
+        match (bound_mm, quadric_bound) {
+            (Some(limit), Some(q)) if measured_mm > limit => {
+                // Distances shrink about in proportion to the quadric bound; aim 10 % under the limit.
+                quadric_bound = Some(q * (0.9 * limit / measured_mm).min(0.7));
+            }
+            _ => return Ok((p, t, r, h, if bound_mm.is_some() { attempt } else { 0 })),
+        }
+    }
+    let n = tris.len();
+    let report = SimplifyReport {
+        input_faces: n,
+        output_faces: n,
+        output_vertices: positions.len(),
+        ..Default::default()
+    };
+    let h = HausdorffReport { a_to_b: 0.0, b_to_a: 0.0, symmetric: 0.0, samples: 0 };
+    Ok((positions.to_vec(), tris, report, h, BOUND_ATTEMPTS))
 }
 
 /// A relief's surface as a clean mesh for papercraft: each part of the mask (holes filled) outlined by a

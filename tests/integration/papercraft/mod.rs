@@ -3,4 +3,5 @@
 
 mod command;
 mod common;
+mod inputs;
 mod net;
