@@ -4,4 +4,5 @@
 mod command;
 mod common;
 mod cutters;
+mod inputs;
 mod net;
