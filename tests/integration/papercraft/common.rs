@@ -528,6 +528,23 @@ fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     d2(p, [a[0] + t * dx, a[1] + t * dy])
 }
 
+/// The closed loops of an SVG path's `d` as this project writes it (`M x,y L x,y … Z`, one per loop).
+pub fn path_loops(d: &str) -> Vec<Vec<[f64; 2]>> {
+    d.split('M')
+        .filter(|s| !s.trim().is_empty())
+        .map(|sub| {
+            sub.trim()
+                .trim_end_matches('Z')
+                .split('L')
+                .map(|xy| {
+                    let (x, y) = xy.trim().split_once(',').unwrap();
+                    [x.parse().unwrap(), y.parse().unwrap()]
+                })
+                .collect()
+        })
+        .collect()
+}
+
 /// The cut layer, read from the SVG, against the faces and tabs (`polys`): every cut segment has paper on
 /// exactly one side (it lies on the outline of faces plus tabs, never across or inside a piece, never in the
 /// void), and every stretch of that outline lies on a cut segment. Only cut lines are solid.
@@ -535,16 +552,7 @@ pub fn check_cut_layer(polys: &[Vec<[f64; 2]>], doc: &roxmltree::Document) {
     let cut = doc.descendants().find(|n| n.attribute("id") == Some("cut")).expect("a cut layer");
     let mut segments = Vec::new();
     for path in cut.children().filter(|n| n.has_tag_name("path")) {
-        for sub in path.attribute("d").unwrap().split('M').filter(|s| !s.trim().is_empty()) {
-            let pts: Vec<[f64; 2]> = sub
-                .trim()
-                .trim_end_matches('Z')
-                .split('L')
-                .map(|xy| {
-                    let (x, y) = xy.trim().split_once(',').unwrap();
-                    [x.parse().unwrap(), y.parse().unwrap()]
-                })
-                .collect();
+        for pts in path_loops(path.attribute("d").unwrap()) {
             for (i, &a) in pts.iter().enumerate() {
                 segments.push((a, pts[(i + 1) % pts.len()]));
             }

@@ -96,16 +96,7 @@ fn svg_segments(doc: &roxmltree::Document, id: &str) -> Vec<Segment> {
             segments.push(([num(&n, "x1"), num(&n, "y1")], [num(&n, "x2"), num(&n, "y2")]));
             continue;
         }
-        for sub in n.attribute("d").unwrap().split('M').filter(|s| !s.trim().is_empty()) {
-            let pts: Vec<[f64; 2]> = sub
-                .trim()
-                .trim_end_matches('Z')
-                .split('L')
-                .map(|xy| {
-                    let (x, y) = xy.trim().split_once(',').unwrap();
-                    [x.parse().unwrap(), y.parse().unwrap()]
-                })
-                .collect();
+        for pts in super::common::path_loops(n.attribute("d").unwrap()) {
             segments.extend((0..pts.len()).map(|i| (pts[i], pts[(i + 1) % pts.len()])));
         }
     }
