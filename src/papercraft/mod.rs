@@ -4,8 +4,15 @@
 //!
 //! * [`net`](mod@net): the net's types (pieces, faces, cut edges, tabs, labels, folds), options, report and errors.
 //! * `topology`: the mesh's edges, dual graph and dihedral angles.
-//! * `unfold`: the cut tree (folding flat edges, cutting sharp and long ones), the exact flattening along
-//!   hinges, piece growth without overlaps, tabs and labels.
+//! * `context`: what every step reads (mesh, topology, vertex stars and angle defects, printable area) and
+//!   the checks that the options and every face allow a net.
+//! * `islands` and `cut_tree`: the cut tree (folding flat edges, cutting sharp and long ones): pieces
+//!   grown without overlaps, guarded against slits too narrow for a tab, joined and repaired.
+//! * `flatten`: the exact flattening of a piece along its hinges, and its outline loops.
+//! * `tabs` and `labels`: glue tabs on cut edges and the matching numbers.
+//! * `assemble`: the net of one partition (flattening, tabs, labels, layout, transforms onto pages).
+//! * `unfold`: several cut-tree variants assembled, the best kept; [`unfold()`] is the entry point.
+//! * `check`: the self-check (overlaps, elements outside the printable area).
 //! * `layout`: each piece turned to its smallest bounding rectangle and packed onto pages (MaxRects).
 //! * [`cut_path`]: the cut line of a piece (its outline with its tabs) and the tab bases to score.
 //! * `orient`: faces re-oriented to agree with their neighbours, closed parts turned outwards.
@@ -13,15 +20,25 @@
 //!
 //! Page coordinates are millimetres, y down (as in SVG); the printed side is the outside of the model.
 
+mod assemble;
+mod check;
+mod context;
 pub mod cut_path;
+mod cut_tree;
+mod flatten;
 pub(crate) mod geom;
+mod islands;
+mod labels;
 mod layout;
 pub mod net;
 mod orient;
+mod tabs;
 mod topology;
 mod unfold;
 
+pub use check::self_check;
 pub use net::*;
+pub use unfold::unfold;
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::math::Real;

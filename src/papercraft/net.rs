@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
-/// Options for [`unfold`].
+/// Options for [`unfold`](super::unfold).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct NetOptions {
     /// Page size `[width, height]` in mm.
@@ -303,19 +303,3 @@ impl fmt::Display for UnfoldError {
 }
 
 impl std::error::Error for UnfoldError {}
-
-/// Unfold a triangle mesh (positions in mm) into printable nets.
-pub fn unfold(
-    positions: &[[f64; 3]],
-    triangles: &[[u32; 3]],
-    uv: Option<&[[f32; 2]]>,
-    options: &NetOptions,
-) -> Result<(Net, NetReport), UnfoldError> {
-    super::unfold::run(positions, triangles, uv, options)
-}
-
-/// Internal self-check: overlapping pairs among faces and tabs per page
-/// (separating-axis test), and elements outside the printable area.
-pub fn self_check(net: &Net) -> (usize, usize) {
-    super::unfold::self_check(net)
-}

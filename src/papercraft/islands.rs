@@ -1,0 +1,328 @@
+//! Islands: the pieces while the cut tree grows, each face placed in its island's frame, with convex hulls
+//! and face grids for the fit and overlap checks of a join.
+
+use crate::papercraft::context::{Ctx, EPS_OVERLAP};
+use crate::papercraft::geom::*;
+use std::collections::HashMap;
+
+/// Islands during growth.
+#[derive(Clone)]
+pub(super) struct Islands {
+    pos2: Vec<[P2; 3]>,
+    pub of: Vec<u32>,
+    pub faces: Vec<Vec<u32>>,
+    pub hull: Vec<Vec<P2>>,
+    pub grid: Vec<Grid>,
+    pub hinges: Vec<Vec<u32>>,
+    pub anchor: Vec<bool>,
+    pub dirty: Vec<bool>,
+    /// Joins may not close the star of a vertex whose defect is below this
+    /// (radians): such a vertex would leave a slit too narrow for a tab.
+    pub guard: f64,
+    /// Joins may not leave a slit leaf (a vertex whose whole ring is in one
+    /// piece with a single cut edge) at a vertex whose defect is below this
+    /// (radians): the two sides of that cut meet at the defect angle.
+    pub leaf_guard: f64,
+    /// Per mesh edge: currently a hinge of some island.
+    pub hinge: Vec<bool>,
+}
+
+impl Islands {
+    pub fn new(ctx: &Ctx) -> Islands {
+        let n = ctx.tris.len();
+        let mut s = Islands {
+            pos2: Vec::with_capacity(n),
+            of: Vec::with_capacity(n),
+            faces: Vec::with_capacity(n),
+            hull: Vec::with_capacity(n),
+            grid: Vec::with_capacity(n),
+            hinges: Vec::with_capacity(n),
+            anchor: Vec::with_capacity(n),
+            dirty: Vec::with_capacity(n),
+            guard: 0.0,
+            leaf_guard: 0.0,
+            hinge: vec![false; ctx.topo.edges.len()],
+        };
+        for f in 0..n as u32 {
+            s.pos2.push([[0.0; 2]; 3]);
+            s.of.push(0);
+            s.singleton(ctx, f);
+        }
+        s
+    }
+    pub fn singleton(&mut self, ctx: &Ctx, f: u32) {
+        let p = ctx.canonical(f);
+        self.pos2[f as usize] = p;
+        let id = self.faces.len() as u32;
+        self.of[f as usize] = id;
+        self.faces.push(vec![f]);
+        self.hull.push(convex_hull(p.to_vec()));
+        let mut g = Grid::new(ctx.cell);
+        g.insert(f, &bbox(&p));
+        self.grid.push(g);
+        self.hinges.push(Vec::new());
+        self.anchor.push(false);
+        self.dirty.push(true);
+    }
+    pub fn count(&self) -> usize {
+        self.faces.iter().filter(|f| !f.is_empty()).count()
+    }
+    /// Try to join the islands of the two faces of edge `e` by folding it.
+    pub fn try_join(&mut self, ctx: &Ctx, e: u32) -> bool {
+        let edge = &ctx.topo.edges[e as usize];
+        let (f, g) = (edge.occ[0].0, edge.occ[1].0);
+        let (ia, ib) = (self.of[f as usize], self.of[g as usize]);
+        if ia == ib {
+            return false;
+        }
+        // move the smaller island into the frame of the larger one
+        let (stay, mover, fs, fm) = if self.faces[ia as usize].len() >= self.faces[ib as usize].len() {
+            (ia, ib, f, g)
+        } else {
+            (ib, ia, g, f)
+        };
+        let [va, vb] = edge.v;
+        let ps = self.pos2[fs as usize];
+        let pm = self.pos2[fm as usize];
+        let t = Rigid::from_segments(
+            pm[ctx.corner_of(fm, va)],
+            pm[ctx.corner_of(fm, vb)],
+            ps[ctx.corner_of(fs, va)],
+            ps[ctx.corner_of(fs, vb)],
+        );
+        let mut hp: Vec<P2> = self.hull[stay as usize].clone();
+        hp.extend(self.hull[mover as usize].iter().map(|&p| t.apply(p)));
+        let hull = convex_hull(hp);
+        if !hull_fits(&hull, ctx.grow, ctx.area_w, ctx.area_h) {
+            return false;
+        }
+        if self.guard > 0.0 {
+            for &h in &self.faces[mover as usize] {
+                for &v in &ctx.tris[h as usize] {
+                    if ctx.vdefect[v as usize] < self.guard
+                        && ctx.vstar[v as usize].iter().all(|&q| {
+                            let o = self.of[q as usize];
+                            o == stay || o == mover
+                        })
+                    {
+                        return false;
+                    }
+                }
+            }
+        }
+        if self.leaf_guard > 0.0 && self.slit_leaves(ctx, e, self.leaf_guard).0 > 0 {
+            return false;
+        }
+        let grid = &self.grid[stay as usize];
+        let mut moved: Vec<[P2; 3]> = Vec::with_capacity(self.faces[mover as usize].len());
+        for &h in &self.faces[mover as usize] {
+            let tri = self.pos2[h as usize].map(|p| t.apply(p));
+            moved.push(tri);
+            let tri = &tri;
+            let b = bbox(tri);
+            let hit = grid.any(&b, |id| {
+                let q = &self.pos2[id as usize];
+                let bq = bbox(q);
+                if bq[0] >= b[2] || bq[2] <= b[0] || bq[1] >= b[3] || bq[3] <= b[1] {
+                    return false;
+                }
+                convex_overlap(tri, q, EPS_OVERLAP)
+            });
+            if hit {
+                return false;
+            }
+        }
+        // commit
+        let mfaces = std::mem::take(&mut self.faces[mover as usize]);
+        for (h, tri) in mfaces.iter().zip(moved) {
+            self.pos2[*h as usize] = tri;
+            self.of[*h as usize] = stay;
+            self.grid[stay as usize].insert(*h, &bbox(&tri));
+        }
+        self.faces[stay as usize].extend(mfaces);
+        self.grid[mover as usize] = Grid::default();
+        self.hull[stay as usize] = hull;
+        self.hull[mover as usize].clear();
+        let mh = std::mem::take(&mut self.hinges[mover as usize]);
+        self.hinges[stay as usize].extend(mh);
+        self.hinges[stay as usize].push(e);
+        self.hinge[e as usize] = true;
+        let anch = self.anchor[stay as usize] || self.anchor[mover as usize];
+        self.anchor[stay as usize] = anch;
+        self.dirty[stay as usize] = true;
+        true
+    }
+
+    /// Slit leaves that folding `e` would create: vertices of `e` whose ring
+    /// becomes whole in one piece around a single cut edge, with a defect
+    /// below `guard` (the two sides of that cut meet at the defect angle).
+    /// Returns their count and the smallest defect among them.
+    pub fn slit_leaves(&self, ctx: &Ctx, e: u32, guard: f64) -> (usize, f64) {
+        let ed = &ctx.topo.edges[e as usize];
+        let (ia, ib) = (self.of[ed.occ[0].0 as usize], self.of[ed.occ[1].0 as usize]);
+        let leaf = |v: u32| -> bool {
+            if ctx.vdefect[v as usize] >= guard {
+                return false;
+            }
+            let star = &ctx.vstar[v as usize];
+            if !star.iter().all(|&q| {
+                let o = self.of[q as usize];
+                o == ia || o == ib
+            }) {
+                return false;
+            }
+            // cut edges of the ring after the join (each ring edge seen twice)
+            let mut hinge2 = 0usize;
+            for &q in star {
+                let t = ctx.tris[q as usize];
+                for k in 0..3 {
+                    if t[k] == v || t[(k + 1) % 3] == v {
+                        let g = ctx.topo.face_edges[q as usize][k];
+                        if g == e || self.hinge[g as usize] {
+                            hinge2 += 1;
+                        }
+                    }
+                }
+            }
+            star.len() - hinge2 / 2 <= 1
+        };
+        // a ring can only close around a single cut at a vertex of `e`:
+        // elsewhere a newly closed ring has at least two seams between the islands
+        let mut n = 0;
+        let mut m = f64::INFINITY;
+        for v in ed.v {
+            if leaf(v) {
+                n += 1;
+                m = m.min(ctx.vdefect[v as usize]);
+            }
+        }
+        (n, m)
+    }
+
+    /// Dissolve island `i` into single faces.
+    pub fn dissolve(&mut self, ctx: &Ctx, i: u32) -> Vec<u32> {
+        let fs = std::mem::take(&mut self.faces[i as usize]);
+        for &e in &self.hinges[i as usize] {
+            self.hinge[e as usize] = false;
+        }
+        self.hinges[i as usize].clear();
+        self.hull[i as usize].clear();
+        self.grid[i as usize] = Grid::default();
+        for &f in &fs {
+            self.singleton(ctx, f);
+        }
+        fs
+    }
+
+    /// Remove faces `remove` from island `i`: they become single faces and the
+    /// rest splits into the components of the remaining hinge forest (frames kept).
+    pub fn split_out(&mut self, ctx: &Ctx, i: u32, remove: &[u32]) {
+        let faces = std::mem::take(&mut self.faces[i as usize]);
+        let hinges = std::mem::take(&mut self.hinges[i as usize]);
+        self.hull[i as usize].clear();
+        self.grid[i as usize] = Grid::default();
+        let mut idx: HashMap<u32, usize> = HashMap::with_capacity(faces.len());
+        for (k, &f) in faces.iter().enumerate() {
+            idx.insert(f, k);
+        }
+        let removed: std::collections::HashSet<u32> = remove.iter().copied().collect();
+        let mut uf: Vec<usize> = (0..faces.len()).collect();
+        fn find(uf: &mut [usize], mut x: usize) -> usize {
+            while uf[x] != x {
+                uf[x] = uf[uf[x]];
+                x = uf[x];
+            }
+            x
+        }
+        let mut kept_h = Vec::new();
+        for &e in &hinges {
+            let o = &ctx.topo.edges[e as usize].occ;
+            let (a, b) = (o[0].0, o[1].0);
+            if removed.contains(&a) || removed.contains(&b) {
+                self.hinge[e as usize] = false;
+                continue;
+            }
+            let (ra, rb) = (find(&mut uf, idx[&a]), find(&mut uf, idx[&b]));
+            uf[ra] = rb;
+            kept_h.push(e);
+        }
+        let mut comp: HashMap<usize, u32> = HashMap::new();
+        for (k, &f) in faces.iter().enumerate() {
+            if removed.contains(&f) {
+                continue;
+            }
+            let r = find(&mut uf, k);
+            let id = *comp.entry(r).or_insert_with(|| {
+                self.faces.push(Vec::new());
+                self.hull.push(Vec::new());
+                self.grid.push(Grid::new(ctx.cell));
+                self.hinges.push(Vec::new());
+                self.anchor.push(false);
+                self.dirty.push(true);
+                (self.faces.len() - 1) as u32
+            });
+            self.faces[id as usize].push(f);
+            self.of[f as usize] = id;
+            let b = bbox(&self.pos2[f as usize]);
+            self.grid[id as usize].insert(f, &b);
+        }
+        for &e in &kept_h {
+            let f = ctx.topo.edges[e as usize].occ[0].0;
+            let id = self.of[f as usize];
+            self.hinges[id as usize].push(e);
+        }
+        for &id in comp.values() {
+            let pts: Vec<P2> = self.faces[id as usize].iter().flat_map(|&f| self.pos2[f as usize]).collect();
+            self.hull[id as usize] = convex_hull(pts);
+        }
+        for &f in remove {
+            self.singleton(ctx, f);
+        }
+    }
+
+    /// Kruskal pass restricted to edges touching a dirty island.
+    /// Between two pieces that both have several faces only the first few
+    /// (cheapest) edges are tried: a heuristic that bounds the work.
+    pub fn join_dirty(&mut self, ctx: &Ctx, order: &[u32]) {
+        let mut tried: FastMap<(u32, u32), u8> = FastMap::default();
+        for &e in order {
+            let o = &ctx.topo.edges[e as usize].occ;
+            let (a, b) = (self.of[o[0].0 as usize], self.of[o[1].0 as usize]);
+            if a != b && (self.dirty[a as usize] || self.dirty[b as usize]) {
+                if self.faces[a as usize].len() > 4 && self.faces[b as usize].len() > 4 {
+                    let c = tried.entry((a.min(b), a.max(b))).or_insert(0);
+                    if *c >= 3 {
+                        continue;
+                    }
+                    *c += 1;
+                }
+                self.try_join(ctx, e);
+            }
+        }
+    }
+
+    /// Faces of the island of `g` that a single face `f` would overlap when
+    /// attached along edge `e`.
+    pub fn conflicts(&self, ctx: &Ctx, e: u32, f: u32, g: u32) -> Vec<u32> {
+        let [va, vb] = ctx.topo.edges[e as usize].v;
+        let pf = self.pos2[f as usize];
+        let pg = self.pos2[g as usize];
+        let t = Rigid::from_segments(
+            pf[ctx.corner_of(f, va)],
+            pf[ctx.corner_of(f, vb)],
+            pg[ctx.corner_of(g, va)],
+            pg[ctx.corner_of(g, vb)],
+        );
+        let tri = pf.map(|p| t.apply(p));
+        let b = bbox(&tri);
+        let mut out = Vec::new();
+        let ig = self.of[g as usize];
+        self.grid[ig as usize].any(&b, |id| {
+            if !out.contains(&id) && convex_overlap(&tri, &self.pos2[id as usize], EPS_OVERLAP) {
+                out.push(id);
+            }
+            false
+        });
+        out
+    }
+}
