@@ -331,6 +331,11 @@ pub struct PapercraftTuning {
     /// Folds flatter than this many degrees are not drawn.
     #[arg(long, value_name = "DEG", default_value_t = 1.0)]
     pub fold_threshold_deg: f64,
+    /// Height of the edge numbers in mm: each is printed on its glue tab or inside its face beside the edge,
+    /// at this size where there is room (never smaller unless no place on the face holds it; the report
+    /// counts those).
+    #[arg(long, value_name = "MM", default_value_t = 2.0)]
+    pub label_mm: f64,
     /// Add Silhouette-style registration marks (a 5 mm square top left, 20 mm L marks top right and bottom
     /// left, 10 mm from the edges) and keep their corners free: margins of at least 32 mm.
     #[arg(long)]

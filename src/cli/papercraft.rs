@@ -52,6 +52,10 @@ pub fn options(tuning: &PapercraftTuning, paper: &PaperProfile, relief: bool) ->
     }
     options.net.tab_mm = tuning.tab_mm;
     options.net.fold_threshold_deg = tuning.fold_threshold_deg;
+    if !(tuning.label_mm.is_finite() && tuning.label_mm > 0.0) {
+        return Err(Error::new(ErrorKind::InvalidOptions, "--label-mm must be a positive length").into());
+    }
+    options.net.label_mm = tuning.label_mm;
     if tuning.print_and_cut {
         // The registration marks' corners are kept free of pieces and of the footer.
         options.net.margin_mm = options.net.margin_mm.max(regmarks::margin_mm());

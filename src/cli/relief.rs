@@ -329,6 +329,7 @@ fn build(
             size_mm: None,
             tab_mm: 5.0,
             fold_threshold_deg: 1.0,
+            label_mm: 2.0,
             print_and_cut: false,
         };
         let (positions, triangles, mapping, texture) = super::papercraft::relief_mesh(&relief)?;

@@ -179,22 +179,7 @@ pub fn mark_position(net: &Net, edge: usize, side: usize) -> (P2, f64) {
     (add(q, mul(sub(c, q), 0.25)), (0.25 * s.label.size).max(0.15))
 }
 
-/// Whether a number reads as another number when the page is upside down (`6` as `9`, `16` as `91`): such
-/// labels are underlined, so the underline says which way is up.
-pub fn reads_otherwise_upside_down(number: usize) -> bool {
-    let text = number.to_string();
-    let turned: Option<String> = text
-        .chars()
-        .rev()
-        .map(|d| match d {
-            '0' | '1' | '8' => Some(d),
-            '6' => Some('9'),
-            '9' => Some('6'),
-            _ => None,
-        })
-        .collect();
-    turned.is_some_and(|t| t != text && !t.starts_with('0'))
-}
+pub use crate::papercraft::labels::reads_otherwise_upside_down;
 
 /// The underline of a label that reads otherwise upside down: a segment just below its digits, in page mm.
 pub fn label_underline(label: &crate::papercraft::Label) -> Option<[P2; 2]> {
@@ -206,15 +191,4 @@ pub fn label_underline(label: &crate::papercraft::Label) -> Option<[P2; 2]> {
     let (along, down) = ([cos, sin], [-sin, cos]);
     let below = add(label.pos, mul(down, 0.55 * label.size));
     Some([sub(below, mul(along, half)), add(below, mul(along, half))])
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn numbers_that_turn_into_others_are_found() {
-        let marked: Vec<usize> = (1..=100).filter(|&n| reads_otherwise_upside_down(n)).collect();
-        assert_eq!(marked, [6, 9, 16, 18, 19, 61, 66, 68, 81, 86, 89, 91, 98, 99]);
-    }
 }

@@ -1,23 +1,28 @@
 //! Assembly of the [`Net`] from a partition into islands: flattening, tabs, labels, page layout and the
 //! transforms onto the pages.
 
-use crate::papercraft::context::{Ctx, EPS_OVERLAP};
+use crate::papercraft::context::Ctx;
 use crate::papercraft::flatten::{LocalPiece, flatten, outline_loops};
 use crate::papercraft::geom::*;
 use crate::papercraft::islands::Islands;
-use crate::papercraft::labels::make_label;
+use crate::papercraft::labels::{LabelPlacer, LabelStats, label_box};
 use crate::papercraft::net::*;
-use crate::papercraft::tabs::{TabStats, free_angle, tab_polygon};
+use crate::papercraft::tabs::{TabPlacer, TabStats};
 
-/// Build the complete net for a given island partition.
-pub(super) fn assemble(ctx: &Ctx, isl: &Islands) -> (Net, TabStats) {
-    let opts = ctx.opts;
+/// The pieces of a partition flattened in their own frames.
+struct Parts {
+    locals: Vec<LocalPiece>,
+    /// Per mesh face: (piece, index in the piece).
+    piece_of: Vec<(usize, usize)>,
+    is_hinge: Vec<bool>,
+}
+
+fn flatten_all(ctx: &Ctx, isl: &Islands) -> Parts {
     let mut order: Vec<usize> = (0..isl.faces.len()).filter(|&i| !isl.faces[i].is_empty()).collect();
     order.sort_by_key(|&i| (std::cmp::Reverse(isl.faces[i].len()), *isl.faces[i].iter().min().unwrap()));
     let locals: Vec<LocalPiece> =
         order.iter().map(|&i| flatten(ctx, &isl.faces[i], &isl.hinges[i])).collect();
-    let nf = ctx.tris.len();
-    let mut piece_of = vec![(0usize, 0usize); nf];
+    let mut piece_of = vec![(0usize, 0usize); ctx.tris.len()];
     for (p, lp) in locals.iter().enumerate() {
         for (j, &f) in lp.faces.iter().enumerate() {
             piece_of[f as usize] = (p, j);
@@ -29,127 +34,90 @@ pub(super) fn assemble(ctx: &Ctx, isl: &Islands) -> (Net, TabStats) {
             is_hinge[e as usize] = true;
         }
     }
-    // per-piece face grids for tab checks
-    let grids: Vec<Grid> = locals
-        .iter()
-        .map(|lp| {
-            let mut g = Grid::new(ctx.cell);
-            for (j, t) in lp.pos.iter().enumerate() {
-                g.insert(j as u32, &bbox(t));
-            }
-            g
-        })
-        .collect();
-    let mut tab_grids: Vec<Grid> = locals.iter().map(|_| Grid::new(ctx.cell)).collect();
-    let mut tab_polys: Vec<Vec<Vec<P2>>> = locals.iter().map(|_| Vec::new()).collect();
+    Parts { locals, piece_of, is_hinge }
+}
 
-    // cut edges, longest first for tab priority; numbered in that order
+/// The cut edges in the pieces' frames, longest first (numbered in that order): a tab on one side where
+/// one fits, and both sides' numbers. Also returns the points outside faces and tabs that the layout must
+/// keep free (labels of the last resort).
+fn cut_edges(ctx: &Ctx, parts: &Parts) -> (Vec<CutEdge>, TabStats, LabelStats, Vec<Vec<P2>>) {
+    let Parts { locals, piece_of, is_hinge } = parts;
     let mut cuts: Vec<u32> = (0..ctx.topo.edges.len() as u32)
-        .filter(|&e| {
-            let ed = &ctx.topo.edges[e as usize];
-            ed.occ.len() == 2 && !is_hinge[e as usize]
-        })
+        .filter(|&e| ctx.topo.edges[e as usize].occ.len() == 2 && !is_hinge[e as usize])
         .collect();
     cuts.sort_by(|&a, &b| {
         ctx.topo.edges[b as usize].length.total_cmp(&ctx.topo.edges[a as usize].length).then(a.cmp(&b))
     });
-    let boundary_edges = ctx.topo.edges.iter().filter(|e| e.occ.len() == 1).count();
-    let mut stats = TabStats { tabs: 0, shrunk: 0, moved: 0, marks: 0 };
-    let max_tab_angle = 45f64.to_radians();
-    let mut cut_edges = Vec::with_capacity(cuts.len());
-    let mut label_pts: Vec<Vec<P2>> = locals.iter().map(|_| Vec::new()).collect();
+    let faces: Vec<Vec<[P2; 3]>> = locals.iter().map(|lp| lp.pos.clone()).collect();
+    let mut tabs = TabPlacer::new(&faces, ctx.cell);
+    let mut labels = LabelPlacer::new(locals.len(), ctx.cell, ctx.opts.label_mm);
+    let mut extra: Vec<Vec<P2>> = locals.iter().map(|_| Vec::new()).collect();
+    let mut out = Vec::with_capacity(cuts.len());
     for (ci, &e) in cuts.iter().enumerate() {
         let ed = &ctx.topo.edges[e as usize];
-        let number = ci + 1;
-        let mut sides = Vec::with_capacity(2);
-        // candidate tab per side: (piece, polygon base a,b, angles, h0)
-        let mut cand = Vec::with_capacity(2);
-        for s in 0..2 {
+        let side = |s: usize| {
             let (f, k) = ed.occ[s];
             let (p, j) = piece_of[f as usize];
             let tri = locals[p].pos[j];
             let (a, b) = (tri[k as usize], tri[(k as usize + 1) % 3]);
-            let label = make_label(number, a, b, &tri, opts.label_mm);
-            // a 16-gon around the circle that holds the label's square box in any rotation
-            let r = 0.5 * label.size * std::f64::consts::SQRT_2 / (std::f64::consts::PI / 16.0).cos();
-            for i in 0..16 {
-                let t = i as f64 * std::f64::consts::PI / 8.0;
-                label_pts[p].push(add(label.pos, [r * t.cos(), r * t.sin()]));
-            }
-            sides.push(EdgeSide { piece: p, face: j, a, b, label });
-            let mate = ed.occ[1 - s].0;
-            let tf = ctx.tris[f as usize];
+            let (mate, tf) = (ed.occ[1 - s].0, ctx.tris[f as usize]);
             let (va, vb) = (tf[k as usize], tf[(k as usize + 1) % 3]);
-            let fa = free_angle(a, b, 1.0, j, &locals[p].pos, &grids[p], &tab_polys[p], &tab_grids[p]);
-            let fb = free_angle(b, a, -1.0, j, &locals[p].pos, &grids[p], &tab_polys[p], &tab_grids[p]);
-            let ta = (0.85 * ctx.angle_at(mate, va)).min(max_tab_angle).min(0.8 * fa);
-            let tb = (0.85 * ctx.angle_at(mate, vb)).min(max_tab_angle).min(0.8 * fb);
-            let l = dist(a, b);
-            let hmax = 0.9 * l / (1.0 / ta.tan() + 1.0 / tb.tan());
-            cand.push((p, a, b, ta, tb, opts.tab_mm.min(hmax)));
-        }
-        let pref = if cand[1].5 > cand[0].5 + 1e-9 { 1 } else { 0 };
-        let mut chosen = None;
-        'sides: for s in [pref, 1 - pref] {
-            let (p, a, b, ta, tb, h0) = cand[s];
-            let hmin = (0.2 * opts.tab_mm).min(1.0);
-            // shrink until it fits (the full height first, then by 0.75 steps)
-            let mut h = h0;
-            loop {
-                if h < 0.25 * hmin {
-                    break;
-                }
-                let poly = tab_polygon(a, b, ta, tb, h);
-                let bb = bbox(&poly);
-                let lp = &locals[p];
-                let hit = grids[p].any(&bb, |id| convex_overlap(&poly, &lp.pos[id as usize], EPS_OVERLAP))
-                    || tab_grids[p]
-                        .any(&bb, |id| convex_overlap(&poly, &tab_polys[p][id as usize], EPS_OVERLAP));
-                if !hit {
-                    tab_grids[p].insert(tab_polys[p].len() as u32, &bb);
-                    tab_polys[p].push(poly.clone());
-                    chosen = Some((s, poly, h));
-                    break 'sides;
-                }
-                h *= 0.75;
-            }
-        }
-        let sides: [EdgeSide; 2] = [sides[0].clone(), sides[1].clone()];
-        let (tab_side, tab, mark) = match chosen {
-            Some((s, poly, h)) => {
-                stats.tabs += 1;
-                if h < opts.tab_mm - 1e-9 {
-                    stats.shrunk += 1;
-                }
-                if s != pref {
-                    stats.moved += 1;
-                }
-                (Some(s), Some(Tab { polygon: poly, height_mm: h }), false)
-            }
-            None => {
-                stats.marks += 1;
-                (None, None, true)
-            }
+            tabs.side(p, j, a, b, [ctx.angle_at(mate, va), ctx.angle_at(mate, vb)])
         };
-        cut_edges.push(CutEdge {
-            number,
+        let cand = [side(0), side(1)];
+        let chosen = tabs.place(&cand, ctx.opts.tab_mm);
+        let sides = [0, 1].map(|s| {
+            let c = &cand[s];
+            let tab = chosen.as_ref().filter(|t| t.0 == s).map(|t| t.1.as_slice());
+            let label = labels.place(c.piece, ci + 1, c.a, c.b, &locals[c.piece].pos[c.face], tab);
+            if tab.is_none() && !label_inside(&label, &locals[c.piece].pos[c.face]) {
+                extra[c.piece].extend(label_box(&label));
+            }
+            EdgeSide { piece: c.piece, face: c.face, a: c.a, b: c.b, label }
+        });
+        let (tab_side, tab) = match chosen {
+            Some((s, polygon, height_mm)) => (Some(s), Some(Tab { polygon, height_mm })),
+            None => (None, None),
+        };
+        out.push(CutEdge {
+            number: ci + 1,
             vertices: [ed.v[0] as usize, ed.v[1] as usize],
             sides,
             tab_side,
+            mark: tab.is_none(),
             tab,
-            mark,
         });
     }
+    let tab_polys = tabs.tabs;
+    for (p, tp) in tab_polys.into_iter().enumerate() {
+        extra[p].extend(tp.into_iter().flatten());
+    }
+    (out, tabs.stats, labels.stats, extra)
+}
+
+fn label_inside(label: &Label, tri: &[P2; 3]) -> bool {
+    let b = label_box(label);
+    let ccw = area2(tri[0], tri[1], tri[2]) > 0.0;
+    (0..3).all(|i| {
+        let (p, q) = (tri[i], tri[(i + 1) % 3]);
+        b.iter().all(|&c| (area2(p, q, c) > 0.0) == ccw)
+    })
+}
+
+/// Build the complete net for a given island partition.
+pub(super) fn assemble(ctx: &Ctx, isl: &Islands) -> (Net, TabStats, LabelStats) {
+    let opts = ctx.opts;
+    let parts = flatten_all(ctx, isl);
+    let (mut cut_edges, tab_stats, label_stats, extra) = cut_edges(ctx, &parts);
+    let boundary_edges = ctx.topo.edges.iter().filter(|e| e.occ.len() == 1).count();
+    let Parts { locals, is_hinge, .. } = &parts;
 
     // layout: one rigid transform + page per piece
     let mut footprints: Vec<Vec<P2>> =
         locals.iter().map(|lp| lp.pos.iter().flat_map(|t| t.iter().copied()).collect()).collect();
     let face_hulls: Vec<Vec<P2>> = footprints.iter().map(|f| convex_hull(f.clone())).collect();
-    for (p, tp) in tab_polys.iter().enumerate() {
-        for poly in tp {
-            footprints[p].extend(poly.iter().copied());
-        }
-        footprints[p].extend(label_pts[p].iter().copied());
+    for (p, pts) in extra.into_iter().enumerate() {
+        footprints[p].extend(pts);
     }
     let placements = crate::papercraft::layout::layout(
         &footprints,
@@ -194,7 +162,7 @@ pub(super) fn assemble(ctx: &Ctx, isl: &Islands) -> (Net, TabStats) {
                 });
             }
         }
-        let outline = outline_loops(ctx, lp, &faces, &is_hinge);
+        let outline = outline_loops(ctx, lp, &faces, is_hinge);
         pieces.push(Piece { page, faces, hinges: lp.hinges.clone(), outline });
     }
     let rot_deg = |p: usize| placements[p].1.angle().to_degrees();
@@ -221,5 +189,5 @@ pub(super) fn assemble(ctx: &Ctx, isl: &Islands) -> (Net, TabStats) {
         }
     }
     let net = Net { options: opts.clone(), pages, pieces, cut_edges, folds, boundary_edges };
-    (net, stats)
+    (net, tab_stats, label_stats)
 }

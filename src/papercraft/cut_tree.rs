@@ -5,6 +5,11 @@ use crate::papercraft::context::Ctx;
 use crate::papercraft::geom::*;
 use crate::papercraft::islands::Islands;
 
+/// Slit leaves at vertices whose angle defect is below this many degrees are opened after growth: the
+/// two sides of such a slit meet at the defect angle, too narrow for a glue tab of usable size (a 2 mm
+/// tab on a 8 mm edge needs a base angle of about 21°, and tabs take at most 80 % of the free angle).
+pub(super) const OPEN_SLIT_DEG: f64 = 30.0;
+
 /// Edge cost: low = fold first. Flat edges are folded, sharp edges cut.
 pub(super) fn edge_order(ctx: &Ctx, w_convex: f64, w_concave: f64, w_len: f64) -> Vec<u32> {
     let edges = &ctx.topo.edges;
@@ -127,6 +132,15 @@ pub(super) fn grow_islands(
     let t2 = t0.elapsed().as_secs_f64();
     let n2 = isl.count();
     repair(ctx, &mut isl, order, small_frac);
+    // slits too narrow for a tab are opened, then pieces joined again without new ones
+    let open = OPEN_SLIT_DEG.to_radians();
+    if open_slits(ctx, &mut isl, order, open) > 0 {
+        isl.leaf_guard = open;
+        for &e in order {
+            isl.try_join(ctx, e);
+        }
+        repair(ctx, &mut isl, order, small_frac);
+    }
     if dbg {
         eprintln!(
             "grow {growth:?}: {n1} pieces {t1:.3}s, merged {n2} {t2:.3}s, repaired {} {:.3}s",
@@ -256,4 +270,62 @@ fn repair(ctx: &Ctx, isl: &mut Islands, order: &[u32], small_frac: f64) {
             break;
         }
     }
+}
+
+/// The edges of the ring around vertex `v` (each once).
+fn ring_edges(ctx: &Ctx, v: u32) -> Vec<u32> {
+    let mut out = Vec::with_capacity(8);
+    for &q in &ctx.vstar[v as usize] {
+        let t = ctx.tris[q as usize];
+        for k in 0..3 {
+            if t[k] == v || t[(k + 1) % 3] == v {
+                let e = ctx.topo.face_edges[q as usize][k];
+                if !out.contains(&e) {
+                    out.push(e);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Opens the slit leaves whose defect is below `guard` (radians): a vertex whose whole ring lies in one
+/// piece around a single cut edge opens by its defect only, too narrow for a usable tab. One hinge of the
+/// ring is cut, which splits the piece in two and opens the vertex: the sharpest fold whose smaller side
+/// keeps at least four faces, else the most even split. Returns the number of slits opened.
+fn open_slits(ctx: &Ctx, isl: &mut Islands, order: &[u32], guard: f64) -> usize {
+    let mut rank = vec![0usize; ctx.topo.edges.len()];
+    for (r, &e) in order.iter().enumerate() {
+        rank[e as usize] = r;
+    }
+    let mut opened = 0;
+    for v in 0..ctx.pos.len() as u32 {
+        let star = &ctx.vstar[v as usize];
+        if !(ctx.vdefect[v as usize] < guard) || star.is_empty() {
+            continue;
+        }
+        let i = isl.of[star[0] as usize];
+        if star.iter().any(|&q| isl.of[q as usize] != i) {
+            continue;
+        }
+        let ring = ring_edges(ctx, v);
+        let hinges: Vec<u32> = ring.iter().copied().filter(|&e| isl.hinge[e as usize]).collect();
+        if ring.len() - hinges.len() != 1 {
+            continue;
+        }
+        let n = isl.faces[i as usize].len();
+        let best = hinges
+            .iter()
+            .map(|&h| {
+                let s = isl.side_size(ctx, h);
+                let small = s.min(n - s);
+                (small >= 4, if small >= 4 { rank[h as usize] } else { small }, h)
+            })
+            .max();
+        if let Some((_, _, h)) = best {
+            isl.cut_hinge(ctx, i, h);
+            opened += 1;
+        }
+    }
+    opened
 }

@@ -280,6 +280,34 @@ impl Islands {
         }
     }
 
+    /// Cut hinge `e` of island `i`: the island splits into the two halves of its hinge tree (frames kept).
+    pub fn cut_hinge(&mut self, ctx: &Ctx, i: u32, e: u32) {
+        self.hinge[e as usize] = false;
+        self.hinges[i as usize].retain(|&x| x != e);
+        self.split_out(ctx, i, &[]);
+    }
+
+    /// Faces on the side of `occ[0]` of hinge `e` when `e` is cut from its island's hinge tree.
+    pub fn side_size(&self, ctx: &Ctx, e: u32) -> usize {
+        let start = ctx.topo.edges[e as usize].occ[0].0;
+        let mut seen: FastMap<u32, ()> = FastMap::default();
+        seen.insert(start, ());
+        let mut stack = vec![start];
+        while let Some(f) = stack.pop() {
+            for &g in &ctx.topo.face_edges[f as usize] {
+                if g == e || !self.hinge[g as usize] {
+                    continue;
+                }
+                let o = &ctx.topo.edges[g as usize].occ;
+                let other = if o[0].0 == f { o[1].0 } else { o[0].0 };
+                if seen.insert(other, ()).is_none() {
+                    stack.push(other);
+                }
+            }
+        }
+        seen.len()
+    }
+
     /// Kruskal pass restricted to edges touching a dirty island.
     /// Between two pieces that both have several faces only the first few
     /// (cheapest) edges are tried: a heuristic that bounds the work.

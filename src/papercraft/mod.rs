@@ -28,7 +28,7 @@ mod cut_tree;
 mod flatten;
 pub(crate) mod geom;
 mod islands;
-mod labels;
+pub mod labels;
 mod layout;
 pub mod net;
 mod orient;

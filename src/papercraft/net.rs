@@ -23,7 +23,8 @@ pub struct NetOptions {
     pub tab_mm: f64,
     /// Folds flatter than this (degrees) are not drawn.
     pub fold_threshold_deg: f64,
-    /// Label text height, mm (shrunk on small faces).
+    /// Label text height, mm: at least 2 mm where the face or tab has room, smaller only as a last resort
+    /// (counted in the report).
     pub label_mm: f64,
     /// Gap between pieces, mm.
     pub spacing_mm: f64,
@@ -51,7 +52,7 @@ impl Default for NetOptions {
             footer_mm: 0.0,
             tab_mm: 5.0,
             fold_threshold_deg: 1.0,
-            label_mm: 2.5,
+            label_mm: 2.0,
             spacing_mm: 1.0,
             slit_guard_deg: 0.0,
             slit_leaf_deg: None,
@@ -104,8 +105,11 @@ pub struct Label {
     pub pos: [f64; 2],
     /// SVG rotation in degrees (clockwise on the page).
     pub rotation_deg: f64,
-    /// Text height, mm.
+    /// Text height (font size), mm.
     pub size: f64,
+    /// Printed on the side's glue tab (else inside its face, beside the edge).
+    #[serde(default)]
+    pub on_tab: bool,
 }
 
 /// One of the two 2-D occurrences of a cut edge.
@@ -209,6 +213,22 @@ pub struct NetReport {
     pub tabs_moved_to_other_side: usize,
     /// Cut edges without tab (a mark is drawn instead).
     pub marks: usize,
+    /// Tabs under 2 mm tall or on a base under 3 mm (kept, but hard to glue).
+    #[serde(default)]
+    pub tabs_below_min: usize,
+    /// Edge numbers printed on their side's glue tab.
+    #[serde(default)]
+    pub labels_on_tabs: usize,
+    /// Edge numbers under 2 mm tall (or under the asked label size when that is smaller): no room for
+    /// more on their face.
+    #[serde(default)]
+    pub labels_below_min: usize,
+    /// The smallest edge number's text height, mm.
+    #[serde(default)]
+    pub smallest_label_mm: f64,
+    /// Edge numbers that found no free place and overlap another number or a line.
+    #[serde(default)]
+    pub label_collisions: usize,
     /// Fold lines drawn.
     pub folds_drawn: usize,
     /// Face area / (pages x printable area).

@@ -55,15 +55,17 @@ pub fn unfold(
             Growth::Bfs { .. } => 0.0,
         };
         let isl = grow_islands(&ctx, &order, growth, guard, leaf_guard.to_radians(), 0.02);
-        let (net, st) = assemble(&ctx, &isl);
+        let (net, st, ls) = assemble(&ctx, &isl);
         let (ov, oob) = self_check(&net);
-        // a piece costs as much as MARK_PER_PIECE marks (cut edges without tab)
-        let score = (ov + oob, net.pages, MARKS_PER_PIECE * net.pieces.len() + st.marks, net.pieces.len(), i);
+        // a piece costs as much as MARK_PER_PIECE marks (cut edges without tab); a tab or label under its
+        // minimum size as a mark
+        let flaws = st.marks + st.below_min + ls.below_min + ls.collisions;
+        let score = (ov + oob, net.pages, MARKS_PER_PIECE * net.pieces.len() + flaws, net.pieces.len(), i);
         if std::env::var_os("UNFOLD_DEBUG").is_some() {
             let sizes: Vec<usize> = net.pieces.iter().map(|p| p.faces.len()).collect();
             eprintln!("variant {i} {growth:?}: score {score:?} {:?}", &sizes[..sizes.len().min(6)]);
         }
-        (score, net, st)
+        (score, net, (st, ls))
     };
     // deterministic: every variant runs, the best score wins (ties: lowest index)
     let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).clamp(1, nvar);
@@ -78,7 +80,7 @@ pub fn unfold(
     });
     results.sort_by_key(|r| r.0);
     let best = results.into_iter().next().map(|(s, n, t)| (n, t, s));
-    let (net, st, _) = best.unwrap();
+    let (net, (st, ls), _) = best.unwrap();
     let (overlaps, out_of_bounds) = self_check(&net);
     let face_area: f64 = net
         .pieces
@@ -104,6 +106,11 @@ pub fn unfold(
         tabs_shrunk: st.shrunk,
         tabs_moved_to_other_side: st.moved,
         marks: st.marks,
+        tabs_below_min: st.below_min,
+        labels_on_tabs: ls.on_tabs,
+        labels_below_min: ls.below_min,
+        smallest_label_mm: if ls.smallest_mm.is_finite() { ls.smallest_mm } else { 0.0 },
+        label_collisions: ls.collisions,
         folds_drawn: net.folds.len(),
         paper_use: face_area / (net.pages.max(1) as f64 * area_w * area_h),
         overlaps,
