@@ -58,10 +58,14 @@ pub const ALBEDO_BYTES_PER_CELL: u64 = 12;
 pub const PRIOR_BYTES_PER_CELL: u64 = 40;
 /// Peak bytes per cell of the `print` command (the compression's solves on the cropped relief).
 pub const PRINT_BYTES_PER_CELL: u64 = 92;
-/// Peak bytes per cell of the `preview` command of a relief (its render mesh and one frame's transform).
-pub const PREVIEW_BYTES_PER_CELL: u64 = 84;
-/// Peak bytes per supersample of a rendered frame (the G-buffer and the shading).
-pub const PREVIEW_BYTES_PER_SAMPLE: u64 = 32;
+/// Peak bytes per cell of the `preview` command of a relief (its render mesh, whose grid triangles are not
+/// stored, and one frame's transformed vertices and bins).
+pub const PREVIEW_BYTES_PER_CELL: u64 = 60;
+/// Extra bytes per cell of the preview of a relief with colour (the albedo, held until the mesh is built).
+pub const PREVIEW_ALBEDO_BYTES_PER_CELL: u64 = 4;
+/// Peak bytes per supersample of a frame (its picture and coverage, and the PNG and GIF encoders' copies of
+/// one frame at a time; each band of samples is scanned into a small G-buffer of its own).
+pub const PREVIEW_BYTES_PER_SAMPLE: u64 = 4;
 /// Bytes per mesh vertex and triangle (positions, poses, normals, the rasterizer's and the solver's copies).
 pub const MESH_BYTES_PER_ELEMENT: u64 = 160;
 
@@ -85,7 +89,7 @@ pub fn print_bytes(cells: usize, albedo: bool) -> u64 {
 
 /// Peak of `preview` of a relief of `cells` cells, with frames of `samples` supersamples.
 pub fn preview_bytes(cells: usize, albedo: bool, samples: usize) -> u64 {
-    let per_cell = PREVIEW_BYTES_PER_CELL + if albedo { ALBEDO_BYTES_PER_CELL } else { 0 };
+    let per_cell = PREVIEW_BYTES_PER_CELL + if albedo { PREVIEW_ALBEDO_BYTES_PER_CELL } else { 0 };
     grid_estimate(cells, per_cell, PREVIEW_BYTES_PER_SAMPLE * samples as u64)
 }
 

@@ -3,12 +3,13 @@
 use super::args::{PreviewArgs, PreviewTuning};
 use super::ui::Ui;
 use anyhow::Result;
-use hollowface::io::gif::encode_gif;
+use hollowface::io::gif::GifEncoder;
 use hollowface::io::image::encode_rgb8;
 use hollowface::io::output::OutputSet;
 use hollowface::mesh::Animation;
 use hollowface::preview::{
-    Preview, PreviewOptions, angle_label, parse_angles, preview_mesh, preview_relief, preview_relief_owned,
+    Frame, PreviewOptions, PreviewReport, PreviewSheet, angle_label, parse_angles, preview_mesh_each,
+    preview_relief_each, preview_relief_owned,
 };
 use hollowface::relief::Relief;
 use hollowface::render::Projection;
@@ -59,25 +60,58 @@ pub fn relief_preview_files(
     frame_ms: u32,
     prefix: &str,
 ) -> Result<(Files, Value)> {
-    let preview = preview_relief(relief, animation, options)?;
-    files(preview, frame_ms, prefix, "relief")
+    let mut files = Vec::new();
+    let mut put = |name: String, bytes: Vec<u8>| {
+        files.push((name, bytes));
+        Ok(())
+    };
+    let mut writer = PreviewWriter::new(prefix, "relief", frame_ms, &mut put);
+    let sheet = preview_relief_each(relief, animation, options, &mut |f| writer.frame(f))?;
+    let report = writer.finish(sheet)?;
+    Ok((files, report))
 }
 
-fn files(preview: Preview, frame_ms: u32, prefix: &str, stem: &str) -> Result<(Files, Value)> {
-    let mut files = Vec::new();
-    let (angles, images): (Vec<_>, Vec<_>) =
-        preview.frames.into_iter().map(|f| (f.angle_degrees, f.image)).unzip();
-    let mut names = Vec::new();
-    for (angle, image) in angles.iter().zip(&images) {
-        let name =
-            format!("{prefix}{stem}_{}.png", angle_label(*angle).trim_end_matches('°').replace('.', "_"));
-        names.push(name.clone());
-        files.push((name, encode_rgb8(image)?));
+/// Where a preview's encoded files go as they are made: a name and the file's bytes.
+type Put<'a> = &'a mut dyn FnMut(String, Vec<u8>) -> hollowface::Result<()>;
+
+/// Encodes a preview's files as its frames come: each frame's PNG is handed on at once and the frame added
+/// to the GIF (which keeps it compressed only), so that no frame's pixels outlive the next render.
+struct PreviewWriter<'a> {
+    prefix: String,
+    stem: &'static str,
+    frame_ms: u32,
+    put: Put<'a>,
+    gif: Option<GifEncoder>,
+    names: Vec<String>,
+}
+
+impl<'a> PreviewWriter<'a> {
+    fn new(prefix: &str, stem: &'static str, frame_ms: u32, put: Put<'a>) -> Self {
+        PreviewWriter { prefix: prefix.to_string(), stem, frame_ms, put, gif: None, names: Vec::new() }
     }
-    files.push((format!("{prefix}contact_sheet.png"), encode_rgb8(&preview.contact_sheet)?));
-    files.push((format!("{prefix}sweep.gif"), encode_gif(&images, frame_ms, true)?));
-    let report = json!({ "preview": preview.report, "frames": names });
-    Ok((files, report))
+
+    /// The next frame of the sweep: its PNG, and its place in the GIF.
+    fn frame(&mut self, frame: Frame) -> hollowface::Result<()> {
+        let angle = angle_label(frame.angle_degrees).trim_end_matches('°').replace('.', "_");
+        let name = format!("{}{}_{angle}.png", self.prefix, self.stem);
+        (self.put)(name.clone(), encode_rgb8(&frame.image)?)?;
+        self.names.push(name);
+        let gif = match &mut self.gif {
+            Some(gif) => gif,
+            None => {
+                self.gif.insert(GifEncoder::new(frame.image.width, frame.image.height, self.frame_ms, true)?)
+            }
+        };
+        gif.add(&frame.image)
+    }
+
+    /// The contact sheet and the GIF; returns the report.
+    fn finish(self, sheet: PreviewSheet) -> Result<Value> {
+        let gif = self.gif.ok_or_else(|| Error::new(ErrorKind::Internal, "a preview without frames"))?;
+        (self.put)(format!("{}contact_sheet.png", self.prefix), encode_rgb8(&sheet.contact_sheet)?)?;
+        (self.put)(format!("{}sweep.gif", self.prefix), gif.finish()?)?;
+        Ok(json!({ "preview": sheet.report, "frames": self.names }))
+    }
 }
 
 pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
@@ -86,7 +120,15 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
     let input = &args.input;
     let stage = ui.stage("load", "reading the input");
     let mut memory = Value::Null;
-    let (preview, what) = if input.is_dir() {
+    let mut out = OutputSet::folder(&args.output, "preview")?;
+    let mut files = 0;
+    let mut put = |name: String, bytes: Vec<u8>| {
+        out.write(&name, &bytes)?;
+        files += 1;
+        Ok(())
+    };
+    // The frames are encoded and staged as they are rendered, within the render stage.
+    let mut report = if input.is_dir() {
         let (relief, sidecar) = hollowface::io::relief_dir::load_relief(input)?;
         let (animation, note) = super::relief::source_animation(&sidecar.source);
         if let Some(note) = &note {
@@ -106,10 +148,11 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
             what: format!("a preview of a relief of {} × {} cells", g.width, g.height),
             advice: "lower --size, or make the relief at a lower --resolution".into(),
         })?;
-        let stage = ui.stage("render", "rendering the sweep");
-        let preview = preview_relief_owned(relief, animation.as_ref(), &options)?;
-        stage.done(render_summary(&preview));
-        (preview, "relief")
+        let stage = ui.stage("render", "rendering and encoding the sweep");
+        let mut writer = PreviewWriter::new("", "relief", args.tuning.frame_ms, &mut put);
+        let sheet = preview_relief_owned(relief, animation.as_ref(), &options, &mut |f| writer.frame(f))?;
+        stage.done(render_summary(&sheet.report));
+        writer.finish(sheet)?
     } else if input.exists() {
         let is_stl = input.extension().is_some_and(|e| e.eq_ignore_ascii_case("stl"));
         let mesh = if is_stl {
@@ -128,10 +171,11 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
             mesh.vertex_count(),
             mesh.triangle_count()
         ));
-        let stage = ui.stage("render", "rendering the sweep");
-        let preview = preview_mesh(&mesh, &options)?;
-        stage.done(render_summary(&preview));
-        (preview, "mesh")
+        let stage = ui.stage("render", "rendering and encoding the sweep");
+        let mut writer = PreviewWriter::new("", "mesh", args.tuning.frame_ms, &mut put);
+        let sheet = preview_mesh_each(&mesh, &options, &mut |f| writer.frame(f))?;
+        stage.done(render_summary(&sheet.report));
+        writer.finish(sheet)?
     } else {
         return Err(Error::new(
             ErrorKind::Io,
@@ -139,25 +183,19 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
         )
         .into());
     };
-    let mut out = OutputSet::folder(&args.output, "preview")?;
-    let stage = ui.stage("write", "encoding frames and the GIF");
-    let (files, mut report) = files(preview, args.tuning.frame_ms, "", what)?;
+    let stage = ui.stage("write", "writing the report and the output folder");
     report["input"] = json!(input.display().to_string());
     report["timings_s"] = json!({ "total": started.elapsed().as_secs_f64() });
     report["memory"] = super::memory::with_peak(memory);
-    for (name, bytes) in &files {
-        out.write(name, bytes)?;
-    }
     out.write("preview.json", &serde_json::to_vec_pretty(&report)?)?;
     let dir = out.path().display().to_string();
     out.commit()?;
-    stage.done(format!("{dir}: {} files", files.len() + 1));
+    stage.done(format!("{dir}: {} files", files + 1));
     Ok(report)
 }
 
 /// The one-line summary of a preview.
-pub fn render_summary(preview: &Preview) -> String {
-    let r = &preview.report;
+pub fn render_summary(r: &PreviewReport) -> String {
     let occlusion = r.occlusion.map_or(String::new(), |o| {
         format!(
             "; self-occlusion from {:.1}° (yaw) and {:.1}° (pitch), max slope {:.2}",

@@ -146,6 +146,29 @@ pub struct Preview {
     pub report: PreviewReport,
 }
 
+/// What a preview whose frames went one by one to a caller gives at its end: the contact sheet and the report.
+#[derive(Clone, Debug)]
+pub struct PreviewSheet {
+    /// Poses (if given) above the relief's views, the heat maps of w and λ beside the front view.
+    pub contact_sheet: RgbImage,
+    /// The figures.
+    pub report: PreviewReport,
+}
+
+impl Preview {
+    /// Runs a preview that hands out its frames, collecting them.
+    fn collect(
+        run: impl FnOnce(&mut dyn FnMut(Frame) -> Result<()>) -> Result<PreviewSheet>,
+    ) -> Result<Self> {
+        let mut frames = Vec::new();
+        let sheet = run(&mut |f| {
+            frames.push(f);
+            Ok(())
+        })?;
+        Ok(Preview { frames, contact_sheet: sheet.contact_sheet, report: sheet.report })
+    }
+}
+
 fn check(options: &PreviewOptions) -> Result<()> {
     if options.angles.is_empty() || options.angles.iter().any(|a| !a.is_finite() || a.abs() >= 90.0) {
         return Err(Error::new(
@@ -169,19 +192,34 @@ fn camera_for(lo: Vec3, hi: Vec3, options: &PreviewOptions) -> Camera {
     Camera { projection: options.projection, ..Camera::orthographic(centre, half.max(1e-9)) }
 }
 
-fn sweep(mesh: &RenderMesh, camera: &Camera, size: usize, options: &PreviewOptions) -> Vec<Frame> {
+/// Renders the sweep's frames one at a time, each handed to `on_frame` before the next is rendered.
+fn sweep(
+    mesh: &RenderMesh,
+    camera: &Camera,
+    size: usize,
+    options: &PreviewOptions,
+    on_frame: &mut dyn FnMut(Frame) -> Result<()>,
+) -> Result<()> {
     let render_options = RenderOptions::default()
         .with_size(size, size)
         .with_light(options.light)
         .with_supersampling(options.supersampling);
-    options
-        .angles
-        .iter()
-        .map(|&a| Frame {
-            angle_degrees: a,
-            image: render(mesh, &camera.with_angles(a, options.pitch_degrees), &render_options).image,
-        })
-        .collect()
+    for &a in &options.angles {
+        let image = render(mesh, &camera.with_angles(a, options.pitch_degrees), &render_options).image;
+        on_frame(Frame { angle_degrees: a, image })?;
+    }
+    Ok(())
+}
+
+/// The sweep's frames, collected.
+fn sweep_frames(mesh: &RenderMesh, camera: &Camera, size: usize, options: &PreviewOptions) -> Vec<Frame> {
+    let mut frames = Vec::with_capacity(options.angles.len());
+    sweep(mesh, camera, size, options, &mut |f| {
+        frames.push(f);
+        Ok(())
+    })
+    .expect("collecting frames cannot fail");
+    frames
 }
 
 /// The label of an angle: `-30°`, `0°`, `+5°`.
@@ -194,32 +232,48 @@ pub fn angle_label(a: Real) -> String {
 /// Renders the preview of a relief: the sweep, and a contact sheet with the source poses (when the
 /// animation is given) above the relief's views and its heat maps.
 ///
-/// This keeps the relief; [`preview_relief_owned`] takes it and needs less memory.
+/// This keeps every frame; [`preview_relief_each`] hands out each frame as soon as it is rendered, and
+/// [`preview_relief_owned`] also takes the relief, which needs the least memory.
 pub fn preview_relief(
     relief: &Relief,
     animation: Option<&Animation>,
     options: &PreviewOptions,
 ) -> Result<Preview> {
-    check(options)?;
-    let figures = relief_figures(relief, options.sheet_cell);
-    preview_grid_mesh(RenderMesh::from_height_field(&relief.field), figures, animation, options)
+    Preview::collect(|on_frame| preview_relief_each(relief, animation, options, on_frame))
 }
 
-/// [`preview_relief`] on a relief it takes: the heat maps and the occlusion onsets are formed first, then the
-/// relief is dropped (its weights and λ before its render mesh is built), so that the renders hold only the
-/// mesh.
+/// [`preview_relief`] with each frame of the sweep handed to `on_frame` as soon as it is rendered (to be
+/// encoded and written before the next one is rendered; an error from it stops the preview), the contact
+/// sheet and the report returned at the end.
+pub fn preview_relief_each(
+    relief: &Relief,
+    animation: Option<&Animation>,
+    options: &PreviewOptions,
+    on_frame: &mut dyn FnMut(Frame) -> Result<()>,
+) -> Result<PreviewSheet> {
+    check(options)?;
+    let figures = relief_figures(relief, options.sheet_cell);
+    let mesh = RenderMesh::from_height_field(&relief.field);
+    preview_grid_mesh(mesh, figures, animation, options, on_frame)
+}
+
+/// [`preview_relief_each`] on a relief it takes.
+///
+/// The heat maps and the occlusion onsets are formed first, then the relief is dropped (its weights and λ
+/// before its render mesh is built), so that the renders hold only the mesh and one frame.
 pub fn preview_relief_owned(
     relief: Relief,
     animation: Option<&Animation>,
     options: &PreviewOptions,
-) -> Result<Preview> {
+    on_frame: &mut dyn FnMut(Frame) -> Result<()>,
+) -> Result<PreviewSheet> {
     check(options)?;
     let figures = relief_figures(&relief, options.sheet_cell);
     let Relief { mut field, .. } = relief;
     field.weight = Vec::new();
     let mesh = RenderMesh::from_height_field(&field);
     drop(field);
-    preview_grid_mesh(mesh, figures, animation, options)
+    preview_grid_mesh(mesh, figures, animation, options, on_frame)
 }
 
 /// What a relief's preview shows besides its renders: the heat maps of w and λ fitted to a sheet cell, and the
@@ -239,16 +293,18 @@ fn relief_figures(relief: &Relief, cell: usize) -> ReliefFigures {
     ReliefFigures { heat_w, heat_lambda: fit(&heat_l, cell), occlusion: occlusion_onset(field) }
 }
 
-/// The sweep and the contact sheet of a relief's render mesh.
+/// The sweep (each frame handed to `on_frame`) and the contact sheet of a relief's render mesh.
 fn preview_grid_mesh(
     mesh: RenderMesh,
     figures: ReliefFigures,
     animation: Option<&Animation>,
     options: &PreviewOptions,
-) -> Result<Preview> {
+    on_frame: &mut dyn FnMut(Frame) -> Result<()>,
+) -> Result<PreviewSheet> {
     let (lo, hi) = mesh.bounds();
     let camera = camera_for(lo, hi, options);
-    let frames = sweep(&mesh, &camera, options.size, options);
+    let triangle_count = mesh.triangles.len();
+    sweep(&mesh, &camera, options.size, options, on_frame)?;
     let cell = options.sheet_cell;
     let mut rows: Vec<Vec<(String, RgbImage)>> = Vec::new();
     if let Some(animation) = animation {
@@ -256,7 +312,8 @@ fn preview_grid_mesh(
     }
     let shown = pick(&options.angles, 7);
     let small = PreviewOptions { angles: shown.clone(), ..options.clone() };
-    let views = sweep(&mesh, &camera, cell, &small);
+    let views = sweep_frames(&mesh, &camera, cell, &small);
+    drop(mesh);
     rows.push(
         views.into_iter().map(|f| (format!("relief {}", angle_label(f.angle_degrees)), f.image)).collect(),
     );
@@ -267,10 +324,10 @@ fn preview_grid_mesh(
     let report = PreviewReport {
         angles: options.angles.clone(),
         size: options.size,
-        triangle_count: mesh.triangles.len(),
+        triangle_count,
         occlusion: Some(figures.occlusion),
     };
-    Ok(Preview { frames, contact_sheet: contact_sheet(&rows, cell), report })
+    Ok(PreviewSheet { contact_sheet: contact_sheet(&rows, cell), report })
 }
 
 /// The contact sheet's row of the source animation: the rest mesh and each pose.
@@ -298,13 +355,22 @@ fn pose_row(animation: &Animation, options: &PreviewOptions) -> Vec<(String, Rgb
 
 /// Renders the preview of any mesh: the sweep and a contact sheet of a few of its views.
 pub fn preview_mesh(mesh: &Mesh, options: &PreviewOptions) -> Result<Preview> {
+    Preview::collect(|on_frame| preview_mesh_each(mesh, options, on_frame))
+}
+
+/// [`preview_mesh`] with each frame of the sweep handed to `on_frame` as soon as it is rendered.
+pub fn preview_mesh_each(
+    mesh: &Mesh,
+    options: &PreviewOptions,
+    on_frame: &mut dyn FnMut(Frame) -> Result<()>,
+) -> Result<PreviewSheet> {
     check(options)?;
     let render_mesh = RenderMesh::from_mesh(mesh);
     let (lo, hi) = mesh.bounds();
     let camera = camera_for(lo, hi, options);
-    let frames = sweep(&render_mesh, &camera, options.size, options);
+    sweep(&render_mesh, &camera, options.size, options, on_frame)?;
     let small = PreviewOptions { angles: pick(&options.angles, 7), ..options.clone() };
-    let views = sweep(&render_mesh, &camera, options.sheet_cell, &small);
+    let views = sweep_frames(&render_mesh, &camera, options.sheet_cell, &small);
     let rows = vec![views.into_iter().map(|f| (angle_label(f.angle_degrees), f.image)).collect()];
     let report = PreviewReport {
         angles: options.angles.clone(),
@@ -312,7 +378,7 @@ pub fn preview_mesh(mesh: &Mesh, options: &PreviewOptions) -> Result<Preview> {
         triangle_count: mesh.triangle_count(),
         occlusion: None,
     };
-    Ok(Preview { frames, contact_sheet: contact_sheet(&rows, options.sheet_cell), report })
+    Ok(PreviewSheet { contact_sheet: contact_sheet(&rows, options.sheet_cell), report })
 }
 
 /// At most `n` angles, evenly spread, always with the first and last.

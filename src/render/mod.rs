@@ -4,9 +4,10 @@
 //! Pure: a mesh and a camera in, an image out. It is also the instrument of the tests of the hollow-face
 //! identity (DESIGN §1) and of self-occlusion.
 //!
-//! The rasterizer is deferred: triangles are binned into horizontal bands of samples, each band is
-//! rasterized in parallel into a small G-buffer (depth, triangle, barycentric coordinates), and each sample
-//! is shaded once. Perspective-correct interpolation is used for perspective cameras.
+//! The rasterizer is deferred: triangles are binned into horizontal bands of samples, and the bands are
+//! rasterized in parallel, each into a small G-buffer of its own (depth, triangle, barycentric coordinates)
+//! whose samples are then shaded once and averaged into the band's pixel rows; no G-buffer of the whole frame
+//! is held. Perspective-correct interpolation is used for perspective cameras.
 
 mod camera;
 mod rasterizer;
@@ -18,6 +19,7 @@ use crate::io::image::RgbImage;
 use crate::math::{Real, Vec3};
 use crate::mesh::Mesh;
 use rayon::prelude::*;
+use std::borrow::Cow;
 
 /// Where the albedo of each surface point comes from.
 #[derive(Clone, Debug)]
@@ -37,6 +39,52 @@ pub const CLAY: [f32; 3] = [0.86, 0.82, 0.76];
 /// The colour of the background plane around a relief: a light grey board.
 pub const BOARD: [f32; 3] = [0.78, 0.78, 0.80];
 
+/// The triangles of a [`RenderMesh`]: listed, or those of a grid of vertices, formed when they are needed.
+#[derive(Clone, Debug)]
+pub enum Triangles<'a> {
+    /// Vertex indices of each triangle, borrowed from a mesh or owned.
+    List(Cow<'a, [[u32; 3]]>),
+    /// The grid of `width × height` vertices (row-major) cut into two triangles per cell, cells in row-major
+    /// order: with `a` a cell's upper left vertex, `b` its right, `c` its lower and `d` its lower right
+    /// neighbour, `[a, c, d]` then `[a, d, b]`. Nothing is stored per triangle.
+    Grid {
+        /// Vertices per row.
+        width: usize,
+        /// Rows of vertices.
+        height: usize,
+    },
+}
+
+impl Triangles<'_> {
+    /// The number of triangles.
+    pub fn len(&self) -> usize {
+        match self {
+            Triangles::List(list) => list.len(),
+            Triangles::Grid { width, height } => 2 * width.saturating_sub(1) * height.saturating_sub(1),
+        }
+    }
+
+    /// Whether there is no triangle.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The vertex indices of triangle `t` (below [`Triangles::len`]).
+    #[inline]
+    pub fn get(&self, t: usize) -> [u32; 3] {
+        match self {
+            Triangles::List(list) => list[t],
+            Triangles::Grid { width, .. } => {
+                let cell = t / 2;
+                let (i, j) = (cell / (width - 1), cell % (width - 1));
+                let a = (i * width + j) as u32;
+                let (b, c, d) = (a + 1, a + *width as u32, a + *width as u32 + 1);
+                if t.is_multiple_of(2) { [a, c, d] } else { [a, d, b] }
+            }
+        }
+    }
+}
+
 /// A triangle mesh ready to render: positions, unit vertex normals, triangles and an albedo source.
 #[derive(Clone, Debug)]
 pub struct RenderMesh<'a> {
@@ -45,7 +93,7 @@ pub struct RenderMesh<'a> {
     /// Unit vertex normals.
     pub normals: Vec<[f32; 3]>,
     /// Triangles (any orientation: surfaces are lit on both sides).
-    pub triangles: Vec<[u32; 3]>,
+    pub triangles: Triangles<'a>,
     /// The albedo.
     pub albedo: Albedo<'a>,
 }
@@ -71,13 +119,14 @@ impl<'a> RenderMesh<'a> {
         RenderMesh {
             positions: positions.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect(),
             normals: normals.iter().map(|n| unit(*n)).collect(),
-            triangles: mesh.triangles().to_vec(),
+            triangles: Triangles::List(Cow::Borrowed(mesh.triangles())),
             albedo: if mesh.has_albedo() { Albedo::Mesh(mesh) } else { Albedo::Uniform(CLAY) },
         }
     }
 
     /// A height field as a surface over its whole grid: masked cells at their height, the rest as the flat
-    /// background plane, one vertex per cell centre, normals from central differences.
+    /// background plane, one vertex per cell centre, normals from central differences, and the grid's
+    /// triangles ([`Triangles::Grid`], not stored).
     ///
     /// Colours: the field's albedo where it has one, clay elsewhere on the object, and the board colour on
     /// the plane.
@@ -107,16 +156,12 @@ impl<'a> RenderMesh<'a> {
                 });
             }
         }
-        let mut triangles = Vec::with_capacity(2 * (w.saturating_sub(1)) * (h.saturating_sub(1)));
-        for i in 0..h.saturating_sub(1) {
-            for j in 0..w.saturating_sub(1) {
-                let a = (i * w + j) as u32;
-                let (b, c, d) = (a + 1, a + w as u32, a + w as u32 + 1);
-                triangles.push([a, c, d]);
-                triangles.push([a, d, b]);
-            }
+        RenderMesh {
+            positions,
+            normals,
+            triangles: Triangles::Grid { width: w, height: h },
+            albedo: Albedo::PerVertex(colors),
         }
-        RenderMesh { positions, normals, triangles, albedo: Albedo::PerVertex(colors) }
     }
 
     /// The axis-aligned bounds `(min, max)` of the vertices.
@@ -228,7 +273,8 @@ pub fn render(mesh: &RenderMesh, camera: &Camera, options: &RenderOptions) -> Re
     let (w, h) = (options.width.max(1), options.height.max(1));
     let (sw, sh) = (w * s, h * s);
     let frame = camera.frame();
-    let gbuffer = rasterizer::rasterize(mesh, camera, &frame, sw, sh);
+    let band = rasterizer::band_rows(s);
+    let raster = rasterizer::Raster::new(mesh, camera, &frame, sw, sh, band);
     let light_world = match options.light.frame {
         LightFrame::World => options.light.direction,
         LightFrame::Camera => frame * options.light.direction,
@@ -240,13 +286,13 @@ pub fn render(mesh: &RenderMesh, camera: &Camera, options: &RenderOptions) -> Re
     let view = camera.view_direction();
     let perspective = matches!(camera.projection, Projection::Perspective { .. });
     let background = options.background;
-    let shade = |k: usize| -> Option<[f32; 3]> {
-        let t = gbuffer.triangle[k];
+    let shade = |g: &rasterizer::BandBuffer, k: usize| -> Option<[f32; 3]> {
+        let t = g.triangle[k];
         if t == u32::MAX {
             return None;
         }
-        let tri = mesh.triangles[t as usize];
-        let b = gbuffer.bary(k, &tri);
+        let tri = mesh.triangles.get(t as usize);
+        let b = raster.bary(g, k, &tri);
         let mut n = [0.0f32; 3];
         let mut p = [0.0f32; 3];
         for c in 0..3 {
@@ -283,36 +329,45 @@ pub fn render(mesh: &RenderMesh, camera: &Camera, options: &RenderOptions) -> Re
         let f = ambient + (1.0 - ambient) * lambert;
         Some(albedo.map(|a| a * f))
     };
-    // Shade and average each pixel's samples, rows in parallel.
+    // Scan each band and shade and average its pixels' samples, bands in parallel, each band's G-buffer
+    // reused for the next band its thread takes.
     let mut pixels = vec![[0u8; 3]; w * h];
     let mut coverage = vec![0.0f32; w * h];
-    pixels.par_chunks_mut(w).zip(coverage.par_chunks_mut(w)).enumerate().for_each(|(y, (row, cov))| {
-        for x in 0..w {
-            let mut sum = [0.0f32; 3];
-            let mut hits = 0usize;
-            for sy in 0..s {
-                for sx in 0..s {
-                    let k = (y * s + sy) * sw + x * s + sx;
-                    match shade(k) {
-                        Some(c) => {
-                            hits += 1;
-                            for a in 0..3 {
-                                sum[a] += c[a];
-                            }
-                        }
-                        None => {
-                            for a in 0..3 {
-                                sum[a] += background[a];
+    let chunk = band / s * w;
+    debug_assert_eq!(raster.band_count(), pixels.len().div_ceil(chunk));
+    pixels.par_chunks_mut(chunk).zip(coverage.par_chunks_mut(chunk)).enumerate().for_each_init(
+        rasterizer::BandBuffer::default,
+        |g, (b, (rows, cov))| {
+            raster.scan(b, g);
+            for (y, (row, cov)) in rows.chunks_mut(w).zip(cov.chunks_mut(w)).enumerate() {
+                for x in 0..w {
+                    let mut sum = [0.0f32; 3];
+                    let mut hits = 0usize;
+                    for sy in 0..s {
+                        for sx in 0..s {
+                            let k = (y * s + sy) * sw + x * s + sx;
+                            match shade(g, k) {
+                                Some(c) => {
+                                    hits += 1;
+                                    for a in 0..3 {
+                                        sum[a] += c[a];
+                                    }
+                                }
+                                None => {
+                                    for a in 0..3 {
+                                        sum[a] += background[a];
+                                    }
+                                }
                             }
                         }
                     }
+                    let n = (s * s) as f32;
+                    row[x] = sum.map(|v| ((v / n).clamp(0.0, 1.0) * 255.0).round() as u8);
+                    cov[x] = hits as f32 / n;
                 }
             }
-            let n = (s * s) as f32;
-            row[x] = sum.map(|v| ((v / n).clamp(0.0, 1.0) * 255.0).round() as u8);
-            cov[x] = hits as f32 / n;
-        }
-    });
+        },
+    );
     Render { image: RgbImage { width: w, height: h, pixels }, coverage }
 }
 
