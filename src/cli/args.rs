@@ -316,7 +316,7 @@ pub struct PapercraftTuning {
     /// The paper: a shipped paper profile's id (a4, letter, a3) or a .toml file.
     #[arg(long, value_name = "NAME|FILE", default_value = "a4")]
     pub paper: String,
-    /// Simplify to at most this many faces (default: 500 for a relief; a mesh finer than its print size allows, as many faces of 3 mm features as its surface holds, 100 to 2000, with a note).
+    /// Simplify to at most this many faces (default: 500 for a relief; a mesh finer than its print size allows, as many faces of --min-feature-mm features as its surface holds, 100 to 2000, with a note). The simplification then removes edges and faces below --min-feature-mm, so fewer faces may be left.
     #[arg(long, value_name = "N")]
     pub faces: Option<usize>,
     /// Simplify as far as the surface moves by at most this many mm: a bound on the sampled symmetric Hausdorff distance the report gives (with or instead of --faces).
@@ -331,6 +331,9 @@ pub struct PapercraftTuning {
     /// Folds flatter than this many degrees are not drawn.
     #[arg(long, value_name = "DEG", default_value_t = 1.0)]
     pub fold_threshold_deg: f64,
+    /// The smallest face altitude and edge at print size, in mm: a simplification (--faces, --max-error-mm or the automatic budget) collapses shorter edges and flips or collapses thinner faces, and the automatic budget counts faces of this size; a mesh kept as given is only measured (0: no minimum).
+    #[arg(long, value_name = "MM", default_value_t = hollowface::papercraft::MIN_FEATURE_MM)]
+    pub min_feature_mm: f64,
     /// Add Silhouette-style registration marks (a 5 mm square top left, 20 mm L marks top right and bottom
     /// left, 10 mm from the edges) and keep their corners free: margins of at least 32 mm.
     #[arg(long)]

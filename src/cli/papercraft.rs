@@ -51,6 +51,14 @@ pub fn options(tuning: &PapercraftTuning, paper: &PaperProfile, relief: bool) ->
         return Err(Error::new(ErrorKind::InvalidOptions, "--tab-mm must be a positive length").into());
     }
     options.net.tab_mm = tuning.tab_mm;
+    if !(tuning.min_feature_mm.is_finite() && tuning.min_feature_mm >= 0.0) {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            "--min-feature-mm must be a length of 0 or more (0: no minimum)",
+        )
+        .into());
+    }
+    options.min_feature_mm = tuning.min_feature_mm;
     options.net.fold_threshold_deg = tuning.fold_threshold_deg;
     if tuning.print_and_cut {
         // The registration marks' corners are kept free of pieces and of the footer.
@@ -102,11 +110,13 @@ pub fn summary(p: &Papercraft) -> String {
         (Some(s), Some(h)) => format!(
             "{} → {} faces (Hausdorff {:.3} % of the diagonal), ",
             s.input_faces,
-            s.output_faces,
+            p.triangles.len(),
             100.0 * h
         ),
         _ => String::new(),
     };
+    let f = &r.features;
+    let features = format!("; smallest altitude {:.1} mm, edge {:.1} mm", f.min_altitude_mm, f.min_edge_mm);
     format!(
         "{simplified}{:.0} × {:.0} × {:.0} mm; {} pieces on {} page{}, {} tabs, {} marks, {} folds, {} overlaps",
         r.size_mm[0],
@@ -119,7 +129,31 @@ pub fn summary(p: &Papercraft) -> String {
         n.marks,
         n.folds_drawn,
         n.overlaps
-    )
+    ) + &features
+}
+
+/// The warning for faces below the minimum feature, telling what to do; `None` when there are none.
+pub fn feature_warning(p: &Papercraft, input: &str) -> Option<String> {
+    let f = &p.report.features;
+    if f.faces_below == 0 && f.edges_below == 0 {
+        return None;
+    }
+    let [x, y, z] = f.thinnest_at_mm;
+    let what = format!(
+        "{} faces of the net are thinner than the {} mm minimum feature and {} edges shorter (smallest altitude {:.2} mm, shortest edge {:.2} mm; the thinnest, face {}, at ({x:.1}, {y:.1}, {z:.1}) mm): they are hard to cut and fold",
+        f.faces_below, f.min_feature_mm, f.edges_below, f.min_altitude_mm, f.min_edge_mm, f.thinnest_face
+    );
+    let advice = if f.kept_input {
+        format!(
+            "{input} was unfolded as given: --faces {} keeps at most its faces and removes the thin ones (or a larger --size-mm, or a smaller --min-feature-mm to accept them)",
+            p.triangles.len()
+        )
+    } else if p.report.error_bound_attempts > 0 {
+        "the error bound does not allow removing them all: a larger --max-error-mm or --size-mm removes more (or a smaller --min-feature-mm accepts them)".to_string()
+    } else {
+        "the mesh's shape does not allow removing them all (locked or non-manifold parts, or a model too small for its features): a larger --size-mm or a smaller --min-feature-mm".to_string()
+    };
+    Some(format!("warning: {what}; {advice}"))
 }
 
 /// The name of page `page` (0-based) of `pages` with extension `ext`: zero-padded to at least two digits, so
@@ -230,8 +264,11 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
             input.display(),
             triangles.len(),
             craft.report.size_mm.iter().cloned().fold(0.0, f64::max),
-            hollowface::papercraft::MIN_FEATURE_MM
+            craft.report.features.min_feature_mm
         );
+    }
+    if let Some(warning) = feature_warning(&craft, &input.display().to_string()).filter(|_| !ui.quiet) {
+        super::ui::errln!("{warning}");
     }
     if craft.report.reoriented_faces > 0 && !ui.quiet {
         super::ui::errln!(

@@ -330,6 +330,7 @@ fn build(
             tab_mm: 5.0,
             fold_threshold_deg: 1.0,
             print_and_cut: false,
+            min_feature_mm: hollowface::papercraft::MIN_FEATURE_MM,
         };
         let (positions, triangles, mapping, texture) = super::papercraft::relief_mesh(&relief)?;
         let craft = hollowface::papercraft::make_papercraft(

@@ -25,7 +25,11 @@ pub use net::*;
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::math::Real;
-use crate::simplify::{HausdorffReport, SimplifyOptions, SimplifyReport, hausdorff, simplify};
+use crate::simplify::slivers::feature_sizes;
+use crate::simplify::{
+    HausdorffReport, SimplifyOptions, SimplifyReport, SliverOptions, SliverReport, hausdorff, remove_slivers,
+    simplify,
+};
 
 /// Positions and triangles.
 pub type TriangleMesh = (Vec<[Real; 3]>, Vec<[u32; 3]>);
@@ -60,6 +64,11 @@ pub struct PapercraftOptions {
     /// With neither a face budget nor an error bound, simplify a mesh finer than its print size allows to
     /// [`buildable_faces`] (the report's `auto_faces`). Default value: false.
     pub auto_faces: bool,
+    /// The smallest face altitude and edge at print size, mm: a simplification (a face budget, an error
+    /// bound or the automatic budget) removes shorter edges and thinner faces after the quadric collapses
+    /// ([`remove_slivers`]), and the automatic budget counts faces of this size. 0: no minimum. Default
+    /// value: [`MIN_FEATURE_MM`].
+    pub min_feature_mm: Real,
 }
 
 impl PapercraftOptions {
@@ -75,6 +84,7 @@ impl PapercraftOptions {
             net: NetOptions { page_mm, margin_mm, footer_mm: Self::FOOTER_MM, ..NetOptions::default() },
             hausdorff_samples: 200_000,
             auto_faces: false,
+            min_feature_mm: MIN_FEATURE_MM,
         }
     }
 }
@@ -92,8 +102,12 @@ pub struct PapercraftReport {
     pub auto_faces: Option<usize>,
     /// Simplifications run to meet the error bound (each one tighter than the last); 0 without a bound.
     pub error_bound_attempts: usize,
-    /// The simplification, when one ran.
+    /// The simplification, when one ran (the quadric collapses to the budget or bound).
     pub simplify: Option<SimplifyReport>,
+    /// The sliver pass after it, when one ran (lengths in mm at print size).
+    pub slivers: Option<SliverReport>,
+    /// The smallest features of the unfolded mesh at print size.
+    pub features: FeatureReport,
     /// Its Hausdorff distance to the input, in the model's mm.
     pub hausdorff: Option<HausdorffReport>,
     /// The symmetric Hausdorff distance over the bounding-box diagonal.
@@ -106,6 +120,68 @@ pub struct PapercraftReport {
     pub texture_dropped: bool,
     /// The net.
     pub net: NetReport,
+}
+
+/// The smallest features (face altitudes and edges) of the unfolded mesh at print size, and where they are.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct FeatureReport {
+    /// The minimum feature size asked for, mm.
+    pub min_feature_mm: Real,
+    /// The smallest face altitude, mm.
+    pub min_altitude_mm: Real,
+    /// The shortest edge, mm.
+    pub min_edge_mm: Real,
+    /// Faces with an altitude below the minimum (a face's altitudes are never longer than its edges).
+    pub faces_below: usize,
+    /// Edges shorter than the minimum.
+    pub edges_below: usize,
+    /// The thinnest face: an index of the unfolded triangles (the net's `source_face`).
+    pub thinnest_face: usize,
+    /// The thinnest face's centre, mm, in the model's frame.
+    pub thinnest_at_mm: [Real; 3],
+    /// True when no simplification was asked for (no face budget or error bound, and the mesh is no finer
+    /// than its print size allows): the mesh was unfolded as given, so its faces below the minimum are the
+    /// input's.
+    pub kept_input: bool,
+}
+
+impl FeatureReport {
+    /// The features of `triangles` over `positions` (mm) against `min_feature_mm`.
+    pub fn measure(
+        positions: &[[Real; 3]],
+        triangles: &[[u32; 3]],
+        min_feature_mm: Real,
+        kept_input: bool,
+    ) -> FeatureReport {
+        // A rounding error's worth under the minimum is at the minimum.
+        let min = min_feature_mm * (1.0 - 1e-9);
+        let (min_altitude_mm, min_edge_mm, faces_below) = feature_sizes(positions, triangles, min);
+        let mut edges: Vec<(u32, u32)> = triangles
+            .iter()
+            .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
+            .filter(|&(a, b)| dist(positions[a as usize], positions[b as usize]) < min)
+            .collect();
+        edges.sort_unstable();
+        edges.dedup();
+        let altitude = |t: &[u32; 3]| crate::simplify::slivers::altitude(t.map(|i| positions[i as usize]));
+        let thinnest_face = (0..triangles.len())
+            .min_by(|&a, &b| altitude(&triangles[a]).total_cmp(&altitude(&triangles[b])).then(a.cmp(&b)))
+            .unwrap_or(0);
+        let thinnest_at_mm = triangles.get(thinnest_face).map_or([0.0; 3], |t| {
+            let c = t.map(|i| positions[i as usize]);
+            [0, 1, 2].map(|k| (c[0][k] + c[1][k] + c[2][k]) / 3.0)
+        });
+        FeatureReport {
+            min_feature_mm,
+            min_altitude_mm,
+            min_edge_mm,
+            faces_below,
+            edges_below: edges.len(),
+            thinnest_face,
+            thinnest_at_mm,
+            kept_input,
+        }
+    }
 }
 
 /// A papercraft model: the mesh that was unfolded (in mm) and its net.
@@ -149,7 +225,8 @@ impl Step {
     }
 }
 
-/// The smallest feature (face altitude, edge) that can be cut and folded, mm: the automatic budget's unit.
+/// The smallest feature (face altitude, edge) that can be cut and folded, mm: the default of
+/// [`PapercraftOptions::min_feature_mm`], the automatic budget's unit.
 pub const MIN_FEATURE_MM: Real = 3.0;
 /// The automatic budget never goes above this many faces (a net a person builds in an afternoon, and one
 /// that unfolds in seconds), nor below [`AUTO_FACES_MIN`].
@@ -160,9 +237,11 @@ pub const AUTO_FACES_MIN: usize = 100;
 const BOUND_ATTEMPTS: usize = 6;
 
 /// The face budget a surface of `area_mm2` allows at print size: as many equilateral faces whose altitude is
-/// the [`MIN_FEATURE_MM`] as cover it (`area / (f² / √3)`), within [`AUTO_FACES_MIN`]..=[`AUTO_FACES_MAX`].
-pub fn buildable_faces(area_mm2: Real) -> usize {
-    let face = MIN_FEATURE_MM * MIN_FEATURE_MM / 3f64.sqrt();
+/// the minimum feature `min_feature_mm` ([`MIN_FEATURE_MM`] by default) as cover it (`area / (f² / √3)`),
+/// within [`AUTO_FACES_MIN`]..=[`AUTO_FACES_MAX`]. Below the floor the sliver pass still removes the faces
+/// under the minimum, so a small model ends with fewer, larger faces.
+pub fn buildable_faces(area_mm2: Real, min_feature_mm: Real) -> usize {
+    let face = min_feature_mm * min_feature_mm / 3f64.sqrt();
     let faces = (area_mm2 / face).floor();
     if faces.is_finite() { (faces as usize).clamp(AUTO_FACES_MIN, AUTO_FACES_MAX) } else { AUTO_FACES_MAX }
 }
@@ -246,11 +325,18 @@ pub fn make_papercraft_with(
     let auto_faces = (options.auto_faces && options.faces.is_none() && options.max_error_mm.is_none())
         .then(|| {
             let area: Real = tris.iter().map(|t| 0.5 * area2(positions, t)).sum();
-            buildable_faces(area * input_scale * input_scale)
+            buildable_faces(area * input_scale * input_scale, options.min_feature_mm)
         })
         .filter(|&f| f < tris.len());
-    let budget = options.faces.or(auto_faces).filter(|&f| f < tris.len());
-    if let Some(faces) = budget.filter(|&f| f < 4) {
+    if !(options.min_feature_mm.is_finite() && options.min_feature_mm >= 0.0) {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!("the minimum feature {} mm must be 0 or more", options.min_feature_mm),
+        ));
+    }
+    // A budget at or above the face count still runs the sliver pass; the mesh is kept if it changes nothing.
+    let budget = options.faces.or(auto_faces);
+    if let Some(faces) = budget.filter(|&f| f < 4 && f < tris.len()) {
         return Err(Error::new(
             ErrorKind::InvalidOptions,
             format!("a budget of {faces} faces is too small (at least 4)"),
@@ -266,13 +352,16 @@ pub fn make_papercraft_with(
         }
         None => None,
     };
-    let (pos, tris, simplify_report, hd, attempts) = match (budget, max_error_mm) {
-        (None, None) => (positions.to_vec(), tris, None, None, 0),
-        (faces, bound) => {
-            let (p, t, r, h, attempts) =
-                simplify_within(positions, tris, faces, bound, options, progress).map_err(bad)?;
-            (p, t, Some(r), Some(h), attempts)
-        }
+    let asked = budget.is_some() || max_error_mm.is_some();
+    let (pos, tris, simplify_report, slivers, hd, attempts) = if asked {
+        let (p, t, r, s, h, attempts) =
+            simplify_within(positions, tris.clone(), budget, max_error_mm, options, progress).map_err(bad)?;
+        let unchanged = max_error_mm.is_none()
+            && r.collapses == 0
+            && s.as_ref().is_none_or(|s| s.collapses + s.flips == 0);
+        if unchanged { (positions.to_vec(), tris, None, s, None, 0) } else { (p, t, Some(r), s, Some(h), attempts) }
+    } else {
+        (positions.to_vec(), tris, None, None, None, 0)
     };
     let texture_dropped = corner_uv.is_some() && simplify_report.is_some();
     let uv: Option<Vec<[f32; 2]>> = match texture {
@@ -327,6 +416,13 @@ pub fn make_papercraft_with(
             samples: h.samples,
         }),
         simplify: simplify_report,
+        slivers: slivers.map(|s| SliverReport {
+            max_error: s.max_error * scale,
+            min_altitude: s.min_altitude * scale,
+            min_edge: s.min_edge * scale,
+            ..s
+        }),
+        features: FeatureReport::measure(&pos_mm, &tris, options.min_feature_mm, !asked),
         scale,
         size_mm: [(hi[0] - lo[0]) * scale, (hi[1] - lo[1]) * scale, (hi[2] - lo[2]) * scale],
         texture_dropped,
@@ -343,12 +439,57 @@ fn scale_of(p: &[[Real; 3]], options: &PapercraftOptions) -> Real {
 }
 
 /// A simplified mesh, its reports and the number of simplifications run.
-type Simplified = (Vec<[Real; 3]>, Vec<[u32; 3]>, SimplifyReport, HausdorffReport, usize);
+type Simplified =
+    (Vec<[Real; 3]>, Vec<[u32; 3]>, SimplifyReport, Option<SliverReport>, HausdorffReport, usize);
+
+/// The sliver pass ([`remove_slivers`]) at print size: edges shorter and faces thinner than the options'
+/// minimum feature (mm, so `min_feature_mm / scale` in the mesh's units) removed, each collapse and flip
+/// within `max_error` (the mesh's units). The pass moves the bounding box a little, and with it the scale,
+/// so it runs again (up to 3 times) while that leaves faces under the minimum at the new scale. `None`
+/// without a minimum.
+fn slivers_at_size(
+    p: Vec<[Real; 3]>,
+    t: Vec<[u32; 3]>,
+    options: &PapercraftOptions,
+    max_error: Option<Real>,
+) -> (Vec<[Real; 3]>, Vec<[u32; 3]>, Option<SliverReport>) {
+    let min_mm = options.min_feature_mm;
+    if min_mm <= 0.0 {
+        return (p, t, None);
+    }
+    let (mut p, mut t) = (p, t);
+    let mut total: Option<SliverReport> = None;
+    for _ in 0..3 {
+        // Aim a hair above the minimum, so that rounding in the scale does not count a face as under it.
+        let min = min_mm / scale_of(&p, options) * (1.0 + 1e-9);
+        let o = SliverOptions { min_feature: min, max_error, preserve_boundary: true };
+        let (np, nt, r) = remove_slivers(&p, &t, &o);
+        (p, t) = (np, nt);
+        let changed = r.collapses + r.flips > 0;
+        let left = r.faces_below;
+        total = Some(match total {
+            None => r,
+            Some(a) => SliverReport {
+                input_faces: a.input_faces,
+                collapses: a.collapses + r.collapses,
+                flips: a.flips + r.flips,
+                rounds: a.rounds + r.rounds,
+                max_error: a.max_error.max(r.max_error),
+                ..r
+            },
+        });
+        let below_now = feature_sizes(&p, &t, min_mm / scale_of(&p, options)).2;
+        if !changed || below_now <= left {
+            break;
+        }
+    }
+    (p, t, total)
+}
 
 /// Simplifies to the face budget, or as far as the error bound (mm at print size) allows: the quadric
 /// error only estimates the distance, so the sampled symmetric Hausdorff distance (the one reported) is
-/// measured after each run, and a run above the bound is redone with a proportionally tighter quadric
-/// bound. After [`BOUND_ATTEMPTS`] runs the input is kept (distance 0). Returns the mesh, the reports (the
+/// measured after each run (after the sliver pass, whose collapses and flips keep within the same quadric
+/// bound), and a run above the bound is redone with a proportionally tighter quadric bound. After [`BOUND_ATTEMPTS`] runs the input is kept (distance 0). Returns the mesh, the reports (the
 /// distance in the input's units) and the number of runs.
 fn simplify_within(
     positions: &[[Real; 3]],
@@ -366,6 +507,7 @@ fn simplify_within(
             SimplifyOptions { target_faces: faces, max_error: quadric_bound, ..SimplifyOptions::default() };
         let (p, t, r) =
             simplify(positions, &tris, &o).map_err(|e| format!("cannot simplify the mesh: {e}"))?;
+        let (p, t, s) = slivers_at_size(p, t, options, quadric_bound);
         progress(Step::Measure);
         let h = hausdorff((positions, &tris), (&p, &t), options.hausdorff_samples);
         let measured_mm = h.symmetric * scale_of(&p, options);
@@ -374,7 +516,7 @@ fn simplify_within(
                 // Distances shrink about in proportion to the quadric bound; aim 10 % under the limit.
                 quadric_bound = Some(q * (0.9 * limit / measured_mm).min(0.7));
             }
-            _ => return Ok((p, t, r, h, if bound_mm.is_some() { attempt } else { 0 })),
+            _ => return Ok((p, t, r, s, h, if bound_mm.is_some() { attempt } else { 0 })),
         }
     }
     let n = tris.len();
@@ -385,7 +527,7 @@ fn simplify_within(
         ..Default::default()
     };
     let h = HausdorffReport { a_to_b: 0.0, b_to_a: 0.0, symmetric: 0.0, samples: 0 };
-    Ok((positions.to_vec(), tris, report, h, BOUND_ATTEMPTS))
+    Ok((positions.to_vec(), tris, report, None, h, BOUND_ATTEMPTS))
 }
 
 /// A relief's surface as a clean mesh for papercraft: each part of the mask (holes filled) outlined by a

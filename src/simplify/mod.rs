@@ -25,12 +25,17 @@
 //!   edge) so the outline is kept.
 //! * Vertices on non-manifold edges (3+ faces, or two faces with the same orientation) and
 //!   non-manifold boundary fans are locked.
+//! * [`slivers`]: a pass after the simplification that collapses edges shorter than a minimum
+//!   feature and flips or collapses the faces thinner than it (needles and caps), with the same
+//!   quadrics, placement and checks.
 
 #![allow(clippy::needless_range_loop)] // coordinate loops index several arrays
 
 pub mod hausdorff;
+pub mod slivers;
 
 pub use hausdorff::{HausdorffReport, hausdorff};
+pub use slivers::{SliverOptions, SliverReport, remove_slivers};
 use rayon::prelude::*;
 use std::fmt;
 
@@ -613,143 +618,13 @@ pub fn simplify(
     let mut adj = Adjacency { offsets: Vec::new(), faces: Vec::new() };
     Adjacency::build(n, &tris, &mut adj);
 
-    // --- classify vertices, collect boundary half-edges (from, to, face)
-    let classify = |v: usize, buf: &mut Vec<(u32, u8, u32)>, bedges: &mut Vec<(u32, u32, u32)>| -> u8 {
-        buf.clear();
-        let vv = v as u32;
-        for &f in adj.of(vv) {
-            let t = tris[f as usize];
-            let k = if t[0] == vv {
-                0
-            } else if t[1] == vv {
-                1
-            } else {
-                2
-            };
-            buf.push((t[(k + 1) % 3], 1, f)); // out edge v -> next
-            buf.push((t[(k + 2) % 3], 0, f)); // in edge prev -> v
-        }
-        buf.sort_unstable();
-        let mut locked = false;
-        let mut nb = 0;
-        let mut i = 0;
-        while i < buf.len() {
-            let mut j = i;
-            let (mut o, mut inn) = (0, 0);
-            while j < buf.len() && buf[j].0 == buf[i].0 {
-                if buf[j].1 == 1 {
-                    o += 1
-                } else {
-                    inn += 1
-                }
-                j += 1;
-            }
-            if o > 1 || inn > 1 {
-                locked = true;
-            } else if o + inn == 1 {
-                nb += 1;
-                if o == 1 {
-                    bedges.push((vv, buf[i].0, buf[i].2));
-                }
-            }
-            i = j;
-        }
-        if locked || (nb != 0 && nb != 2) {
-            LOCKED
-        } else if nb == 2 {
-            BORDER
-        } else {
-            INTERIOR
-        }
-    };
-    let chunk = 1 << 14;
-    type Part = (Vec<u8>, Vec<(u32, u32, u32)>);
-    let parts: Vec<Part> = (0..n.div_ceil(chunk))
-        .into_par_iter()
-        .map(|c| {
-            let mut buf = Vec::new();
-            let mut be = Vec::new();
-            let ks = (c * chunk..((c + 1) * chunk).min(n)).map(|v| classify(v, &mut buf, &mut be)).collect();
-            (ks, be)
-        })
-        .collect();
-    let mut kind = Vec::with_capacity(n);
-    let mut bedges = Vec::new();
-    for (k, b) in parts {
-        kind.extend(k);
-        bedges.extend(b);
-    }
-    report.locked_vertices = kind.iter().filter(|&&k| k == LOCKED).count();
-
-    // --- quadrics, built relative to the bounding-box centre for precision
-    let origin = {
-        let mut mn = [f64::INFINITY; 3];
-        let mut mx = [f64::NEG_INFINITY; 3];
-        for v in &pos {
-            for k in 0..3 {
-                mn[k] = mn[k].min(v[k]);
-                mx[k] = mx[k].max(v[k]);
-            }
-        }
-        [(mn[0] + mx[0]) * 0.5, (mn[1] + mx[1]) * 0.5, (mn[2] + mx[2]) * 0.5]
-    };
-    let mut quad = vec![Quadric::default(); n];
-    for t in &tris {
-        let (p0, p1, p2) = (pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]);
-        let nrm = tri_normal(p0, p1, p2);
-        let len = dot(nrm, nrm).sqrt();
-        if len > 0.0 {
-            let u = [nrm[0] / len, nrm[1] / len, nrm[2] / len];
-            let area = 0.5 * len;
-            let q = Quadric::from_plane(u, -dot(u, sub(p0, origin)), area, area);
-            for &v in t {
-                quad[v as usize].add(&q);
-            }
-        }
-    }
-    let bweight = if options.preserve_boundary { BOUNDARY_WEIGHT } else { 1.0 };
-    for &(a, b, f) in &bedges {
-        let t = tris[f as usize];
-        let (p0, p1, p2) = (pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]);
-        let fnrm = tri_normal(p0, p1, p2);
-        let (pa, pb) = (pos[a as usize], pos[b as usize]);
-        let e = sub(pb, pa);
-        let m = cross(e, fnrm);
-        let ml = dot(m, m).sqrt();
-        if ml > 0.0 {
-            let u = [m[0] / ml, m[1] / ml, m[2] / ml];
-            let q = Quadric::from_plane(u, -dot(u, sub(pa, origin)), bweight * dot(e, e), 0.0);
-            quad[a as usize].add(&q);
-            quad[b as usize].add(&q);
-        }
-    }
-    // corners
-    if options.preserve_boundary {
-        let mut prev = vec![u32::MAX; n];
-        let mut next = vec![u32::MAX; n];
-        for &(a, b, _) in &bedges {
-            next[a as usize] = b;
-            prev[b as usize] = a;
-        }
-        for v in 0..n {
-            if kind[v] == BORDER && prev[v] != u32::MAX && next[v] != u32::MAX {
-                let d1 = sub(pos[v], pos[prev[v] as usize]);
-                let d2 = sub(pos[next[v] as usize], pos[v]);
-                let l = (dot(d1, d1) * dot(d2, d2)).sqrt();
-                let c = dot(d1, d2);
-                if c.is_nan() || c <= CORNER_COS * l {
-                    kind[v] = CORNER;
-                }
-            }
-        }
-    }
-    drop(bedges);
+    let mut st = build_state(pos, &tris, &adj, options.preserve_boundary);
+    report.locked_vertices = st.kind.iter().filter(|&&k| k == LOCKED).count();
 
     let mut valence = vec![0u32; n];
     for v in 0..n {
         valence[v] = adj.offsets[v + 1] - adj.offsets[v];
     }
-    let mut st = State { pos, quad, kind, origin, preserve_boundary: options.preserve_boundary };
 
     // --- passes
     let mut vh: Vec<VHot> =
@@ -957,6 +832,143 @@ pub fn simplify(
     report.output_faces = tris.len();
     report.output_vertices = st.pos.len();
     Ok((st.pos, tris, report))
+}
+
+/// The collapse state of a mesh: vertex kinds (interior, border, corner, locked), area-weighted plane
+/// quadrics with the boundary's constraint planes, relative to the bounding-box centre.
+fn build_state(pos: Vec<[f64; 3]>, tris: &[[u32; 3]], adj: &Adjacency, preserve_boundary: bool) -> State {
+    let n = pos.len();
+    // --- classify vertices, collect boundary half-edges (from, to, face)
+    let classify = |v: usize, buf: &mut Vec<(u32, u8, u32)>, bedges: &mut Vec<(u32, u32, u32)>| -> u8 {
+        buf.clear();
+        let vv = v as u32;
+        for &f in adj.of(vv) {
+            let t = tris[f as usize];
+            let k = if t[0] == vv {
+                0
+            } else if t[1] == vv {
+                1
+            } else {
+                2
+            };
+            buf.push((t[(k + 1) % 3], 1, f)); // out edge v -> next
+            buf.push((t[(k + 2) % 3], 0, f)); // in edge prev -> v
+        }
+        buf.sort_unstable();
+        let mut locked = false;
+        let mut nb = 0;
+        let mut i = 0;
+        while i < buf.len() {
+            let mut j = i;
+            let (mut o, mut inn) = (0, 0);
+            while j < buf.len() && buf[j].0 == buf[i].0 {
+                if buf[j].1 == 1 {
+                    o += 1
+                } else {
+                    inn += 1
+                }
+                j += 1;
+            }
+            if o > 1 || inn > 1 {
+                locked = true;
+            } else if o + inn == 1 {
+                nb += 1;
+                if o == 1 {
+                    bedges.push((vv, buf[i].0, buf[i].2));
+                }
+            }
+            i = j;
+        }
+        if locked || (nb != 0 && nb != 2) {
+            LOCKED
+        } else if nb == 2 {
+            BORDER
+        } else {
+            INTERIOR
+        }
+    };
+    let chunk = 1 << 14;
+    type Part = (Vec<u8>, Vec<(u32, u32, u32)>);
+    let parts: Vec<Part> = (0..n.div_ceil(chunk))
+        .into_par_iter()
+        .map(|c| {
+            let mut buf = Vec::new();
+            let mut be = Vec::new();
+            let ks = (c * chunk..((c + 1) * chunk).min(n)).map(|v| classify(v, &mut buf, &mut be)).collect();
+            (ks, be)
+        })
+        .collect();
+    let mut kind = Vec::with_capacity(n);
+    let mut bedges = Vec::new();
+    for (k, b) in parts {
+        kind.extend(k);
+        bedges.extend(b);
+    }
+
+    // --- quadrics, built relative to the bounding-box centre for precision
+    let origin = {
+        let mut mn = [f64::INFINITY; 3];
+        let mut mx = [f64::NEG_INFINITY; 3];
+        for v in &pos {
+            for k in 0..3 {
+                mn[k] = mn[k].min(v[k]);
+                mx[k] = mx[k].max(v[k]);
+            }
+        }
+        [(mn[0] + mx[0]) * 0.5, (mn[1] + mx[1]) * 0.5, (mn[2] + mx[2]) * 0.5]
+    };
+    let mut quad = vec![Quadric::default(); n];
+    for t in tris {
+        let (p0, p1, p2) = (pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]);
+        let nrm = tri_normal(p0, p1, p2);
+        let len = dot(nrm, nrm).sqrt();
+        if len > 0.0 {
+            let u = [nrm[0] / len, nrm[1] / len, nrm[2] / len];
+            let area = 0.5 * len;
+            let q = Quadric::from_plane(u, -dot(u, sub(p0, origin)), area, area);
+            for &v in t {
+                quad[v as usize].add(&q);
+            }
+        }
+    }
+    let bweight = if preserve_boundary { BOUNDARY_WEIGHT } else { 1.0 };
+    for &(a, b, f) in &bedges {
+        let t = tris[f as usize];
+        let (p0, p1, p2) = (pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]);
+        let fnrm = tri_normal(p0, p1, p2);
+        let (pa, pb) = (pos[a as usize], pos[b as usize]);
+        let e = sub(pb, pa);
+        let m = cross(e, fnrm);
+        let ml = dot(m, m).sqrt();
+        if ml > 0.0 {
+            let u = [m[0] / ml, m[1] / ml, m[2] / ml];
+            let q = Quadric::from_plane(u, -dot(u, sub(pa, origin)), bweight * dot(e, e), 0.0);
+            quad[a as usize].add(&q);
+            quad[b as usize].add(&q);
+        }
+    }
+    // corners
+    if preserve_boundary {
+        let mut prev = vec![u32::MAX; n];
+        let mut next = vec![u32::MAX; n];
+        for &(a, b, _) in &bedges {
+            next[a as usize] = b;
+            prev[b as usize] = a;
+        }
+        for v in 0..n {
+            if kind[v] == BORDER && prev[v] != u32::MAX && next[v] != u32::MAX {
+                let d1 = sub(pos[v], pos[prev[v] as usize]);
+                let d2 = sub(pos[next[v] as usize], pos[v]);
+                let l = (dot(d1, d1) * dot(d2, d2)).sqrt();
+                let c = dot(d1, d2);
+                if c.is_nan() || c <= CORNER_COS * l {
+                    kind[v] = CORNER;
+                }
+            }
+        }
+    }
+    drop(bedges);
+    State { pos, quad, kind, origin, preserve_boundary }
 }
 
 /// Renumber the vertices referenced by `tris` in increasing old-index order; `apply` receives
@@ -1176,7 +1188,7 @@ pub(crate) mod tests {
         0.08 * (6.0 * x).sin() * (5.0 * y).cos() + 0.03 * (17.0 * x * y).sin()
     }
 
-    type MeshBuf = (Vec<[f64; 3]>, Vec<[u32; 3]>);
+    pub(crate) type MeshBuf = (Vec<[f64; 3]>, Vec<[u32; 3]>);
 
     fn load_obj(path: &str) -> Option<MeshBuf> {
         let s = std::fs::read_to_string(path).ok()?;
@@ -1217,7 +1229,7 @@ pub(crate) mod tests {
         (und, dir)
     }
 
-    fn assert_closed_manifold_oriented(p: &[[f64; 3]], t: &[[u32; 3]]) {
+    pub(crate) fn assert_closed_manifold_oriented(p: &[[f64; 3]], t: &[[u32; 3]]) {
         let (und, dir) = edge_counts(t);
         for (e, c) in &und {
             assert_eq!(*c, 2, "edge {e:?} used by {c} faces");
@@ -1239,7 +1251,7 @@ pub(crate) mod tests {
         assert!(chi % 2 == 0 && chi <= 2, "Euler characteristic {chi}");
     }
 
-    fn signed_volume(p: &[[f64; 3]], t: &[[u32; 3]]) -> f64 {
+    pub(crate) fn signed_volume(p: &[[f64; 3]], t: &[[u32; 3]]) -> f64 {
         t.iter().map(|f| dot(p[f[0] as usize], cross(p[f[1] as usize], p[f[2] as usize])) / 6.0).sum()
     }
 

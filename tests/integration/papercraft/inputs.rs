@@ -75,8 +75,9 @@ fn a_mesh_finer_than_its_print_size_is_simplified_to_a_buildable_budget() {
         stderr.contains("note: torus.obj has 24000 faces") && stderr.contains(&format!("{auto} faces")),
         "{stderr}"
     );
-    // A given budget wins, and a mesh as coarse as its size allows is kept.
-    let (_, t, report, _) = run(&tmp, &["papercraft", "torus.obj", "--faces", "3000", "--json", "-o", "b"]);
+    // A given budget wins (without a minimum feature, which would remove the faces under 3 mm).
+    let args = ["papercraft", "torus.obj", "--faces", "3000", "--min-feature-mm", "0", "--json", "-o", "b"];
+    let (_, t, report, _) = run(&tmp, &args);
     assert!(report["papercraft"]["auto_faces"].is_null() && t.len() <= 3000 && t.len() > 2000);
 }
 

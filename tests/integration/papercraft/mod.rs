@@ -4,5 +4,6 @@
 mod command;
 mod common;
 mod cutters;
+mod features;
 mod inputs;
 mod net;
