@@ -359,7 +359,11 @@ pub fn make_papercraft_with(
         let unchanged = max_error_mm.is_none()
             && r.collapses == 0
             && s.as_ref().is_none_or(|s| s.collapses + s.flips == 0);
-        if unchanged { (positions.to_vec(), tris, None, s, None, 0) } else { (p, t, Some(r), s, Some(h), attempts) }
+        if unchanged {
+            (positions.to_vec(), tris, None, s, None, 0)
+        } else {
+            (p, t, Some(r), s, Some(h), attempts)
+        }
     } else {
         (positions.to_vec(), tris, None, None, None, 0)
     };

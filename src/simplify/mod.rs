@@ -35,8 +35,8 @@ pub mod hausdorff;
 pub mod slivers;
 
 pub use hausdorff::{HausdorffReport, hausdorff};
-pub use slivers::{SliverOptions, SliverReport, remove_slivers};
 use rayon::prelude::*;
+pub use slivers::{SliverOptions, SliverReport, remove_slivers};
 use std::fmt;
 
 /// Reject a collapse when a surviving face's unit normal changes by `dot(old, new) < FLIP_COS`.

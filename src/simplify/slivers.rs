@@ -19,8 +19,8 @@
 //! sequential and ordered by value and index: the result is deterministic.
 
 use super::{
-    Adjacency, BORDER, CORNER, FLIP_COS, LOCKED, Plan, State, build_state, compact_vertices, dot, is_border, sub,
-    tri_normal,
+    Adjacency, BORDER, CORNER, FLIP_COS, LOCKED, Plan, State, build_state, compact_vertices, dot, is_border,
+    sub, tri_normal,
 };
 
 /// Cosine of the largest angle between the normals of the two faces a flip makes (30°).
@@ -181,8 +181,10 @@ impl Work {
         }
         let (l, s, p) = (plan.loser, plan.survivor, plan.p);
         let shared = self.edge_faces(l, s);
-        let opposite: Vec<u32> =
-            shared.iter().map(|&f| self.tris[f as usize].into_iter().find(|&w| w != l && w != s).unwrap()).collect();
+        let opposite: Vec<u32> = shared
+            .iter()
+            .map(|&f| self.tris[f as usize].into_iter().find(|&w| w != l && w != s).unwrap())
+            .collect();
         // The link condition: the edge's two ends share no neighbour but the opposite corners.
         let (nl, ns) = (self.neighbours(l), self.neighbours(s));
         let common = nl.iter().filter(|w| ns.binary_search(w).is_ok()).count();
@@ -270,7 +272,9 @@ impl Work {
         if c == d || self.neighbours(c).binary_search(&d).is_ok() {
             return false;
         }
-        if self.vf[a as usize].len() - 1 < self.min_faces(a) || self.vf[b as usize].len() - 1 < self.min_faces(b) {
+        if self.vf[a as usize].len() - 1 < self.min_faces(a)
+            || self.vf[b as usize].len() - 1 < self.min_faces(b)
+        {
             return false;
         }
         let [pa, pb, pc, pd] = [a, b, c, d].map(|v| self.st.pos[v as usize]);
@@ -389,7 +393,9 @@ pub fn remove_slivers(
     let mut tris: Vec<[u32; 3]> = triangles
         .iter()
         .copied()
-        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[2] != t[0] && t.iter().all(|&i| (i as usize) < positions.len()))
+        .filter(|t| {
+            t[0] != t[1] && t[1] != t[2] && t[2] != t[0] && t.iter().all(|&i| (i as usize) < positions.len())
+        })
         .collect();
     let mut pos = Vec::new();
     compact_vertices(&mut tris, positions.len(), |map| {
@@ -400,9 +406,15 @@ pub fn remove_slivers(
     });
     let mut report = SliverReport { input_faces: tris.len(), ..SliverReport::default() };
     let min = options.min_feature;
-    if !(min > 0.0) || tris.is_empty() || feature_sizes(&pos, &tris, min).2 == 0 {
+    if min.is_nan() || min <= 0.0 || tris.is_empty() || feature_sizes(&pos, &tris, min).2 == 0 {
         let (h, e, below) = feature_sizes(&pos, &tris, min.max(0.0));
-        report = SliverReport { output_faces: tris.len(), faces_below: below, min_altitude: h, min_edge: e, ..report };
+        report = SliverReport {
+            output_faces: tris.len(),
+            faces_below: below,
+            min_altitude: h,
+            min_edge: e,
+            ..report
+        };
         return (pos, tris, report);
     }
     let mut adj = Adjacency { offsets: Vec::new(), faces: Vec::new() };

@@ -23,7 +23,9 @@ fn run(tmp: &TempDir, args: &[&str]) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, serde_jso
 
 /// The smallest face altitude (twice the area over the longest edge) and the shortest edge, mm.
 fn features(p: &[[f64; 3]], t: &[[u32; 3]]) -> (f64, f64) {
-    let d = |a: [f64; 3], b: [f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    let d = |a: [f64; 3], b: [f64; 3]| {
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    };
     t.iter().fold((f64::INFINITY, f64::INFINITY), |(h, e), f| {
         let [a, b, c] = f.map(|i| p[i as usize]);
         let (u, v) = ([0, 1, 2].map(|k| b[k] - a[k]), [0, 1, 2].map(|k| c[k] - a[k]));
@@ -92,12 +94,16 @@ fn slivers_are_removed_to_the_minimum_feature_and_the_option_sets_it() {
     // The surface stays where it was (the slivers lie in the sphere's faces).
     assert!(report["papercraft"]["hausdorff"]["symmetric"].as_f64().unwrap() < 1.0, "{report}");
     // A larger minimum gives larger features (and fewer faces); 0 keeps the slivers.
-    let (q, u2, _, _) =
-        run(&tmp, &["papercraft", "sliver.obj", "--faces", "332", "--min-feature-mm", "12", "--json", "-o", "b"]);
+    let (q, u2, _, _) = run(
+        &tmp,
+        &["papercraft", "sliver.obj", "--faces", "332", "--min-feature-mm", "12", "--json", "-o", "b"],
+    );
     let (h, e) = features(&q, &u2);
     assert!(h >= 12.0 && e >= 12.0 && u2.len() < u.len(), "altitude {h} mm, edge {e} mm, {} faces", u2.len());
-    let (q, u, report, _) =
-        run(&tmp, &["papercraft", "sliver.obj", "--faces", "332", "--min-feature-mm", "0", "--json", "-o", "c"]);
+    let (q, u, report, _) = run(
+        &tmp,
+        &["papercraft", "sliver.obj", "--faces", "332", "--min-feature-mm", "0", "--json", "-o", "c"],
+    );
     assert_eq!(u.len(), 332);
     assert!(features(&q, &u).0 < 0.35 && report["papercraft"]["simplify"].is_null());
 }
@@ -131,7 +137,8 @@ fn a_mesh_kept_as_given_reports_its_thin_faces_and_says_what_to_do() {
         "{stderr}"
     );
     // Following the advice removes them.
-    let (q, u, _, stderr) = run(&tmp, &["papercraft", "sliver.obj", "--faces", "332", "--json", "-o", "again"]);
+    let (q, u, _, stderr) =
+        run(&tmp, &["papercraft", "sliver.obj", "--faces", "332", "--json", "-o", "again"]);
     assert!(features(&q, &u).0 >= 3.0 && !stderr.contains("warning"), "{stderr}");
 }
 
