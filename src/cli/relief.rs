@@ -331,6 +331,7 @@ fn build(
             fold_threshold_deg: 1.0,
             label_mm: 2.0,
             print_and_cut: false,
+            min_feature_mm: hollowface::papercraft::MIN_FEATURE_MM,
         };
         let (positions, triangles, mapping, texture) = super::papercraft::relief_mesh(&relief)?;
         let craft = hollowface::papercraft::make_papercraft(
