@@ -264,7 +264,7 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
     stage.done(summary(&craft));
     if let Some(faces) = craft.report.auto_faces.filter(|_| !ui.quiet) {
         super::ui::errln!(
-            "note: {} has {} faces, finer than a {:.0} mm model can be cut and folded (features of {} mm): simplified to {faces} faces (--faces or --max-error-mm sets another)",
+            "note: {} has {} faces, finer than a {:.0} mm model can be cut and folded (features of {} mm, faces that hold their edge numbers): simplified to {faces} faces (--faces or --max-error-mm sets another)",
             input.display(),
             triangles.len(),
             craft.report.size_mm.iter().cloned().fold(0.0, f64::max),

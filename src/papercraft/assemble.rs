@@ -37,8 +37,8 @@ fn flatten_all(ctx: &Ctx, isl: &Islands) -> Parts {
     Parts { locals, piece_of, is_hinge }
 }
 
-/// The cut edges in the pieces' frames, longest first (numbered in that order): a tab on one side where
-/// one fits, and both sides' numbers. Also returns the points outside faces and tabs that the layout must
+/// The cut edges in the pieces' frames: a tab on one side where one fits (the longest edges first), and
+/// both sides' numbers (the shortest edges get the shortest numbers). Also returns the points outside faces and tabs that the layout must
 /// keep free (labels of the last resort).
 fn cut_edges(ctx: &Ctx, parts: &Parts) -> (Vec<CutEdge>, TabStats, LabelStats, Vec<Vec<P2>>) {
     let Parts { locals, piece_of, is_hinge } = parts;
@@ -52,10 +52,10 @@ fn cut_edges(ctx: &Ctx, parts: &Parts) -> (Vec<CutEdge>, TabStats, LabelStats, V
     let mut tabs = TabPlacer::new(&faces, ctx.cell);
     let mut labels = LabelPlacer::new(locals.len(), ctx.cell, ctx.opts.label_mm);
     let mut extra: Vec<Vec<P2>> = locals.iter().map(|_| Vec::new()).collect();
-    let mut out = Vec::with_capacity(cuts.len());
-    for (ci, &e) in cuts.iter().enumerate() {
+    // tabs: the longest edges first
+    let sides_of = |tabs: &TabPlacer, e: u32| {
         let ed = &ctx.topo.edges[e as usize];
-        let side = |s: usize| {
+        [0, 1].map(|s| {
             let (f, k) = ed.occ[s];
             let (p, j) = piece_of[f as usize];
             let tri = locals[p].pos[j];
@@ -63,14 +63,24 @@ fn cut_edges(ctx: &Ctx, parts: &Parts) -> (Vec<CutEdge>, TabStats, LabelStats, V
             let (mate, tf) = (ed.occ[1 - s].0, ctx.tris[f as usize]);
             let (va, vb) = (tf[k as usize], tf[(k as usize + 1) % 3]);
             tabs.side(p, j, a, b, [ctx.angle_at(mate, va), ctx.angle_at(mate, vb)])
-        };
-        let cand = [side(0), side(1)];
+        })
+    };
+    let mut placed = Vec::with_capacity(cuts.len());
+    for &e in &cuts {
+        let cand = sides_of(&tabs, e);
         let chosen = tabs.place(&cand, ctx.opts.tab_mm);
+        placed.push((e, cand, chosen));
+    }
+    // numbers: the shortest edges get the shortest numbers (and their labels, the hardest to fit, go first)
+    placed.reverse();
+    let mut out = Vec::with_capacity(placed.len());
+    for (ci, (e, cand, chosen)) in placed.into_iter().enumerate() {
+        let ed = &ctx.topo.edges[e as usize];
         let sides = [0, 1].map(|s| {
             let c = &cand[s];
             let tab = chosen.as_ref().filter(|t| t.0 == s).map(|t| t.1.as_slice());
             let label = labels.place(c.piece, ci + 1, c.a, c.b, &locals[c.piece].pos[c.face], tab);
-            if tab.is_none() && !label_inside(&label, &locals[c.piece].pos[c.face]) {
+            if !label.on_tab && !label_inside(&label, &locals[c.piece].pos[c.face]) {
                 extra[c.piece].extend(label_box(&label));
             }
             EdgeSide { piece: c.piece, face: c.face, a: c.a, b: c.b, label }

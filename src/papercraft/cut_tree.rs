@@ -301,7 +301,7 @@ fn open_slits(ctx: &Ctx, isl: &mut Islands, order: &[u32], guard: f64) -> usize 
     let mut opened = 0;
     for v in 0..ctx.pos.len() as u32 {
         let star = &ctx.vstar[v as usize];
-        if !(ctx.vdefect[v as usize] < guard) || star.is_empty() {
+        if ctx.vdefect[v as usize] >= guard || star.is_empty() {
             continue;
         }
         let i = isl.of[star[0] as usize];

@@ -9,6 +9,8 @@ use crate::papercraft::net::Label;
 pub const MIN_LABEL_MM: f64 = 2.0;
 /// Clearance between a label's box and any line (cut, fold, tab base), mm.
 const GAP_MM: f64 = 0.25;
+/// Clearance on a glue tab (hidden once glued), mm.
+const TAB_GAP_MM: f64 = 0.15;
 /// The smallest label drawn at all, mm.
 const FLOOR_MM: f64 = 0.5;
 
@@ -16,23 +18,24 @@ const FLOOR_MM: f64 = 0.5;
 /// 0.73 em tall; a number that reads as another one upside down has an underline 0.55 em below the
 /// centre): corners, page mm.
 pub fn label_box(label: &Label) -> [P2; 4] {
-    let [hw, hh] = half_extents(label.number, label.size);
+    let [hw, up, down] = extents(label.number, label.size);
     let (sin, cos) = label.rotation_deg.to_radians().sin_cos();
     let (u, n) = ([cos, sin], [-sin, cos]);
     let c = label.pos;
     [
-        add(c, add(mul(u, -hw), mul(n, -hh))),
-        add(c, add(mul(u, hw), mul(n, -hh))),
-        add(c, add(mul(u, hw), mul(n, hh))),
-        add(c, add(mul(u, -hw), mul(n, hh))),
+        add(c, add(mul(u, -hw), mul(n, -up))),
+        add(c, add(mul(u, hw), mul(n, -up))),
+        add(c, add(mul(u, hw), mul(n, down))),
+        add(c, add(mul(u, -hw), mul(n, down))),
     ]
 }
 
-/// Half the width and half the height of a label's box.
-fn half_extents(number: usize, size: f64) -> [f64; 2] {
+/// Half the width of a label's box, and how far it reaches above and below the centre (the underline of a
+/// number that reads otherwise upside down lies below), mm.
+fn extents(number: usize, size: f64) -> [f64; 3] {
     let digits = number.to_string().len() as f64;
     let underlined = reads_otherwise_upside_down(number);
-    [0.5 * size * (0.64 * digits + 0.1), size * if underlined { 0.62 } else { 0.42 }]
+    [0.5 * size * (0.64 * digits + 0.1), 0.42 * size, size * if underlined { 0.62 } else { 0.42 }]
 }
 
 /// True when every corner lies inside the convex polygon `poly` by at least `gap`.
@@ -91,8 +94,8 @@ impl LabelPlacer {
         self.stats.below_min += usize::from(label.size < MIN_LABEL_MM.min(self.label_mm) - 1e-9);
     }
 
-    /// The first free label of `sizes` × positions along `a → b` (fractions `ts`), `off(size)` from the
-    /// edge towards `inward`, inside `region` by the clearance.
+    /// The first free label of `sizes` × positions along `a → b` (fractions `ts`), its box `gap` from the
+    /// edge towards `inward` and inside `region` by `gap`.
     #[allow(clippy::too_many_arguments)]
     fn search(
         &self,
@@ -104,16 +107,20 @@ impl LabelPlacer {
         region: &[P2],
         sizes: &[f64],
         ts: &[f64],
+        gap: f64,
     ) -> Option<Label> {
         let rotation_deg = sub(b, a)[1].atan2(sub(b, a)[0]).to_degrees();
+        let (sin, cos) = rotation_deg.to_radians().sin_cos();
+        let down_inward = dot([-sin, cos], inward) > 0.0;
         for &size in sizes {
-            let half_height = half_extents(number, size)[1];
+            let [_, up, down] = extents(number, size);
+            let half_height = if down_inward { up } else { down };
             for &t in ts {
                 let base = add(a, mul(sub(b, a), t));
-                let pos = add(base, mul(inward, GAP_MM + half_height + 1e-6));
+                let pos = add(base, mul(inward, gap + half_height + 1e-6));
                 let label = Label { number, pos, rotation_deg, size, on_tab: false };
                 let bx = label_box(&label);
-                if inside(&bx, region, GAP_MM) && self.free(piece, &bx) {
+                if inside(&bx, region, gap) && self.free(piece, &bx) {
                     return Some(label);
                 }
             }
@@ -148,7 +155,9 @@ impl LabelPlacer {
         if let Some(poly) = tab {
             let out = sub(poly[2], b);
             let out = if cross(u, out) > 0.0 { [-u[1], u[0]] } else { [u[1], -u[0]] };
-            if let Some(mut l) = self.search(piece, number, a, b, out, poly, &usable, &[0.5, 0.4, 0.6]) {
+            if let Some(mut l) =
+                self.search(piece, number, a, b, out, poly, &usable, &[0.5, 0.4, 0.6], TAB_GAP_MM)
+            {
                 l.on_tab = true;
                 self.stats.on_tabs += 1;
                 self.commit(piece, &l);
@@ -160,8 +169,18 @@ impl LabelPlacer {
         // towards the edge's end first: the labels of a face's edges (corner order) then turn like a
         // pinwheel and leave each other room
         let ts = [0.62, 0.56, 0.68, 0.5, 0.74, 0.44, 0.38, 0.8, 0.32, 0.26];
-        let found = self.search(piece, number, a, b, inward, tri, &usable, &ts).or_else(|| {
-            self.search(piece, number, a, b, inward, tri, &sizes(MIN_LABEL_MM.min(full) * 0.9, FLOOR_MM), &ts)
+        let found = self.search(piece, number, a, b, inward, tri, &usable, &ts, GAP_MM).or_else(|| {
+            self.search(
+                piece,
+                number,
+                a,
+                b,
+                inward,
+                tri,
+                &sizes(MIN_LABEL_MM.min(full) * 0.9, FLOOR_MM),
+                &ts,
+                GAP_MM,
+            )
         });
         let label = found.unwrap_or_else(|| {
             let l = fallback(number, a, b, tri, FLOOR_MM.max(full.min(MIN_LABEL_MM) * 0.25));

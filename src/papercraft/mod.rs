@@ -250,15 +250,20 @@ pub const MIN_FEATURE_MM: Real = 3.0;
 pub const AUTO_FACES_MAX: usize = 2000;
 /// The automatic budget's floor.
 pub const AUTO_FACES_MIN: usize = 100;
+/// The automatic face budget's edge length in label heights: three numbers of three digits (each about
+/// 2 label heights wide with its clearances) side by side around an equilateral face.
+pub const LABEL_EDGES: Real = 5.0;
 /// Simplifications tried to meet an error bound before the input is kept as it is.
 const BOUND_ATTEMPTS: usize = 6;
 
-/// The face budget a surface of `area_mm2` allows at print size: as many equilateral faces whose altitude is
-/// the minimum feature `min_feature_mm` ([`MIN_FEATURE_MM`] by default) as cover it (`area / (f² / √3)`),
-/// within [`AUTO_FACES_MIN`]..=[`AUTO_FACES_MAX`]. Below the floor the sliver pass still removes the faces
-/// under the minimum, so a small model ends with fewer, larger faces.
-pub fn buildable_faces(area_mm2: Real, min_feature_mm: Real) -> usize {
-    let face = min_feature_mm * min_feature_mm / 3f64.sqrt();
+/// The face budget a surface of `area_mm2` allows at print size: as many equilateral faces as cover it, each
+/// with an altitude of at least the minimum feature `min_feature_mm` ([`MIN_FEATURE_MM`] by default) and
+/// edges of at least [`LABEL_EDGES`] × `label_mm`, so that a face holds the numbers of its three edges at
+/// the label size; within [`AUTO_FACES_MIN`]..=[`AUTO_FACES_MAX`]. Below the floor the sliver pass still
+/// removes the faces under the minimum, so a small model ends with fewer, larger faces.
+pub fn buildable_faces(area_mm2: Real, min_feature_mm: Real, label_mm: Real) -> usize {
+    let edge = (2.0 / 3f64.sqrt() * min_feature_mm).max(LABEL_EDGES * label_mm);
+    let face = 3f64.sqrt() / 4.0 * edge * edge;
     let faces = (area_mm2 / face).floor();
     if faces.is_finite() { (faces as usize).clamp(AUTO_FACES_MIN, AUTO_FACES_MAX) } else { AUTO_FACES_MAX }
 }
@@ -342,7 +347,7 @@ pub fn make_papercraft_with(
     let auto_faces = (options.auto_faces && options.faces.is_none() && options.max_error_mm.is_none())
         .then(|| {
             let area: Real = tris.iter().map(|t| 0.5 * area2(positions, t)).sum();
-            buildable_faces(area * input_scale * input_scale, options.min_feature_mm)
+            buildable_faces(area * input_scale * input_scale, options.min_feature_mm, options.net.label_mm)
         })
         .filter(|&f| f < tris.len());
     if !(options.min_feature_mm.is_finite() && options.min_feature_mm >= 0.0) {
@@ -459,6 +464,16 @@ fn scale_of(p: &[[Real; 3]], options: &PapercraftOptions) -> Real {
     options.size_mm.map_or(1.0, |mm| mm / longest.max(Real::MIN_POSITIVE))
 }
 
+/// A face this many label heights tall holds its edges' numbers at the label size (two rows of number boxes
+/// with their clearances from the edges).
+pub const LABEL_ALTITUDES: Real = 2.25;
+
+/// The smallest altitude and edge the sliver pass makes when it simplifies: the minimum feature, or the
+/// room the edge numbers need ([`LABEL_ALTITUDES`] label heights) where that is more.
+pub fn working_feature_mm(options: &PapercraftOptions) -> Real {
+    options.min_feature_mm.max(LABEL_ALTITUDES * options.net.label_mm)
+}
+
 /// A simplified mesh, its reports and the number of simplifications run.
 type Simplified =
     (Vec<[Real; 3]>, Vec<[u32; 3]>, SimplifyReport, Option<SliverReport>, HausdorffReport, usize);
@@ -474,10 +489,10 @@ fn slivers_at_size(
     options: &PapercraftOptions,
     max_error: Option<Real>,
 ) -> (Vec<[Real; 3]>, Vec<[u32; 3]>, Option<SliverReport>) {
-    let min_mm = options.min_feature_mm;
-    if min_mm <= 0.0 {
+    if options.min_feature_mm <= 0.0 {
         return (p, t, None);
     }
+    let min_mm = working_feature_mm(options);
     let (mut p, mut t) = (p, t);
     let mut total: Option<SliverReport> = None;
     for _ in 0..3 {
