@@ -31,7 +31,8 @@ pub struct NetOptions {
     /// 0 = off (fewest pieces). When > 0, no piece may contain the whole
     /// ring of faces around a vertex whose angle defect is below this many
     /// degrees: such vertices leave slits too narrow for a glue tab. Larger
-    /// values give (almost) every cut edge a tab, at the cost of more pieces.
+    /// values trade pieces for tabs; superseded by the opening of narrow slits after growth (which gives
+    /// almost every cut edge a tab by itself), so it is kept off.
     #[serde(default)]
     pub slit_guard_deg: f64,
     /// Slit leaves: a cut edge that ends inside a piece (the whole ring of

@@ -10,6 +10,9 @@ use std::collections::{HashMap, HashSet};
 
 pub type Mesh = (Vec<[f64; 3]>, Vec<[u32; 3]>);
 
+/// A line segment on a page, mm.
+pub type Segment = ([f64; 2], [f64; 2]);
+
 /// A mesh of the shared test data (`relative` below `../shared/data`), scaled to `height` mm tall if
 /// given; `None` (with a printed reason) when the data is absent.
 pub fn load(relative: &str, height: Option<f64>) -> Option<Mesh> {
@@ -343,25 +346,35 @@ pub fn check_annotations(mesh: &Mesh, net: &Net, rep: &NetReport) {
             }
             _ => panic!("cut edge {} needs exactly one tab or a mark", ce.number),
         }
-        for s in &ce.sides {
+        for (si, s) in ce.sides.iter().enumerate() {
             assert_eq!(s.label.number, ce.number);
             let face = &net.pieces[s.piece].faces[s.face];
             let t = tris[face.source_face];
             assert!(t.contains(&(a as u32)) && t.contains(&(b as u32)), "side face holds the edge");
-            assert!(in_tri(s.label.pos, &face.corners, 1e-9), "label inside its face");
+            // on its side's tab, or inside its face
+            let reach = if s.label.on_tab {
+                assert_eq!(ce.tab_side, Some(si), "a number on a tab is on its own side's tab");
+                let tab = ce.tab.as_ref().expect("a number on a tab has a tab");
+                assert!(point_in(s.label.pos, &tab.polygon), "number {} inside its tab", ce.number);
+                tab.height_mm
+            } else {
+                assert!(in_tri(s.label.pos, &face.corners, 1e-9), "label inside its face");
+                s.label.size + 0.3
+            };
             let l3 = d3(pos[a], pos[b]);
             assert!((d2(s.a, s.b) - l3).abs() < 1e-6);
             let hs = 0.5 * s.label.size;
             for d in [[-hs, -hs], [hs, hs], [hs, -hs], [-hs, hs]] {
                 assert!(inside([s.label.pos[0] + d[0], s.label.pos[1] + d[1]]), "label outside");
             }
-            // near its edge: within one text height of the edge line, between its ends
+            // near its edge: within one text height (and the clearance) of the edge line, or on its tab,
+            // between its ends
             let l = d2(s.a, s.b);
             let e = [(s.b[0] - s.a[0]) / l, (s.b[1] - s.a[1]) / l];
             let q = [s.label.pos[0] - s.a[0], s.label.pos[1] - s.a[1]];
             let along = q[0] * e[0] + q[1] * e[1];
             let off = (q[0] * e[1] - q[1] * e[0]).abs();
-            assert!(off <= s.label.size + 1e-9, "label {} too far from its edge", ce.number);
+            assert!(off <= reach + 1e-9, "label {} too far from its edge", ce.number);
             assert!(along > 0.0 && along < l, "label beside its edge");
             assert!(s.label.size > 0.0 && s.label.size <= o.label_mm + 1e-12);
         }
@@ -609,4 +622,21 @@ pub fn check_all(mesh: &Mesh, opts: &NetOptions) -> (Net, NetReport) {
         check_svg(&net, p, &hollowface::io::net_svg::page_svg(&net, p, None, "test", false));
     }
     (net, rep)
+}
+
+/// The segments of the SVG layer `id`: its paths' closed loops (`M x,y L x,y … Z`) and its lines.
+pub fn svg_segments(doc: &roxmltree::Document, id: &str) -> Vec<Segment> {
+    let layer = doc.descendants().find(|n| n.attribute("id") == Some(id)).expect("the layer");
+    let num = |n: &roxmltree::Node, a: &str| n.attribute(a).unwrap().parse::<f64>().unwrap();
+    let mut segments = Vec::new();
+    for n in layer.children().filter(|n| n.is_element()) {
+        if n.has_tag_name("line") {
+            segments.push(([num(&n, "x1"), num(&n, "y1")], [num(&n, "x2"), num(&n, "y2")]));
+            continue;
+        }
+        for pts in path_loops(n.attribute("d").unwrap()) {
+            segments.extend((0..pts.len()).map(|i| (pts[i], pts[(i + 1) % pts.len()])));
+        }
+    }
+    segments
 }

@@ -16,7 +16,7 @@ const L_PRISM: &str = "v 0 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\n\
 const CUBE: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
                     f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
 
-type Segment = ([f64; 2], [f64; 2]);
+use super::common::{Segment, svg_segments};
 
 /// Runs the papercraft of `mesh` (OBJ text) on letter paper at `size` mm into `nets/`; returns the page count.
 fn papercraft(tmp: &TempDir, mesh: &str, size: &str, extra: &[&str]) -> usize {
@@ -84,23 +84,6 @@ fn parse_dxf(text: &str, h: f64) -> DxfPage {
         }
     }
     page
-}
-
-/// The segments of the SVG layer `id`: its paths' closed loops (`M x,y L x,y … Z`) and its lines.
-fn svg_segments(doc: &roxmltree::Document, id: &str) -> Vec<Segment> {
-    let layer = doc.descendants().find(|n| n.attribute("id") == Some(id)).expect("the layer");
-    let num = |n: &roxmltree::Node, a: &str| n.attribute(a).unwrap().parse::<f64>().unwrap();
-    let mut segments = Vec::new();
-    for n in layer.children().filter(|n| n.is_element()) {
-        if n.has_tag_name("line") {
-            segments.push(([num(&n, "x1"), num(&n, "y1")], [num(&n, "x2"), num(&n, "y2")]));
-            continue;
-        }
-        for pts in super::common::path_loops(n.attribute("d").unwrap()) {
-            segments.extend((0..pts.len()).map(|i| (pts[i], pts[(i + 1) % pts.len()])));
-        }
-    }
-    segments
 }
 
 fn same(s: Segment, t: Segment) -> bool {

@@ -6,4 +6,5 @@ mod common;
 mod cutters;
 mod features;
 mod inputs;
+mod labels;
 mod net;

@@ -49,7 +49,8 @@ fn mesh_with_holes() {
         f.remove(i);
     }
     let (_, rep) = check_all(&(p, f), &a4());
-    assert!(rep.pieces <= 4, "{rep:?}");
+    // a coarse sphere has narrow slits everywhere, which are opened (12 pieces measured)
+    assert!(rep.pieces <= 14 && rep.marks == 0, "{rep:?}");
 }
 
 #[test]
@@ -60,18 +61,21 @@ fn generated_icosphere_small_pages() {
     assert!(rep.pages >= 2);
 }
 
+/// The shared meshes as given (no simplification): pieces and pages within a little of what was measured
+/// (12, 17, 54 and 108 pieces: slits too narrow for a tab are opened, which costs pieces on fine smooth
+/// meshes).
 #[test]
 fn reference_meshes() {
     let cases = [
-        ("papercraft/bunny500_mm.obj", None, 10usize, 2usize),
-        ("papercraft/icosphere2_r50mm.obj", None, 4, 2),
-        ("papercraft/icosphere3_r50mm.obj", None, 6, 3),
-        ("bunny/bunny.obj", Some(100.0), 42, 4),
+        ("papercraft/bunny500_mm.obj", None, 14usize, 2usize),
+        ("papercraft/icosphere2_r50mm.obj", None, 20, 2),
+        ("papercraft/icosphere3_r50mm.obj", None, 60, 3),
+        ("bunny/bunny.obj", Some(100.0), 120, 4),
     ];
     for (path, h, max_pieces, max_pages) in cases {
         let Some(m) = load(path, h) else { continue };
         let (_, rep) = check_all(&m, &a4());
-        println!("{path}: {rep:?}");
+        println!("{path}: {} pieces, {} pages", rep.pieces, rep.pages);
         assert!(rep.pieces <= max_pieces, "{path}: {} pieces", rep.pieces);
         assert!(rep.pages <= max_pages, "{path}: {} pages", rep.pages);
     }
@@ -239,25 +243,15 @@ fn odd_inputs_do_not_panic() {
     assert_eq!(net.pieces.len(), 1);
 }
 
-#[test]
-fn slit_guard_trades_pieces_for_tabs() {
-    let m = icosphere(3, 50.0);
-    let (_, plain) = check_all(&m, &a4());
-    let guarded = NetOptions { slit_guard_deg: 30.0, ..a4() };
-    let (_, g) = check_all(&m, &guarded);
-    assert!(g.marks < plain.marks.max(1), "{} vs {}", g.marks, plain.marks);
-    assert!(g.pieces >= plain.pieces);
-}
-
-/// Every cut edge is glued by hand: a mark (no tab) is a defect. Bounds are
-/// set a little above the measured fractions (see the bench example).
+/// Every cut edge is glued by hand: a mark (no tab) is a defect, at most 2 % of the cut edges (measured: 0,
+/// 0, 1 of 694, 0).
 #[test]
 fn reference_meshes_few_marks() {
     let cases = [
-        ("papercraft/bunny500_mm.obj", None, 0.06),
+        ("papercraft/bunny500_mm.obj", None, 0.02),
         ("papercraft/icosphere2_r50mm.obj", None, 0.02),
-        ("papercraft/icosphere3_r50mm.obj", None, 0.50),
-        ("bunny/bunny.obj", Some(100.0), 0.16),
+        ("papercraft/icosphere3_r50mm.obj", None, 0.02),
+        ("bunny/bunny.obj", Some(100.0), 0.02),
     ];
     for (path, h, max_frac) in cases {
         let Some(m) = load(path, h) else { continue };
@@ -270,18 +264,15 @@ fn reference_meshes_few_marks() {
     }
 }
 
+/// A fine sphere's vertices have defects of about 1°: every slit its pieces leave is too narrow for a tab.
+/// They are opened whether the growth was guarded against them or not, so almost every cut edge has a tab.
 #[test]
-fn slit_leaf_guard_removes_marks() {
+fn narrow_slits_are_opened() {
     let off = NetOptions { slit_leaf_deg: Some(0.0), ..a4() };
     let m = icosphere(3, 50.0);
-    let (_, plain) = check_all(&m, &off);
-    let (_, guarded) = check_all(&m, &a4());
-    assert!(guarded.marks <= plain.marks, "{guarded:?} vs {plain:?}");
-    let Some(m) = load("papercraft/icosphere3_r50mm.obj", None) else {
-        return;
-    };
-    let (_, plain) = check_all(&m, &off);
-    let (_, guarded) = check_all(&m, &a4());
-    assert!(guarded.marks < plain.marks, "{} vs {}", guarded.marks, plain.marks);
-    assert!(guarded.pieces <= 6, "{guarded:?}");
+    for opts in [off, a4()] {
+        let (_, rep) = check_all(&m, &opts);
+        println!("{rep:?}");
+        assert!(rep.marks as f64 <= 0.02 * rep.cut_edges as f64, "{rep:?}");
+    }
 }
