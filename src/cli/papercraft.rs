@@ -5,8 +5,8 @@ use super::ui::Ui;
 use anyhow::Result;
 use hollowface::io::image::{RgbImage, encode_rgb8};
 use hollowface::io::net_dxf::page_dxf;
-use hollowface::io::net_page::regmarks;
-use hollowface::io::net_svg::page_svg;
+use hollowface::io::net_page::{overview_frame, regmarks};
+use hollowface::io::net_svg::{overview_svg, page_svg};
 use hollowface::io::output::OutputSet;
 use hollowface::io::profile::find_profile;
 use hollowface::io::relief_dir::load_relief;
@@ -129,7 +129,8 @@ pub fn page_name(page: usize, pages: usize, ext: &str) -> String {
     format!("page-{:0digits$}.{ext}", page + 1)
 }
 
-/// The files of a papercraft: one SVG and one DXF per page, all pages in one PDF, the net as JSON; `title`
+/// The files of a papercraft: the overview (the assembled model with the pieces' ids) and one SVG and one
+/// DXF per page, the overview and all pages in one PDF, the net as JSON; `title`
 /// names the model on every page; `print_and_cut` adds the registration marks to the SVG and PDF pages.
 pub fn papercraft_files(
     p: &Papercraft,
@@ -145,6 +146,8 @@ pub fn papercraft_files(
         _ => None,
     };
     let mut files = Vec::new();
+    let overview = p.assembly_view(overview_frame(&p.net));
+    files.push(("overview.svg".into(), overview_svg(&p.net, &overview, title).into_bytes()));
     for page in 0..p.net.pages {
         let svg = page_svg(&p.net, page, tex, title, print_and_cut);
         files.push((page_name(page, p.net.pages, "svg"), svg.into_bytes()));
@@ -155,7 +158,7 @@ pub fn papercraft_files(
     let pdf_texture = texture.filter(|_| !p.report.texture_dropped);
     files.push((
         "nets.pdf".into(),
-        hollowface::io::net_pdf::nets_pdf(&p.net, pdf_texture, title, print_and_cut),
+        hollowface::io::net_pdf::nets_pdf(&p.net, Some(&overview), pdf_texture, title, print_and_cut),
     ));
     let net = json!({
         "format": "hollowface-net",

@@ -59,6 +59,12 @@ pub const FACE_RGB: [f32; 3] = [0.949, 0.949, 0.933];
 pub const TAB_RGB: [f32; 3] = [0.863, 0.863, 0.863];
 /// The colour of text.
 pub const TEXT_RGB: [f32; 3] = [0.133, 0.133, 0.133];
+/// The colour of the piece ids (set in bold, with a white halo).
+pub const ID_RGB: [f32; 3] = [0.11, 0.17, 0.42];
+/// The colour of the piece boundaries on the overview.
+pub const BOUNDARY_RGB: [f32; 3] = [0.2, 0.2, 0.2];
+/// The halo around a piece id, as a share of its height.
+pub const ID_HALO: f64 = 0.18;
 
 impl LineStyle {
     /// The colour as `#rrggbb`.
@@ -97,6 +103,16 @@ pub enum FooterItem {
 /// The footer of page `page` (0-based): a 50 mm scale bar, the model and page number, and the legend; empty
 /// when the net keeps no footer band (`footer_mm` below 8).
 pub fn footer_items(net: &Net, page: usize, title: &str) -> Vec<FooterItem> {
+    footer_with(net, format!("{title} · page {} of {}", page + 1, net.pages))
+}
+
+/// The footer of the overview page: as a page's, naming the pages that follow.
+pub fn overview_footer_items(net: &Net, title: &str) -> Vec<FooterItem> {
+    let s = if net.pages == 1 { "" } else { "s" };
+    footer_with(net, format!("{title} · overview, then {} page{s} of pieces", net.pages))
+}
+
+fn footer_with(net: &Net, right: String) -> Vec<FooterItem> {
     let o = &net.options;
     if o.footer_mm < 8.0 {
         return Vec::new();
@@ -113,8 +129,7 @@ pub fn footer_items(net: &Net, page: usize, title: &str) -> Vec<FooterItem> {
         [x0 + 52.0, by + bh],
         false,
     ));
-    let pages = format!("{title} · page {} of {}", page + 1, net.pages);
-    items.push(text(&pages, [x1, by + bh], true));
+    items.push(text(&right, [x1, by + bh], true));
     let (ly, mut x) = (by + bh + 1.8 * size, x0);
     for style in [&CUT, &MOUNTAIN, &VALLEY, &TAB_BASE] {
         items.push(FooterItem::Sample(style, [x, ly - 0.35 * size], [x + 7.0, ly - 0.35 * size]));
@@ -123,6 +138,49 @@ pub fn footer_items(net: &Net, page: usize, title: &str) -> Vec<FooterItem> {
     }
     items.push(FooterItem::Mark([x + 0.6, ly - 0.35 * size], 0.6));
     items.push(text("no tab: tape the two edges together", [x + 2.0, ly], false));
+    items
+}
+
+/// The overview page's title, its height in mm.
+const OVERVIEW_TITLE_MM: f64 = 6.0;
+/// The band above the overview's drawing for the title and the instructions, mm.
+const OVERVIEW_HEADER_MM: f64 = 19.0;
+/// The overview's instructions, one line each.
+const HOW_TO_BUILD: [&str; 2] = [
+    "How to build: cut each piece out along its solid outline, crease the fold lines (mountain: ridge up; valley: crease down) and fold the tabs back;",
+    "glue each tab under the edge with the same number. The letters printed on the pieces show where each piece goes on the model below.",
+];
+
+/// Where the overview's drawing goes (`x, y, width, height`, page mm): the page inside its margins, below
+/// the title and instructions, above the footer.
+pub fn overview_frame(net: &Net) -> [f64; 4] {
+    let o = &net.options;
+    let [pw, ph] = o.page_mm;
+    let footer = if o.footer_mm >= 8.0 { o.footer_mm } else { 0.0 };
+    let top = o.margin_mm + OVERVIEW_HEADER_MM;
+    [o.margin_mm, top, pw - 2.0 * o.margin_mm, (ph - o.margin_mm - footer - 2.0 - top).max(10.0)]
+}
+
+/// The overview page's text: the model's name, the instructions (shrunk to the page's width) and the
+/// footer.
+pub fn overview_items(net: &Net, title: &str) -> Vec<FooterItem> {
+    let o = &net.options;
+    let (x0, width) = (o.margin_mm, o.page_mm[0] - 2.0 * o.margin_mm);
+    let y = o.margin_mm;
+    let mut items = vec![FooterItem::Text {
+        text: title.to_string(),
+        at: [x0, y + OVERVIEW_TITLE_MM],
+        size: OVERVIEW_TITLE_MM,
+        end: false,
+    }];
+    // Helvetica's lower case averages about half an em.
+    let longest = HOW_TO_BUILD.iter().map(|l| l.chars().count()).max().unwrap_or(1) as f64;
+    let size = (width / (0.5 * longest)).min(2.6);
+    for (k, line) in HOW_TO_BUILD.iter().enumerate() {
+        let at = [x0, y + OVERVIEW_TITLE_MM + 5.0 + 1.45 * size * k as f64];
+        items.push(FooterItem::Text { text: line.to_string(), at, size, end: false });
+    }
+    items.extend(overview_footer_items(net, title));
     items
 }
 
@@ -171,12 +229,7 @@ pub mod regmarks {
 
 /// Where the mark of a cut edge without a tab goes on side `side` of it: inside the face, near one end.
 pub fn mark_position(net: &Net, edge: usize, side: usize) -> (P2, f64) {
-    let ce = &net.cut_edges[edge];
-    let s = &ce.sides[side];
-    let fc = &net.pieces[s.piece].faces[s.face].corners;
-    let c = mul(add(add(fc[0], fc[1]), fc[2]), 1.0 / 3.0);
-    let q = add(mul(s.a, 0.8), mul(s.b, 0.2));
-    (add(q, mul(sub(c, q), 0.25)), (0.25 * s.label.size).max(0.15))
+    crate::papercraft::mark_position(net, edge, side)
 }
 
 /// Whether a number reads as another number when the page is upside down (`6` as `9`, `16` as `91`): such

@@ -5,8 +5,10 @@
 use crate::io::image::RgbImage;
 use crate::io::net_page::*;
 use crate::io::net_svg::uv_affine;
+use crate::papercraft::assembly_view::{AssemblyView, view_id_box};
 use crate::papercraft::cut_path::{cut_loops, tab_bases};
 use crate::papercraft::geom::*;
+use crate::papercraft::piece_ids::id_advance;
 use crate::papercraft::{FoldKind, Net};
 use pdf_writer::{Content, Filter, Finish, Name, Pdf, Rect, Ref, Str, TextStr};
 
@@ -21,19 +23,28 @@ const HELVETICA: [u16; 95] = [
     278, 556, 500, 722, 500, 500, 500, 334, 260, 334, 584,
 ];
 
-/// Every page of a net in one PDF: faces (textured by `texture` where they have texture coordinates), tab
-/// fills, labels, marks and the footer, then (with `print_and_cut`) the registration marks, the folds, the tab
-/// bases and, on top, the cut lines.
-pub fn nets_pdf(net: &Net, texture: Option<&RgbImage>, title: &str, print_and_cut: bool) -> Vec<u8> {
+/// Every page of a net in one PDF, after the `overview` page when there is one (the assembled model, as
+/// [`crate::io::net_svg::overview_svg`] draws it): faces (textured by `texture` where they have texture
+/// coordinates), tab fills, labels, marks, the piece ids and the footer, then (with `print_and_cut`) the
+/// registration marks, the folds, the tab bases and, on top, the cut lines.
+pub fn nets_pdf(
+    net: &Net,
+    overview: Option<&AssemblyView>,
+    texture: Option<&RgbImage>,
+    title: &str,
+    print_and_cut: bool,
+) -> Vec<u8> {
     let mut pdf = Pdf::new();
-    let (catalog, tree, font, image, info) =
-        (Ref::new(1), Ref::new(2), Ref::new(3), Ref::new(4), Ref::new(5));
+    let (catalog, tree, font, image, info, bold) =
+        (Ref::new(1), Ref::new(2), Ref::new(3), Ref::new(4), Ref::new(5), Ref::new(6));
+    let count = net.pages + overview.is_some() as usize;
     let ids: Vec<(Ref, Ref)> =
-        (0..net.pages as i32).map(|k| (Ref::new(6 + 2 * k), Ref::new(7 + 2 * k))).collect();
+        (0..count as i32).map(|k| (Ref::new(7 + 2 * k), Ref::new(8 + 2 * k))).collect();
     pdf.catalog(catalog).pages(tree);
-    pdf.pages(tree).kids(ids.iter().map(|p| p.0)).count(net.pages as i32);
+    pdf.pages(tree).kids(ids.iter().map(|p| p.0)).count(count as i32);
     pdf.document_info(info).title(TextStr(title)).creator(TextStr("hollowface"));
     pdf.type1_font(font).base_font(Name(b"Helvetica")).encoding_predefined(Name(b"WinAnsiEncoding"));
+    pdf.type1_font(bold).base_font(Name(b"Helvetica-Bold")).encoding_predefined(Name(b"WinAnsiEncoding"));
     if let Some(t) = texture {
         let raw: Vec<u8> = t.pixels.iter().flatten().copied().collect();
         let data = miniz_oxide::deflate::compress_to_vec_zlib(&raw, 6);
@@ -43,17 +54,19 @@ pub fn nets_pdf(net: &Net, texture: Option<&RgbImage>, title: &str, print_and_cu
         img.color_space().device_rgb();
     }
     let [w, h] = net.options.page_mm;
-    for (page, &(id, content_id)) in ids.iter().enumerate() {
+    for (k, &(id, content_id)) in ids.iter().enumerate() {
         let tex = texture.map(|t| (t.width as u32, t.height as u32));
-        let content = miniz_oxide::deflate::compress_to_vec_zlib(
-            &page_content(net, page, tex, title, print_and_cut),
-            6,
-        );
+        let drawing = match overview {
+            Some(view) if k == 0 => overview_content(net, view, title),
+            Some(_) => page_content(net, k - 1, tex, title, print_and_cut),
+            None => page_content(net, k, tex, title, print_and_cut),
+        };
+        let content = miniz_oxide::deflate::compress_to_vec_zlib(&drawing, 6);
         let mut p = pdf.page(id);
         p.parent(tree).media_box(Rect::new(0.0, 0.0, (w * PT_PER_MM) as f32, (h * PT_PER_MM) as f32));
         p.contents(content_id);
         let mut resources = p.resources();
-        resources.fonts().pair(Name(b"F1"), font);
+        resources.fonts().pair(Name(b"F1"), font).pair(Name(b"F2"), bold);
         if texture.is_some() {
             resources.x_objects().pair(Name(b"Im1"), image);
         }
@@ -73,7 +86,8 @@ fn page_content(net: &Net, page: usize, texture: Option<(u32, u32)>, title: &str
     let on_page: Vec<usize> = (0..net.pieces.len()).filter(|&i| net.pieces[i].page == page).collect();
     faces(&mut c, net, &on_page, texture);
     annotations(&mut c, net, page);
-    footer(&mut c, net, page, title);
+    piece_ids(&mut c, net, page);
+    footer(&mut c, footer_items(net, page, title));
     if marks {
         regmarks(&mut c, net.options.page_mm);
     }
@@ -193,8 +207,117 @@ fn annotations(c: &mut Content, net: &Net, page: usize) {
     }
 }
 
-fn footer(c: &mut Content, net: &Net, page: usize, title: &str) {
-    for item in footer_items(net, page, title) {
+/// The overview page: the views back to front (each face filled and stroked in its colour, so that no seam
+/// shows, its piece-boundary sides stroked after it), the ids on white plates, the title, the instructions
+/// and the footer.
+fn overview_content(net: &Net, view: &AssemblyView, title: &str) -> Vec<u8> {
+    let mut c = Content::new();
+    let h = net.options.page_mm[1];
+    let k = PT_PER_MM as f32;
+    c.transform([k, 0.0, 0.0, -k, 0.0, (h * PT_PER_MM) as f32]);
+    c.set_line_join(pdf_writer::types::LineJoinStyle::RoundJoin);
+    c.set_line_cap(pdf_writer::types::LineCapStyle::RoundCap);
+    for v in &view.views {
+        text(&mut c, &v.caption, v.caption_at, v.caption_mm, 0.0, [0.0, 0.0]);
+        for face in &v.faces {
+            let [r, g, b] = face.rgb;
+            c.set_fill_rgb(r, g, b).set_stroke_rgb(r, g, b).set_line_width(0.08);
+            path(&mut c, &face.points, true);
+            c.fill_nonzero_and_stroke();
+            if face.boundary.iter().any(|&b| b) {
+                let [r, g, b] = BOUNDARY_RGB;
+                c.set_stroke_rgb(r, g, b).set_line_width(0.25);
+                for s in (0..3).filter(|&s| face.boundary[s]) {
+                    path(&mut c, &[face.points[s], face.points[(s + 1) % 3]], false);
+                }
+                c.stroke();
+            }
+        }
+    }
+    for v in &view.views {
+        for id in &v.ids {
+            let [w, hh] = view_id_box(&id.text, id.size);
+            let [r, g, b] = ID_RGB;
+            c.save_state();
+            c.set_fill_rgb(1.0, 1.0, 1.0).set_stroke_rgb(r, g, b).set_line_width(0.2);
+            if id.occluded {
+                c.set_dash_pattern([0.6, 0.4], 0.0);
+            }
+            rounded_rect(&mut c, [id.pos[0] - 0.5 * w, id.pos[1] - 0.5 * hh, w, hh], 0.25 * hh);
+            c.fill_nonzero_and_stroke();
+            c.restore_state();
+            let rgb = if id.occluded { TEXT_RGB } else { ID_RGB };
+            bold_text(&mut c, &id.text, id.pos, id.size, 0.0, rgb, None);
+        }
+    }
+    footer(&mut c, overview_items(net, title));
+    c.finish().to_vec()
+}
+
+/// A rectangle `x, y, width, height` with corners rounded to `r`.
+fn rounded_rect(c: &mut Content, [x, y, w, h]: [f64; 4], r: f64) {
+    let (x, y, w, h, r) = (x as f32, y as f32, w as f32, h as f32, r as f32);
+    let k = 0.5523 * r;
+    c.move_to(x + r, y);
+    c.line_to(x + w - r, y);
+    c.cubic_to(x + w - r + k, y, x + w, y + r - k, x + w, y + r);
+    c.line_to(x + w, y + h - r);
+    c.cubic_to(x + w, y + h - r + k, x + w - r + k, y + h, x + w - r, y + h);
+    c.line_to(x + r, y + h);
+    c.cubic_to(x + r - k, y + h, x, y + h - r + k, x, y + h - r);
+    c.line_to(x, y + r);
+    c.cubic_to(x, y + r - k, x + r - k, y, x + r, y);
+    c.close_path();
+}
+
+/// The pieces' ids on a page, bold, each over a white halo.
+fn piece_ids(c: &mut Content, net: &Net, page: usize) {
+    for piece in net.pieces.iter().filter(|p| p.page == page && !p.id.text.is_empty()) {
+        let id = &piece.id;
+        bold_text(c, &id.text, id.pos, id.size, id.rotation_deg, ID_RGB, Some(ID_HALO * id.size));
+    }
+}
+
+/// Upper-case text in Helvetica-Bold centred at `at` (the middle of its capitals), over a white halo of
+/// `halo` mm when given.
+fn bold_text(
+    c: &mut Content,
+    s: &str,
+    at: P2,
+    size: f64,
+    rotation_deg: f64,
+    rgb: [f32; 3],
+    halo: Option<f64>,
+) {
+    let width = id_advance(s);
+    let (sin, cos) = rotation_deg.to_radians().sin_cos();
+    let (ex, up) = ([cos, sin], [sin, -cos]);
+    let origin = sub(sub(at, mul(ex, 0.5 * width * size)), mul(up, 0.36 * size));
+    let m = [size * cos, size * sin, size * sin, -size * cos, origin[0], origin[1]].map(|v| v as f32);
+    let bytes = win_ansi(s);
+    c.save_state();
+    if let Some(halo) = halo {
+        c.set_stroke_rgb(1.0, 1.0, 1.0).set_line_width(halo as f32);
+        c.set_line_join(pdf_writer::types::LineJoinStyle::RoundJoin);
+        c.begin_text();
+        c.set_font(Name(b"F2"), 1.0);
+        c.set_text_rendering_mode(pdf_writer::types::TextRenderingMode::Stroke);
+        c.set_text_matrix(m);
+        c.show(Str(&bytes));
+        c.end_text();
+    }
+    c.set_fill_rgb(rgb[0], rgb[1], rgb[2]);
+    c.begin_text();
+    c.set_font(Name(b"F2"), 1.0);
+    c.set_text_rendering_mode(pdf_writer::types::TextRenderingMode::Fill);
+    c.set_text_matrix(m);
+    c.show(Str(&bytes));
+    c.end_text();
+    c.restore_state();
+}
+
+fn footer(c: &mut Content, items: Vec<FooterItem>) {
+    for item in items {
         match item {
             FooterItem::Block([x, y, w, h], black) => {
                 let v = if black { 0.0 } else { 1.0 };

@@ -1,6 +1,7 @@
 //! SVG output of one page.
 
 use crate::io::net_page::*;
+use crate::papercraft::assembly_view::{AssemblyView, view_id_box};
 use crate::papercraft::cut_path::{cut_loops, tab_bases};
 use crate::papercraft::geom::*;
 use crate::papercraft::{FoldKind, Net};
@@ -82,11 +83,11 @@ fn text(s: &str, x: f64, y: f64, size: f64) -> Text {
 }
 
 /// The page's footer band: a 50 mm scale bar, the model and page number, and the legend of lines and marks.
-fn footer(net: &Net, page: usize, title: &str) -> Group {
+fn footer(items: Vec<FooterItem>) -> Group {
     let mut g = Group::new().set("id", "footer").set("font-family", "sans-serif").set("fill", hex(TEXT_RGB));
     let mut bar = Group::new().set("id", "scale-bar").set("stroke", "#000").set("stroke-width", "0.15");
     let mut legend = Group::new().set("id", "legend");
-    for item in footer_items(net, page, title) {
+    for item in items {
         match item {
             FooterItem::Block([x, y, w, h], black) => {
                 let block = svg::node::element::Rectangle::new()
@@ -161,9 +162,10 @@ pub fn page_svg(
         .set("inkscape:groupmode", "layer")
         .set("inkscape:label", "Print")
         .add(faces)
-        .add(annotations(net, page));
+        .add(annotations(net, page))
+        .add(piece_ids(net, page));
     if net.options.footer_mm >= 8.0 {
-        print = print.add(footer(net, page, title));
+        print = print.add(footer(footer_items(net, page, title)));
     }
     if let Some(defs) = defs {
         doc = doc.add(defs);
@@ -254,6 +256,112 @@ fn faces_group(
         }
     }
     (texture.is_some().then_some(defs), faces)
+}
+
+/// The pieces' ids, bold, with a white halo.
+fn piece_ids(net: &Net, page: usize) -> Group {
+    let mut g = Group::new()
+        .set("id", "piece-ids")
+        .set("font-family", "sans-serif")
+        .set("font-weight", "bold")
+        .set("text-anchor", "middle")
+        .set("dominant-baseline", "central")
+        .set("fill", hex(ID_RGB))
+        .set("stroke", "#fff")
+        .set("stroke-linejoin", "round")
+        .set("paint-order", "stroke");
+    for (pi, piece) in net.pieces.iter().enumerate().filter(|(_, p)| p.page == page) {
+        let id = &piece.id;
+        if id.text.is_empty() {
+            continue;
+        }
+        let mut t = text(&id.text, id.pos[0], id.pos[1], id.size)
+            .set("data-piece", pi)
+            .set("stroke-width", f(ID_HALO * id.size));
+        if id.rotation_deg != 0.0 {
+            t = t.set(
+                "transform",
+                format!("rotate({} {} {})", f(id.rotation_deg), f(id.pos[0]), f(id.pos[1])),
+            );
+        }
+        g = g.add(t);
+    }
+    g
+}
+
+/// The overview page: the assembled model's views (`view`, drawn by [`crate::papercraft::assembly_view`]),
+/// flat-shaded and tinted by piece, the piece boundaries stroked, each piece's id on a white plate where it
+/// goes, with the model's name, the instructions and the footer; sized as the pages.
+pub fn overview_svg(net: &Net, view: &AssemblyView, title: &str) -> String {
+    let [pw, ph] = net.options.page_mm;
+    let mut doc = Document::new()
+        .set("width", format!("{}mm", f(pw)))
+        .set("height", format!("{}mm", f(ph)))
+        .set("viewBox", format!("0 0 {} {}", f(pw), f(ph)))
+        .set("xmlns:inkscape", "http://www.inkscape.org/namespaces/inkscape");
+    let mut views = Group::new().set("id", "views").set("stroke-linejoin", "round");
+    let mut ids = Group::new()
+        .set("id", "piece-ids")
+        .set("font-family", "sans-serif")
+        .set("font-weight", "bold")
+        .set("text-anchor", "middle")
+        .set("dominant-baseline", "central");
+    for (k, v) in view.views.iter().enumerate() {
+        let mut g = Group::new().set("id", format!("view-{}", k + 1));
+        let caption = text(&v.caption, v.caption_at[0], v.caption_at[1], v.caption_mm)
+            .set("font-family", "sans-serif")
+            .set("fill", hex(TEXT_RGB));
+        g = g.add(caption);
+        for face in &v.faces {
+            let colour = hex(face.rgb);
+            // Stroked in its own colour too, so that no seam shows between neighbours.
+            g = g.add(
+                Polygon::new()
+                    .set("points", pts(&face.points))
+                    .set("fill", colour.clone())
+                    .set("stroke", colour)
+                    .set("stroke-width", "0.08"),
+            );
+            let d: String = (0..3)
+                .filter(|&s| face.boundary[s])
+                .map(|s| {
+                    let (a, b) = (face.points[s], face.points[(s + 1) % 3]);
+                    format!("M{},{} L{},{}", f(a[0]), f(a[1]), f(b[0]), f(b[1]))
+                })
+                .collect::<Vec<_>>()
+                .join(" ");
+            if !d.is_empty() {
+                let edge = svg::node::element::Path::new()
+                    .set("d", d)
+                    .set("fill", "none")
+                    .set("stroke", hex(BOUNDARY_RGB))
+                    .set("stroke-width", "0.25")
+                    .set("stroke-linecap", "round");
+                g = g.add(edge);
+            }
+        }
+        views = views.add(g);
+        for id in &v.ids {
+            let [w, h] = view_id_box(&id.text, id.size);
+            let plate = svg::node::element::Rectangle::new()
+                .set("x", f(id.pos[0] - 0.5 * w))
+                .set("y", f(id.pos[1] - 0.5 * h))
+                .set("width", f(w))
+                .set("height", f(h))
+                .set("rx", f(0.25 * h))
+                .set("fill", "#fff")
+                .set("stroke", hex(ID_RGB))
+                .set("stroke-width", "0.2");
+            let plate = if id.occluded { plate.set("stroke-dasharray", "0.6 0.4") } else { plate };
+            let label = text(&id.text, id.pos[0], id.pos[1], id.size)
+                .set("data-piece", id.piece)
+                .set("fill", if id.occluded { hex(TEXT_RGB) } else { hex(ID_RGB) });
+            ids = ids.add(plate).add(label);
+        }
+    }
+    let header: Vec<FooterItem> = overview_items(net, title);
+    doc = doc.add(views).add(ids).add(footer(header));
+    doc.to_string()
 }
 
 /// The tabs' fill (their outline is the cut line, their base a score line), the edge numbers and the marks.

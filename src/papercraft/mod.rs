@@ -10,14 +10,19 @@
 //! * [`cut_path`]: the cut line of a piece (its outline with its tabs) and the tab bases to score.
 //! * `orient`: faces re-oriented to agree with their neighbours, closed parts turned outwards.
 //! * `geom`: 2-D geometry (triangle overlap tests, hulls, rectangles).
+//! * [`piece_ids`]: each piece's id (A, B, …, AA, …) and its place on the piece, clear of lines and labels.
+//! * [`assembly_view`]: the assembled model drawn for the overview page (projected, depth-sorted, flat-shaded
+//!   triangles tinted by piece, and each piece's id where it goes).
 //!
 //! Page coordinates are millimetres, y down (as in SVG); the printed side is the outside of the model.
 
+pub mod assembly_view;
 pub mod cut_path;
 pub(crate) mod geom;
 mod layout;
 pub mod net;
 mod orient;
+pub mod piece_ids;
 mod topology;
 mod unfold;
 
@@ -119,6 +124,13 @@ pub struct Papercraft {
     pub net: Net,
     /// The figures.
     pub report: PapercraftReport,
+}
+
+impl Papercraft {
+    /// The assembled model drawn into `frame` (`x, y, width, height`, page mm) for the overview page.
+    pub fn assembly_view(&self, frame: [Real; 4]) -> assembly_view::AssemblyView {
+        assembly_view::assembly_view(&self.positions, &self.triangles, &self.net, frame)
+    }
 }
 
 /// What [`make_papercraft_with`] is doing, for a progress display.

@@ -93,6 +93,30 @@ pub struct Piece {
     pub hinges: Vec<Hinge>,
     /// Boundary loops of the faces (first = outer, largest area), page mm.
     pub outline: Vec<Vec<[f64; 2]>>,
+    /// Its id (A, B, …) and where it is printed on the piece: set by [`unfold`] once the net is finished
+    /// ([`super::piece_ids::place_piece_ids`]).
+    #[serde(default)]
+    pub id: PieceId,
+}
+
+/// A piece's id as printed on it: upper-case letters in the order of [`Net::pieces`] (A … Z, AA, AB …),
+/// upright or turned to read upwards, inside the piece and clear of its cut lines, drawn folds, edge
+/// numbers and marks.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct PieceId {
+    /// The letters.
+    pub text: String,
+    /// Text centre, page mm.
+    pub pos: [f64; 2],
+    /// SVG rotation in degrees (clockwise on the page): 0, or −90 to read upwards.
+    pub rotation_deg: f64,
+    /// Text height (font size), mm.
+    pub size: f64,
+    /// True when no place of [`super::piece_ids::ID_FLOOR_MM`] clear of the drawn folds was found: the id
+    /// then lies over fold lines (still clear of cut lines, numbers and marks), or, where even that finds no
+    /// room, at the piece's most open point.
+    #[serde(default)]
+    pub cramped: bool,
 }
 
 /// A text label.
@@ -311,7 +335,20 @@ pub fn unfold(
     uv: Option<&[[f32; 2]]>,
     options: &NetOptions,
 ) -> Result<(Net, NetReport), UnfoldError> {
-    super::unfold::run(positions, triangles, uv, options)
+    let (mut net, report) = super::unfold::run(positions, triangles, uv, options)?;
+    super::piece_ids::place_piece_ids(&mut net);
+    Ok((net, report))
+}
+
+/// Where the mark of cut edge `edge` (one without a tab) goes on its side `side`: inside the face, near one
+/// end of the edge; its centre and radius, page mm.
+pub fn mark_position(net: &Net, edge: usize, side: usize) -> ([f64; 2], f64) {
+    let ce = &net.cut_edges[edge];
+    let s = &ce.sides[side];
+    let fc = &net.pieces[s.piece].faces[s.face].corners;
+    let c = [(fc[0][0] + fc[1][0] + fc[2][0]) / 3.0, (fc[0][1] + fc[1][1] + fc[2][1]) / 3.0];
+    let q = [0.8 * s.a[0] + 0.2 * s.b[0], 0.8 * s.a[1] + 0.2 * s.b[1]];
+    ([q[0] + 0.25 * (c[0] - q[0]), q[1] + 0.25 * (c[1] - q[1])], (0.25 * s.label.size).max(0.15))
 }
 
 /// Internal self-check: overlapping pairs among faces and tabs per page

@@ -950,7 +950,7 @@ fn assemble(ctx: &Ctx, isl: &Islands) -> (Net, TabStats) {
             }
         }
         let outline = outline_loops(ctx, lp, &faces, &is_hinge);
-        pieces.push(Piece { page, faces, hinges: lp.hinges.clone(), outline });
+        pieces.push(Piece { page, faces, hinges: lp.hinges.clone(), outline, id: Default::default() });
     }
     let rot_deg = |p: usize| placements[p].1.angle().to_degrees();
     for ce in &mut cut_edges {
