@@ -74,10 +74,42 @@ const PIXEL_MM: f64 = 0.25;
 const YAW_DEG: f64 = 30.0;
 const PITCH_DEG: f64 = 20.0;
 
-/// A light, distinct tint for piece `piece` (hues spaced by the golden angle).
-pub fn piece_tint(piece: usize) -> [f32; 3] {
-    let h = (piece as f64 * 0.618_033_988_749_895 + 0.08).fract() * 6.0;
-    let (s, v) = (0.38, 1.0);
+/// The light tints of the pieces: each piece the palette colour its neighbours (the pieces it shares a cut
+/// edge with) do not have, the least used one among those, larger pieces first.
+pub fn piece_tints(net: &Net) -> Vec<[f32; 3]> {
+    let n = net.pieces.len();
+    let mut neighbours = vec![Vec::new(); n];
+    for ce in &net.cut_edges {
+        let [a, b] = [ce.sides[0].piece, ce.sides[1].piece];
+        if a != b && a < n && b < n {
+            neighbours[a].push(b);
+            neighbours[b].push(a);
+        }
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by_key(|&p| (std::cmp::Reverse(net.pieces[p].faces.len()), p));
+    let mut colour = vec![usize::MAX; n];
+    let mut used = [0usize; PALETTE];
+    for p in order {
+        let taken: Vec<usize> = neighbours[p].iter().map(|&q| colour[q]).collect();
+        let pick = (0..PALETTE)
+            .min_by_key(|&c| (taken.contains(&c), taken.iter().filter(|&&t| t == c).count(), used[c], c))
+            .unwrap_or(0);
+        colour[p] = pick;
+        used[pick] += 1;
+    }
+    colour.into_iter().map(palette_tint).collect()
+}
+
+/// The size of the tints' palette.
+const PALETTE: usize = 12;
+
+/// Palette colour `k`: twelve light hues, every other one a little deeper, in an order that puts far
+/// hues next to each other.
+fn palette_tint(k: usize) -> [f32; 3] {
+    let k = k % PALETTE;
+    let h = ((k * 5) % PALETTE) as f64 / PALETTE as f64 * 6.0;
+    let (s, v) = if k % 2 == 0 { (0.28, 1.0) } else { (0.42, 0.97) };
     let f = h - h.floor();
     let (p, q, t) = (v * (1.0 - s), v * (1.0 - s * f), v * (1.0 - s * (1.0 - f)));
     let rgb = match h as usize {
@@ -182,6 +214,7 @@ pub fn assembly_view(positions: &[P3], triangles: &[[u32; 3]], net: &Net, frame:
             cross3(sub3(b, a), sub3(c, a))
         })
         .collect();
+    let tints = piece_tints(net);
     let total_area: f64 = normals.iter().map(|v| 0.5 * norm3(*v)).sum();
     let (yaw, pitch) = (YAW_DEG.to_radians(), PITCH_DEG.to_radians());
     let front = [yaw.sin() * pitch.cos(), pitch.sin(), yaw.cos() * pitch.cos()];
@@ -240,12 +273,9 @@ pub fn assembly_view(positions: &[P3], triangles: &[[u32; 3]], net: &Net, frame:
             }
             let corners = t.map(|i| page(positions[i as usize]));
             let lambert = dot3(nrm, light).abs() as f32;
-            let shade = 0.55 + 0.45 * lambert;
-            let base = if facing && piece_of[f] != usize::MAX {
-                piece_tint(piece_of[f])
-            } else {
-                [0.72, 0.72, 0.72]
-            };
+            let shade = 0.6 + 0.4 * lambert;
+            let base =
+                if facing && piece_of[f] != usize::MAX { tints[piece_of[f]] } else { [0.72, 0.72, 0.72] };
             let depth = corners.iter().map(|c| c.1).sum::<f64>() / 3.0;
             let face = ViewFace {
                 piece: piece_of[f],
@@ -398,4 +428,81 @@ fn place_ids(
 
 fn tri_centroid(p: &[P2; 3]) -> P2 {
     mul(add(add(p[0], p[1]), p[2]), 1.0 / 3.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::papercraft::{NetOptions, unfold};
+
+    fn cube(s: f64) -> (Vec<P3>, Vec<[u32; 3]>) {
+        let p = [
+            [0., 0., 0.],
+            [1., 0., 0.],
+            [1., 1., 0.],
+            [0., 1., 0.],
+            [0., 0., 1.],
+            [1., 0., 1.],
+            [1., 1., 1.],
+            [0., 1., 1.],
+        ];
+        let t = vec![
+            [0, 2, 1],
+            [0, 3, 2],
+            [4, 5, 6],
+            [4, 6, 7],
+            [0, 1, 5],
+            [0, 5, 4],
+            [1, 2, 6],
+            [1, 6, 5],
+            [2, 3, 7],
+            [2, 7, 6],
+            [3, 0, 4],
+            [3, 4, 7],
+        ];
+        (p.iter().map(|v| v.map(|c| c * s)).collect(), t)
+    }
+
+    fn inside(t: &[P2; 3], p: P2) -> bool {
+        let d = [area2(t[0], t[1], p), area2(t[1], t[2], p), area2(t[2], t[0], p)];
+        d.iter().all(|&v| v >= 0.0) || d.iter().all(|&v| v <= 0.0)
+    }
+
+    #[test]
+    fn every_piece_is_named_where_it_shows() {
+        let (p, t) = cube(40.0);
+        // Small pages: the cube comes apart into several pieces.
+        let options = NetOptions { page_mm: [110.0, 110.0], margin_mm: 5.0, ..NetOptions::default() };
+        let (net, _) = unfold(&p, &t, None, &options).unwrap();
+        assert!(net.pieces.len() > 1);
+        let frame = [10.0, 30.0, 190.0, 240.0];
+        let view = assembly_view(&p, &t, &net, frame);
+        assert_eq!(view.views.len(), 2, "a closed mesh is drawn from the front and from the back");
+        let mut named = vec![false; net.pieces.len()];
+        for v in &view.views {
+            // Back faces are culled on a closed mesh: 6 of the 12 faces of a cube seen from a corner.
+            assert_eq!(v.faces.len(), 6);
+            for f in &v.faces {
+                for q in f.points {
+                    assert!(q[0] >= frame[0] - 1e-9 && q[0] <= frame[0] + frame[2] + 1e-9);
+                    assert!(q[1] >= frame[1] - 1e-9 && q[1] <= frame[1] + frame[3] + 1e-9);
+                }
+            }
+            for id in &v.ids {
+                assert!(!id.occluded);
+                assert_eq!(id.text, net.pieces[id.piece].id.text);
+                // The face drawn last (nearest) under the id belongs to its piece.
+                let top = v.faces.iter().rev().find(|f| inside(&f.points, id.pos)).expect("on the model");
+                assert_eq!(top.piece, id.piece, "id {} lands on piece {}", id.text, top.piece);
+                named[id.piece] = true;
+            }
+        }
+        assert!(named.iter().all(|&n| n), "{named:?}");
+        // Neighbouring pieces differ in colour.
+        let tints = piece_tints(&net);
+        for ce in &net.cut_edges {
+            let [a, b] = [ce.sides[0].piece, ce.sides[1].piece];
+            assert!(a == b || tints[a] != tints[b], "pieces {a} and {b} share a tint");
+        }
+    }
 }

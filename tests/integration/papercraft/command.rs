@@ -142,6 +142,7 @@ fn the_command_writes_pages_in_mm_and_a_net_that_agrees() {
         .map(|w| w.parse::<f64>().unwrap())
         .sum();
     assert_eq!(bar, 50.0);
+    assert!(tmp.join("nets/overview.svg").is_file());
     check_pdf(&tmp.join("nets/nets.pdf"), pages, [215.9, 279.4]);
     // A re-run with fewer pages leaves exactly its own pages.
     let out = hollowface(
@@ -209,14 +210,16 @@ fn an_error_bound_simplifies_as_far_as_it_allows() {
     assert!(coarse < fine && fine < t.len(), "{coarse} {fine} {}", t.len());
 }
 
-/// The PDF holds one page per SVG page, each at the paper's size: counted in the file, and read back by
-/// poppler's `pdfinfo` when it is installed (`.ci/run` installs it).
+/// The PDF holds the overview and one page per SVG page (`pages`), each at the paper's size: counted in the
+/// file, and read back page by page by poppler's `pdfinfo` when it is installed (`.ci/run` installs it).
 fn check_pdf(pdf: &std::path::Path, pages: usize, size_mm: [f64; 2]) {
     let bytes = std::fs::read(pdf).unwrap();
     assert!(bytes.starts_with(b"%PDF-") && bytes.trim_ascii_end().ends_with(b"%%EOF"));
     let count = |needle: &[u8]| bytes.windows(needle.len()).filter(|w| *w == needle).count();
-    assert_eq!(count(b"/Type /Page") - count(b"/Type /Pages"), pages);
-    let Ok(out) = std::process::Command::new("pdfinfo").arg(pdf).output() else {
+    assert_eq!(count(b"/Type /Page") - count(b"/Type /Pages"), pages + 1, "the overview and the pages");
+    let last = (pages + 1).to_string();
+    let Ok(out) = std::process::Command::new("pdfinfo").args(["-f", "1", "-l", &last]).arg(pdf).output()
+    else {
         eprintln!(
             "skipping the pdfinfo check of {}: pdfinfo is not installed (apt-get install poppler-utils)",
             pdf.display()
@@ -228,9 +231,20 @@ fn check_pdf(pdf: &std::path::Path, pages: usize, size_mm: [f64; 2]) {
     let field = |name: &str| {
         info.lines().find_map(|l| l.strip_prefix(name)).map(str::trim).unwrap_or_default().to_string()
     };
-    assert_eq!(field("Pages:"), pages.to_string());
-    let pt: Vec<f64> = field("Page size:").split_whitespace().filter_map(|w| w.parse().ok()).collect();
-    for (got, mm) in pt.iter().zip(size_mm) {
-        assert!((got - mm * 72.0 / 25.4).abs() < 0.01, "{info}");
+    assert_eq!(field("Pages:"), last);
+    // `Page    1 size: 612 x 792 pts (letter)`, one line per page.
+    let sizes: Vec<Vec<f64>> = info
+        .lines()
+        .filter(|l| l.starts_with("Page ") && l.contains(" size:"))
+        .map(|l| {
+            l.split(" size:").nth(1).unwrap().split_whitespace().filter_map(|w| w.parse().ok()).collect()
+        })
+        .collect();
+    assert_eq!(sizes.len(), pages + 1, "{info}");
+    for pt in &sizes {
+        assert_eq!(pt.len(), 2, "{info}");
+        for (got, mm) in pt.iter().zip(size_mm) {
+            assert!((got - mm * 72.0 / 25.4).abs() < 0.01, "{info}");
+        }
     }
 }

@@ -244,11 +244,12 @@ fn print_and_cut_adds_silhouette_marks_and_keeps_their_corners_free() {
     check_pdf_marks(&tmp.join("nets/nets.pdf"), &expected, false);
 }
 
-/// The PDF's first page rendered by poppler's `pdftoppm` (greyscale, 300 dpi): the square's middle and the
-/// L marks' arms are black with the marks, white without them.
+/// The PDF's first page of pieces (its second, after the overview) rendered by poppler's `pdftoppm`
+/// (greyscale, 300 dpi): the square's middle and the L marks' arms are black with the marks, white without
+/// them.
 fn check_pdf_marks(pdf: &std::path::Path, marks: &[[f64; 4]; 3], present: bool) {
     let Ok(out) = std::process::Command::new("pdftoppm")
-        .args(["-gray", "-r", "300", "-f", "1", "-l", "1"])
+        .args(["-gray", "-r", "300", "-f", "2", "-l", "2"])
         .arg(pdf)
         .output()
     else {

@@ -6,3 +6,4 @@ mod common;
 mod cutters;
 mod inputs;
 mod net;
+mod overview;
