@@ -318,6 +318,7 @@ pub fn overview_svg(net: &Net, view: &AssemblyView, title: &str) -> String {
             g = g.add(
                 Polygon::new()
                     .set("points", pts(&face.points))
+                    .set("data-piece", face.piece)
                     .set("fill", colour.clone())
                     .set("stroke", colour)
                     .set("stroke-width", "0.08"),
@@ -355,6 +356,8 @@ pub fn overview_svg(net: &Net, view: &AssemblyView, title: &str) -> String {
             let plate = if id.occluded { plate.set("stroke-dasharray", "0.6 0.4") } else { plate };
             let label = text(&id.text, id.pos[0], id.pos[1], id.size)
                 .set("data-piece", id.piece)
+                .set("data-view", k + 1)
+                .set("data-occluded", id.occluded)
                 .set("fill", if id.occluded { hex(TEXT_RGB) } else { hex(ID_RGB) });
             ids = ids.add(plate).add(label);
         }

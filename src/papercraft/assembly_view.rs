@@ -109,7 +109,7 @@ const PALETTE: usize = 12;
 fn palette_tint(k: usize) -> [f32; 3] {
     let k = k % PALETTE;
     let h = ((k * 5) % PALETTE) as f64 / PALETTE as f64 * 6.0;
-    let (s, v) = if k % 2 == 0 { (0.28, 1.0) } else { (0.42, 0.97) };
+    let (s, v) = if k.is_multiple_of(2) { (0.28, 1.0) } else { (0.42, 0.97) };
     let f = h - h.floor();
     let (p, q, t) = (v * (1.0 - s), v * (1.0 - s * f), v * (1.0 - s * (1.0 - f)));
     let rgb = match h as usize {
@@ -288,18 +288,12 @@ pub fn assembly_view(positions: &[P3], triangles: &[[u32; 3]], net: &Net, frame:
         drawn.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         // Visible area of each face: its pixels nearest the viewer.
         let seen = visible_pixels(&drawn, triangles, positions, &page, sub_frame);
-        for (f, (count, sum)) in seen {
+        for (f, (count, spot)) in seen {
             let p = piece_of[f];
             if p == usize::MAX || dot3(normals[f], cam.toward) <= 0.0 || count < 4 {
                 continue;
             }
-            let centroid = mul(sum, 1.0 / count as f64);
-            let projected = {
-                let c = triangles[f].map(|i| page(positions[i as usize]).0);
-                let full = 0.5 * area2(c[0], c[1], c[2]).abs() / (PIXEL_MM * PIXEL_MM);
-                if count as f64 >= 0.9 * full { mul(add(add(c[0], c[1]), c[2]), 1.0 / 3.0) } else { centroid }
-            };
-            visible[p].push((v, count as f64, projected));
+            visible[p].push((v, count as f64, spot));
         }
         views.push(View {
             caption: caption.to_string(),
@@ -315,7 +309,9 @@ pub fn assembly_view(positions: &[P3], triangles: &[[u32; 3]], net: &Net, frame:
     AssemblyView { views }
 }
 
-/// Per face drawn: the count of pixels where it is the nearest, and the sum of their centres (page mm).
+/// Per face drawn: the count of pixels where it is the nearest, and the spot for its id: the projected
+/// centroid where the face is the nearest there, else its nearest pixel to the centroid of its visible
+/// pixels (so the spot is always on the face's visible part).
 fn visible_pixels(
     drawn: &[(f64, usize, ViewFace)],
     triangles: &[[u32; 3]],
@@ -324,11 +320,19 @@ fn visible_pixels(
     frame: [f64; 4],
 ) -> std::collections::HashMap<usize, (usize, P2)> {
     let (nx, ny) = ((frame[2] / PIXEL_MM).ceil() as usize + 1, (frame[3] / PIXEL_MM).ceil() as usize + 1);
+    let pixel =
+        |i: usize, j: usize| [frame[0] + (i as f64 + 0.5) * PIXEL_MM, frame[1] + (j as f64 + 0.5) * PIXEL_MM];
+    let index = |q: P2| {
+        let (i, j) = ((q[0] - frame[0]) / PIXEL_MM, (q[1] - frame[1]) / PIXEL_MM);
+        (i >= 0.0 && j >= 0.0 && (i as usize) < nx && (j as usize) < ny).then(|| j as usize * nx + i as usize)
+    };
     let mut depth = vec![f64::NEG_INFINITY; nx * ny];
     let mut owner = vec![usize::MAX; nx * ny];
+    let mut centroids = std::collections::HashMap::new();
     for (_, f, _) in drawn {
         let c = triangles[*f].map(|i| page(positions[i as usize]));
         let (p, z) = (c.map(|q| q.0), c.map(|q| q.1));
+        centroids.insert(*f, mul(add(add(p[0], p[1]), p[2]), 1.0 / 3.0));
         let a = area2(p[0], p[1], p[2]);
         if a.abs() < 1e-12 {
             continue;
@@ -340,7 +344,7 @@ fn visible_pixels(
         let j1 = (((b[3] - frame[1]) / PIXEL_MM).ceil().max(0.0) as usize).min(ny - 1);
         for j in j0..=j1 {
             for i in i0..=i1 {
-                let q = [frame[0] + (i as f64 + 0.5) * PIXEL_MM, frame[1] + (j as f64 + 0.5) * PIXEL_MM];
+                let q = pixel(i, j);
                 let w = [area2(p[1], p[2], q) / a, area2(p[2], p[0], q) / a, area2(p[0], p[1], q) / a];
                 if w.iter().any(|&x| x < 0.0) {
                     continue;
@@ -354,19 +358,41 @@ fn visible_pixels(
             }
         }
     }
+    // Count and sum the visible pixels, then find each face's pixel nearest their centroid.
     let mut seen: std::collections::HashMap<usize, (usize, P2)> = std::collections::HashMap::new();
     for j in 0..ny {
         for i in 0..nx {
             let f = owner[j * nx + i];
             if f != usize::MAX {
-                let q = [frame[0] + (i as f64 + 0.5) * PIXEL_MM, frame[1] + (j as f64 + 0.5) * PIXEL_MM];
                 let e = seen.entry(f).or_insert((0, [0.0, 0.0]));
                 e.0 += 1;
-                e.1 = add(e.1, q);
+                e.1 = add(e.1, pixel(i, j));
             }
         }
     }
-    seen
+    let mut nearest: std::collections::HashMap<usize, (f64, P2)> = std::collections::HashMap::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            let f = owner[j * nx + i];
+            if f == usize::MAX {
+                continue;
+            }
+            let (count, sum) = seen[&f];
+            let (q, mean) = (pixel(i, j), mul(sum, 1.0 / count as f64));
+            let d = dist(q, mean);
+            let e = nearest.entry(f).or_insert((f64::INFINITY, q));
+            if d < e.0 {
+                *e = (d, q);
+            }
+        }
+    }
+    seen.into_iter()
+        .map(|(f, (count, _))| {
+            let c = centroids[&f];
+            let spot = if index(c).is_some_and(|k| owner[k] == f) { c } else { nearest[&f].1 };
+            (f, (count, spot))
+        })
+        .collect()
 }
 
 fn add3(a: P3, b: P3) -> P3 {

@@ -172,6 +172,29 @@ fn check_ids(tmp: &TempDir, obj: &str, paper: &str, size_mm: &str) -> (usize, us
         let (c, size, _) = placed(&t);
         assert!(c[0] > 0.0 && c[0] < w && c[1] > 0.0 && c[1] < h && size >= 2.0);
         on_overview[p] += 1;
+        // Where it goes: the drawing's nearest triangle under the id (the last one drawn, painter's order) is
+        // one of its piece's.
+        if t.attribute("data-occluded") == Some("false") {
+            let view = format!("view-{}", t.attribute("data-view").unwrap());
+            let g = doc.descendants().find(|n| n.attribute("id") == Some(view.as_str())).unwrap();
+            let top = g
+                .children()
+                .filter(|n| n.has_tag_name("polygon"))
+                .rfind(|n| {
+                    let q: Vec<[f64; 2]> = n
+                        .attribute("points")
+                        .unwrap()
+                        .split(' ')
+                        .map(|xy| {
+                            let (x, y) = xy.split_once(',').unwrap();
+                            [x.parse().unwrap(), y.parse().unwrap()]
+                        })
+                        .collect();
+                    inside_convex(c, &q)
+                })
+                .unwrap_or_else(|| panic!("{obj}: id {} off the drawing", t.text().unwrap()));
+            assert_eq!(top.attribute("data-piece"), t.attribute("data-piece"), "{obj}: id off its piece");
+        }
     }
     assert!(on_overview.iter().all(|&n| n >= 1), "{obj}: every id on the overview: {on_overview:?}");
     (pieces.len(), cramped)
