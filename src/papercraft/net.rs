@@ -117,6 +117,11 @@ pub struct PieceId {
     /// room, at the piece's most open point.
     #[serde(default)]
     pub cramped: bool,
+    /// True when even over the folds no place of [`super::piece_ids::ID_FLOOR_MM`] clear of the cut lines,
+    /// numbers and marks was found (a piece of a few small faces): the id is where it covers the least of
+    /// the outside and of the numbers. Implies `cramped`.
+    #[serde(default)]
+    pub no_room: bool,
 }
 
 /// A text label.

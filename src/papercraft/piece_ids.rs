@@ -12,7 +12,8 @@
 //!
 //! On a finely folded piece (a 2000-face bunny at 100 mm) no spot of [`ID_FLOOR_MM`] may be clear of the
 //! drawn folds: the id is then placed clear of the cut lines, numbers and marks only, over fold lines, and
-//! marked [`PieceId::cramped`]; only where even that finds no room is it put at the piece's most open point.
+//! marked [`PieceId::cramped`]; only where even that finds no room ([`PieceId::no_room`]) is it put where it
+//! covers the least of the outside and of the numbers.
 
 use super::geom::*;
 use super::net::{Label, Net, PieceId, mark_position};
@@ -202,6 +203,27 @@ fn raster(net: &Net, p: usize, folds: bool) -> Raster {
     r
 }
 
+/// The cells outside piece `p` or on its outline, on the grid of `r` (a raster of the piece).
+fn outline_only(net: &Net, p: usize, r: &Raster) -> Vec<bool> {
+    let mut bare = Raster { blocked: vec![true; r.nx * r.ny], ..*r };
+    for f in &net.pieces[p].faces {
+        let Some([i0, j0, i1, j1]) = bare.cells(bbox(&f.corners)) else { continue };
+        for j in j0..=j1 {
+            for i in i0..=i1 {
+                if tri_contains(&f.corners, bare.centre(i, j)) {
+                    bare.blocked[j * bare.nx + i] = false;
+                }
+            }
+        }
+    }
+    for lp in &net.pieces[p].outline {
+        for k in 0..lp.len() {
+            bare.block_segment(lp[k], lp[(k + 1) % lp.len()]);
+        }
+    }
+    bare.blocked
+}
+
 /// Chamfer distance (in cells, 1 and √2 steps) from each cell to the nearest blocked one.
 fn clearance(r: &Raster) -> Vec<f32> {
     let (nx, ny) = (r.nx, r.ny);
@@ -275,8 +297,8 @@ fn best_fit(r: &Raster, sat: &[u32], clear: &[f32], half: [f64; 2]) -> Option<(u
     best
 }
 
-/// The id's size, rotation and centre where it fits clear on `r`, if it fits at [`ID_FLOOR_MM`].
-fn fit_on(r: &Raster, text: &str) -> Option<(f64, f64, P2)> {
+/// The summed-area table of a raster's blocked cells, `(nx + 1) × (ny + 1)`.
+fn summed(r: &Raster) -> Vec<u32> {
     let (nx, ny) = (r.nx, r.ny);
     let w = nx + 1;
     let mut sat = vec![0u32; w * (ny + 1)];
@@ -287,8 +309,15 @@ fn fit_on(r: &Raster, text: &str) -> Option<(f64, f64, P2)> {
             sat[(j + 1) * w + i + 1] = sat[j * w + i + 1] + row;
         }
     }
+    sat
+}
+
+/// The id's size, rotation and centre where it fits clear on `r` with a gap of at least `gap` mm around
+/// it, if it fits at [`ID_FLOOR_MM`].
+fn fit_on(r: &Raster, text: &str, gap: f64) -> Option<(f64, f64, P2)> {
+    let sat = summed(r);
     let clear = clearance(r);
-    let gap = GAP_MM.max(0.55 * r.cell);
+    let gap = gap.max(0.55 * r.cell);
     // The largest size that fits upright, and the largest that fits turned to read upwards.
     let fit = |rotation_deg: f64| {
         SIZES.iter().find_map(|&size| {
@@ -310,18 +339,38 @@ fn fit_on(r: &Raster, text: &str) -> Option<(f64, f64, P2)> {
 fn place(net: &Net, p: usize) -> PieceId {
     let text = piece_name(p);
     let strict = raster(net, p, true);
-    if let Some((size, rotation_deg, pos)) = fit_on(&strict, &text) {
-        return PieceId { text, pos, rotation_deg, size, cramped: false };
+    if let Some((size, rotation_deg, pos)) = fit_on(&strict, &text, GAP_MM) {
+        return PieceId { text, pos, rotation_deg, size, cramped: false, no_room: false };
     }
-    // Over the fold lines, still clear of the cut lines, the numbers and the marks.
+    // Over the fold lines, still clear of the cut lines, the numbers and the marks (with the gap, then
+    // with only the raster's half cell).
     let loose = raster(net, p, false);
-    if let Some((size, rotation_deg, pos)) = fit_on(&loose, &text) {
-        return PieceId { text, pos, rotation_deg, size, cramped: true };
+    for gap in [GAP_MM, 0.0] {
+        if let Some((size, rotation_deg, pos)) = fit_on(&loose, &text, gap) {
+            return PieceId { text, pos, rotation_deg, size, cramped: true, no_room: false };
+        }
     }
-    // No room at all: the most open free cell, or the centroid of the largest face.
+    // No room at all: where the smallest upright id covers the fewest cells outside the piece or on its
+    // cut lines, then the fewest blocked ones (numbers, marks), then the most open such spot; or the
+    // centroid of the largest face.
     let r = &loose;
-    let clear = clearance(r);
-    let open = (0..r.nx * r.ny).filter(|&k| !r.blocked[k]).max_by(|&a, &b| clear[a].total_cmp(&clear[b]));
+    let bare = Raster { blocked: outline_only(net, p, r), ..*r };
+    let (sat, outside, clear) = (summed(r), summed(&bare), clearance(r));
+    let [bw, bh] = id_box(&text, ID_FLOOR_MM);
+    let span = |h: f64| ((0.5 - h / r.cell).floor() as i64, (0.5 + h / r.cell).floor() as i64);
+    let ((lx, hx), (ly, hy)) = (span(0.5 * bw), span(0.5 * bh));
+    let covered = |sat: &[u32], k: usize| {
+        let (i, j) = ((k % r.nx) as i64, (k / r.nx) as i64);
+        let c = |v: i64, n: usize| v.clamp(0, n as i64) as usize;
+        let (i0, i1) = (c(i + lx, r.nx), c(i + hx + 1, r.nx));
+        let (j0, j1) = (c(j + ly, r.ny), c(j + hy + 1, r.ny));
+        let w = r.nx + 1;
+        sat[j1 * w + i1] + sat[j0 * w + i0] - sat[j0 * w + i1] - sat[j1 * w + i0]
+    };
+    let cost = |k: usize| (covered(&outside, k), covered(&sat, k));
+    let open = (0..r.nx * r.ny)
+        .filter(|&k| !r.blocked[k])
+        .min_by(|&a, &b| cost(a).cmp(&cost(b)).then(clear[b].total_cmp(&clear[a])));
     let pos = match open {
         Some(k) => r.centre(k % r.nx, k / r.nx),
         None => {
@@ -337,7 +386,7 @@ fn place(net: &Net, p: usize) -> PieceId {
             mul(add(add(c[0], c[1]), c[2]), 1.0 / 3.0)
         }
     };
-    PieceId { text, pos, rotation_deg: 0.0, size: ID_FLOOR_MM, cramped: true }
+    PieceId { text, pos, rotation_deg: 0.0, size: ID_FLOOR_MM, cramped: true, no_room: true }
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! Piece ids and the overview page, read back from the written files: every piece's id once on the net
 //! pages, inside its piece (its faces from `net.json`), clear of the cut lines and of every edge number read
-//! from the SVG, at least 2 mm tall (and clear of the drawn folds unless `net.json` says it is cramped);
+//! from the SVG, at least 2 mm tall (and clear of the drawn folds unless `net.json` says it is `cramped`; one that found no
+//! room at all, on a piece of a few small faces, is counted);
 //! `overview.svg` at the paper's size, with every id; the PDF one page longer than the SVG pages.
 
 use super::common::{icosphere, load, path_loops};
@@ -68,8 +69,8 @@ fn id_ink(text: &str, c: [f64; 2], size: f64, deg: f64) -> [[f64; 2]; 4] {
 }
 
 /// Runs the papercraft of `obj` and checks the ids on its pages and its overview; returns the pieces and
-/// how many ids are cramped.
-fn check_ids(tmp: &TempDir, obj: &str, paper: &str, size_mm: &str) -> (usize, usize) {
+/// how many ids are cramped (over fold lines) and how many found no room at all.
+fn check_ids(tmp: &TempDir, obj: &str, paper: &str, size_mm: &str) -> (usize, usize, usize) {
     let out =
         hollowface(tmp.path(), &["papercraft", obj, "--paper", paper, "--size-mm", size_mm, "-o", "nets"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -78,7 +79,7 @@ fn check_ids(tmp: &TempDir, obj: &str, paper: &str, size_mm: &str) -> (usize, us
     let pieces = net["net"]["pieces"].as_array().unwrap();
     let page_count = net["net"]["pages"].as_u64().unwrap() as usize;
     let mut seen = vec![0usize; pieces.len()];
-    let mut cramped = 0;
+    let (mut cramped, mut no_room) = (0, 0);
     for page in 0..page_count {
         let svg = std::fs::read_to_string(tmp.join(&format!("nets/page-{:02}.svg", page + 1))).unwrap();
         let doc = roxmltree::Document::parse(&svg).unwrap();
@@ -117,6 +118,12 @@ fn check_ids(tmp: &TempDir, obj: &str, paper: &str, size_mm: &str) -> (usize, us
             let (c, size, deg) = placed(&t);
             assert!(size >= 2.0 - 1e-9, "{obj}: id {text} is {size} mm tall");
             let ink = id_ink(text, c, size, deg);
+            if piece["id"]["no_room"].as_bool().unwrap() {
+                // A piece of a few small faces may hold no 2 mm id clear of its lines and numbers at all (such
+                // pieces are to be merged into their neighbours, issue 17 item 4): counted, not checked.
+                no_room += 1;
+                continue;
+            }
             // Inside the piece: every corner on one of its faces, and no cut line across the box.
             let faces: Vec<Vec<[f64; 2]>> = piece["faces"]
                 .as_array()
@@ -197,23 +204,27 @@ fn check_ids(tmp: &TempDir, obj: &str, paper: &str, size_mm: &str) -> (usize, us
         }
     }
     assert!(on_overview.iter().all(|&n| n >= 1), "{obj}: every id on the overview: {on_overview:?}");
-    (pieces.len(), cramped)
+    (pieces.len(), cramped, no_room)
 }
 
 #[test]
 fn every_piece_id_sits_once_inside_its_piece_and_on_the_overview() {
     let tmp = TempDir::new("papercraft-ids");
     write_obj(&tmp, "ico.obj", &icosphere(2, 1.0));
-    let (pieces, cramped) = check_ids(&tmp, "ico.obj", "a4", "100");
-    assert_eq!(cramped, 0, "{pieces} pieces");
+    let (pieces, cramped, no_room) = check_ids(&tmp, "ico.obj", "a4", "100");
+    assert_eq!((cramped, no_room), (0, 0), "{pieces} pieces");
     let cube = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
                 f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
     std::fs::write(tmp.join("cube.obj"), cube).unwrap();
     // Several pieces on several pages.
-    let (pieces, cramped) = check_ids(&tmp, "cube.obj", "letter", "150");
-    assert!(pieces > 1 && cramped == 0, "{pieces} pieces, {cramped} cramped");
-    let Some(bunny) = load("papercraft/bunny500_mm.obj", None) else { return };
-    write_obj(&tmp, "bunny.obj", &bunny);
-    let (pieces, cramped) = check_ids(&tmp, "bunny.obj", "a4", "100");
-    println!("bunny500: {pieces} pieces, {cramped} ids over fold lines");
+    let (pieces, cramped, no_room) = check_ids(&tmp, "cube.obj", "letter", "150");
+    assert!(pieces > 1 && cramped + no_room == 0, "{pieces} pieces, {cramped} cramped");
+    // Finely folded pieces: some ids lie over fold lines, still clear of the cut lines and the numbers.
+    for (path, name) in [("papercraft/bunny500_mm.obj", "bunny500"), ("bunny/bunny.obj", "bunny")] {
+        let Some(mesh) = load(path, None) else { continue };
+        write_obj(&tmp, "mesh.obj", &mesh);
+        let (pieces, cramped, no_room) = check_ids(&tmp, "mesh.obj", "a4", "100");
+        println!("{name}: {pieces} pieces, {cramped} ids over fold lines, {no_room} with no room");
+        assert!(no_room * 4 <= pieces, "{name}: {no_room} of {pieces} ids found no room");
+    }
 }
