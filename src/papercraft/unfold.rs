@@ -6,6 +6,7 @@ use crate::papercraft::context::Ctx;
 use crate::papercraft::cut_tree::{Growth, edge_order, grow_islands};
 use crate::papercraft::geom::*;
 use crate::papercraft::net::*;
+use crate::papercraft::piece_ids::place_piece_ids;
 
 /// Default of [`NetOptions::slit_leaf_deg`].
 const DEFAULT_SLIT_LEAF_DEG: f64 = 10.0;
@@ -14,7 +15,8 @@ const MARKS_PER_PIECE: usize = 20;
 /// Guarded BFS variants only run up to this many faces (time).
 const GUARDED_BFS_MAX_FACES: usize = 2000;
 
-/// Unfold a triangle mesh (positions in mm) into printable nets.
+/// Unfold a triangle mesh (positions in mm) into printable nets: the best variant's net, with its pieces'
+/// ids placed.
 pub fn unfold(
     positions: &[[f64; 3]],
     triangles: &[[u32; 3]],
@@ -80,7 +82,8 @@ pub fn unfold(
     });
     results.sort_by_key(|r| r.0);
     let best = results.into_iter().next().map(|(s, n, t)| (n, t, s));
-    let (net, (st, ls), _) = best.unwrap();
+    let (mut net, (st, ls), _) = best.unwrap();
+    place_piece_ids(&mut net);
     let (overlaps, out_of_bounds) = self_check(&net);
     let face_area: f64 = net
         .pieces

@@ -8,3 +8,4 @@ mod features;
 mod inputs;
 mod labels;
 mod net;
+mod overview;
