@@ -3,7 +3,6 @@
 
 use crate::papercraft::context::{Ctx, EPS_OVERLAP};
 use crate::papercraft::geom::*;
-use std::collections::HashMap;
 
 /// Islands during growth.
 #[derive(Clone)]
@@ -221,11 +220,11 @@ impl Islands {
         let hinges = std::mem::take(&mut self.hinges[i as usize]);
         self.hull[i as usize].clear();
         self.grid[i as usize] = Grid::default();
-        let mut idx: HashMap<u32, usize> = HashMap::with_capacity(faces.len());
+        let mut idx: FastMap<u32, usize> = FastMap::default();
         for (k, &f) in faces.iter().enumerate() {
             idx.insert(f, k);
         }
-        let removed: std::collections::HashSet<u32> = remove.iter().copied().collect();
+        let removed: FastMap<u32, ()> = remove.iter().map(|&f| (f, ())).collect();
         let mut uf: Vec<usize> = (0..faces.len()).collect();
         fn find(uf: &mut [usize], mut x: usize) -> usize {
             while uf[x] != x {
@@ -238,7 +237,7 @@ impl Islands {
         for &e in &hinges {
             let o = &ctx.topo.edges[e as usize].occ;
             let (a, b) = (o[0].0, o[1].0);
-            if removed.contains(&a) || removed.contains(&b) {
+            if removed.contains_key(&a) || removed.contains_key(&b) {
                 self.hinge[e as usize] = false;
                 continue;
             }
@@ -246,9 +245,9 @@ impl Islands {
             uf[ra] = rb;
             kept_h.push(e);
         }
-        let mut comp: HashMap<usize, u32> = HashMap::new();
+        let mut comp: FastMap<usize, u32> = FastMap::default();
         for (k, &f) in faces.iter().enumerate() {
-            if removed.contains(&f) {
+            if removed.contains_key(&f) {
                 continue;
             }
             let r = find(&mut uf, k);

@@ -164,7 +164,7 @@ fn raster(net: &Net, p: usize, folds: bool) -> Raster {
     let corners: Vec<P2> = piece.faces.iter().flat_map(|f| f.corners).collect();
     let b = bbox(&corners);
     let area = (b[2] - b[0]) * (b[3] - b[1]);
-    let cell = (area / 250_000.0).sqrt().max(0.15);
+    let cell = (area / 60_000.0).sqrt().max(0.2);
     let origin = [b[0] - cell, b[1] - cell];
     let nx = ((b[2] - b[0]) / cell).ceil() as usize + 2;
     let ny = ((b[3] - b[1]) / cell).ceil() as usize + 2;

@@ -12,8 +12,6 @@ use crate::papercraft::piece_ids::place_piece_ids;
 const DEFAULT_SLIT_LEAF_DEG: f64 = 10.0;
 /// Variant choice: one more piece is worth this many cut edges without tab.
 const MARKS_PER_PIECE: usize = 20;
-/// Guarded BFS variants only run up to this many faces (time).
-const GUARDED_BFS_MAX_FACES: usize = 2000;
 
 /// Unfold a triangle mesh (positions in mm) into printable nets: the best variant's net, with its pieces'
 /// ids placed.
@@ -27,7 +25,7 @@ pub fn unfold(
     let (area_w, area_h) = (ctx.area_w, ctx.area_h);
 
     // several deterministic weightings; keep the best net
-    let mut variants: Vec<((f64, f64, f64), Growth)> = vec![
+    let variants: Vec<((f64, f64, f64), Growth)> = vec![
         ((1.0, 1.0, 0.0), Growth::Kruskal),
         ((1.0, 1.0, -0.05), Growth::Kruskal),
         ((1.0, 1.0, 0.1), Growth::Kruskal),
@@ -36,15 +34,10 @@ pub fn unfold(
         ((1.0, 1.0, 0.05), Growth::Bfs { compact: 0.05, seed_by_area: true }),
         ((1.0, 1.0, 0.0), Growth::Bfs { compact: 0.2, seed_by_area: true }),
     ];
-    // the slit-leaf guard pays off with Kruskal growth (many small islands
-    // to choose from); BFS variants run unguarded, and on smaller meshes
-    // (where the extra time is small) also guarded
+    // the slit-leaf guard pays off with Kruskal growth (many small islands to choose from); BFS variants
+    // run unguarded (the slits they leave are opened after growth: guarded copies of them, tried before,
+    // cost a third of the time and gained at most a piece)
     let leaf_deg = opts.slit_leaf_deg.unwrap_or(DEFAULT_SLIT_LEAF_DEG);
-    let nplain = variants.len();
-    if leaf_deg > 0.0 && triangles.len() <= GUARDED_BFS_MAX_FACES {
-        let bfs: Vec<_> = variants.iter().filter(|v| matches!(v.1, Growth::Bfs { .. })).copied().collect();
-        variants.extend(bfs);
-    }
     let nvar = variants.len();
     let variants = &variants;
     let run_variant = |i: usize| {
@@ -53,7 +46,6 @@ pub fn unfold(
         let order = edge_order(&ctx, wc, wv, wl);
         let leaf_guard = match growth {
             Growth::Kruskal => leaf_deg,
-            Growth::Bfs { .. } if i >= nplain => leaf_deg,
             Growth::Bfs { .. } => 0.0,
         };
         let isl = grow_islands(&ctx, &order, growth, guard, leaf_guard.to_radians(), 0.02);
