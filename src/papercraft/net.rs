@@ -95,7 +95,7 @@ pub struct Piece {
     pub hinges: Vec<Hinge>,
     /// Boundary loops of the faces (first = outer, largest area), page mm.
     pub outline: Vec<Vec<[f64; 2]>>,
-    /// Its id (A, B, …) and where it is printed on the piece: set by [`unfold`] once the net is finished
+    /// Its id (A, B, …) and where it is printed on the piece: set by [`unfold`](super::unfold()) once the net is finished
     /// ([`super::piece_ids::place_piece_ids`]).
     #[serde(default)]
     pub id: PieceId,
@@ -275,7 +275,7 @@ pub struct NetReport {
     pub inconsistent_edges: usize,
 }
 
-/// Errors of [`unfold`].
+/// Errors of [`unfold`](super::unfold()).
 #[derive(Clone, Debug, PartialEq)]
 pub enum UnfoldError {
     /// The mesh has no triangles.
