@@ -461,33 +461,7 @@ mod tests {
     use super::*;
     use crate::papercraft::{NetOptions, unfold};
 
-    fn cube(s: f64) -> (Vec<P3>, Vec<[u32; 3]>) {
-        let p = [
-            [0., 0., 0.],
-            [1., 0., 0.],
-            [1., 1., 0.],
-            [0., 1., 0.],
-            [0., 0., 1.],
-            [1., 0., 1.],
-            [1., 1., 1.],
-            [0., 1., 1.],
-        ];
-        let t = vec![
-            [0, 2, 1],
-            [0, 3, 2],
-            [4, 5, 6],
-            [4, 6, 7],
-            [0, 1, 5],
-            [0, 5, 4],
-            [1, 2, 6],
-            [1, 6, 5],
-            [2, 3, 7],
-            [2, 7, 6],
-            [3, 0, 4],
-            [3, 4, 7],
-        ];
-        (p.iter().map(|v| v.map(|c| c * s)).collect(), t)
-    }
+    use crate::papercraft::test_cube as cube;
 
     fn inside(t: &[P2; 3], p: P2) -> bool {
         let d = [area2(t[0], t[1], p), area2(t[1], t[2], p), area2(t[2], t[0], p)];

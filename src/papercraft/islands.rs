@@ -80,15 +80,7 @@ impl Islands {
         } else {
             (ib, ia, g, f)
         };
-        let [va, vb] = edge.v;
-        let ps = self.pos2[fs as usize];
-        let pm = self.pos2[fm as usize];
-        let t = Rigid::from_segments(
-            pm[ctx.corner_of(fm, va)],
-            pm[ctx.corner_of(fm, vb)],
-            ps[ctx.corner_of(fs, va)],
-            ps[ctx.corner_of(fs, vb)],
-        );
+        let t = self.onto(ctx, e, fm, fs);
         let mut hp: Vec<P2> = self.hull[stay as usize].clone();
         hp.extend(self.hull[mover as usize].iter().map(|&p| t.apply(p)));
         let hull = convex_hull(hp);
@@ -328,19 +320,24 @@ impl Islands {
         }
     }
 
+    /// The rigid motion that brings face `from` (in its island's frame) onto face `to` along their shared
+    /// edge `e`.
+    fn onto(&self, ctx: &Ctx, e: u32, from: u32, to: u32) -> Rigid {
+        let [va, vb] = ctx.topo.edges[e as usize].v;
+        let (pf, pt) = (self.pos2[from as usize], self.pos2[to as usize]);
+        Rigid::from_segments(
+            pf[ctx.corner_of(from, va)],
+            pf[ctx.corner_of(from, vb)],
+            pt[ctx.corner_of(to, va)],
+            pt[ctx.corner_of(to, vb)],
+        )
+    }
+
     /// Faces of the island of `g` that a single face `f` would overlap when
     /// attached along edge `e`.
     pub fn conflicts(&self, ctx: &Ctx, e: u32, f: u32, g: u32) -> Vec<u32> {
-        let [va, vb] = ctx.topo.edges[e as usize].v;
-        let pf = self.pos2[f as usize];
-        let pg = self.pos2[g as usize];
-        let t = Rigid::from_segments(
-            pf[ctx.corner_of(f, va)],
-            pf[ctx.corner_of(f, vb)],
-            pg[ctx.corner_of(g, va)],
-            pg[ctx.corner_of(g, vb)],
-        );
-        let tri = pf.map(|p| t.apply(p));
+        let t = self.onto(ctx, e, f, g);
+        let tri = self.pos2[f as usize].map(|p| t.apply(p));
         let b = bbox(&tri);
         let mut out = Vec::new();
         let ig = self.of[g as usize];

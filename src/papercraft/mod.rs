@@ -624,3 +624,33 @@ fn bounds(p: &[[Real; 3]]) -> ([Real; 3], [Real; 3]) {
 fn dist(a: [Real; 3], b: [Real; 3]) -> Real {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
+
+/// A cube of side `s` (mm) with outward counter-clockwise faces, for the papercraft's unit tests.
+#[cfg(test)]
+pub(crate) fn test_cube(s: Real) -> (Vec<[Real; 3]>, Vec<[u32; 3]>) {
+    let p = [
+        [0., 0., 0.],
+        [1., 0., 0.],
+        [1., 1., 0.],
+        [0., 1., 0.],
+        [0., 0., 1.],
+        [1., 0., 1.],
+        [1., 1., 1.],
+        [0., 1., 1.],
+    ];
+    let t = vec![
+        [0, 2, 1],
+        [0, 3, 2],
+        [4, 5, 6],
+        [4, 6, 7],
+        [0, 1, 5],
+        [0, 5, 4],
+        [1, 2, 6],
+        [1, 6, 5],
+        [2, 3, 7],
+        [2, 7, 6],
+        [3, 0, 4],
+        [3, 4, 7],
+    ];
+    (p.iter().map(|v| v.map(|c| c * s)).collect(), t)
+}

@@ -403,31 +403,7 @@ mod tests {
 
     #[test]
     fn a_cubes_ids_sit_clear_inside_their_pieces() {
-        let s = 40.0;
-        let p = vec![
-            [0.0, 0.0, 0.0],
-            [s, 0.0, 0.0],
-            [s, s, 0.0],
-            [0.0, s, 0.0],
-            [0.0, 0.0, s],
-            [s, 0.0, s],
-            [s, s, s],
-            [0.0, s, s],
-        ];
-        let t = [
-            [0, 2, 1],
-            [0, 3, 2],
-            [4, 5, 6],
-            [4, 6, 7],
-            [0, 1, 5],
-            [0, 5, 4],
-            [1, 2, 6],
-            [1, 6, 5],
-            [2, 3, 7],
-            [2, 7, 6],
-            [3, 0, 4],
-            [3, 4, 7],
-        ];
+        let (p, t) = crate::papercraft::test_cube(40.0);
         let (net, _) = unfold(&p, &t, None, &NetOptions::default()).unwrap();
         for (k, piece) in net.pieces.iter().enumerate() {
             let id = &piece.id;

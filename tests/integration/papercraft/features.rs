@@ -2,24 +2,8 @@
 //! size, measured on the written net.json; the minimum set by --min-feature-mm; a mesh kept as given
 //! reports where its thin faces are.
 
-use super::common::icosphere;
-use crate::util::{TempDir, hollowface, shared_data};
-
-/// The written net's mesh (mm), the command's report and its standard error, after a successful run.
-fn run(tmp: &TempDir, args: &[&str]) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, serde_json::Value, String) {
-    let out = hollowface(tmp.path(), args);
-    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(out.status.success(), "{stderr}");
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let dir = args[args.iter().position(|a| *a == "-o").unwrap() + 1];
-    let net: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(tmp.join(dir).join("net.json")).unwrap()).unwrap();
-    let p = net["mesh"]["positions"].as_array().unwrap().iter();
-    let p = p.map(|v| [0, 1, 2].map(|k| v[k].as_f64().unwrap())).collect();
-    let t = net["mesh"]["triangles"].as_array().unwrap().iter();
-    let t = t.map(|v| [0, 1, 2].map(|k| v[k].as_u64().unwrap() as u32)).collect();
-    (p, t, report, stderr)
-}
+use super::common::{icosphere, run};
+use crate::util::{TempDir, shared_data};
 
 /// The smallest face altitude (twice the area over the longest edge) and the shortest edge, mm.
 fn features(p: &[[f64; 3]], t: &[[u32; 3]]) -> (f64, f64) {

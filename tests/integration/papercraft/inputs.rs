@@ -1,24 +1,9 @@
 //! Inputs users have (issue 17, item 5): a quad mesh whose naive split is non-manifold, a mesh finer than
 //! its print size allows with no budget, and an error bound checked on the written mesh.
 
-use crate::util::{TempDir, hollowface, shared_data};
+use super::common::run;
+use crate::util::{TempDir, shared_data};
 use std::collections::HashMap;
-
-/// The written net's mesh (mm) and the command's report, after a successful run.
-fn run(tmp: &TempDir, args: &[&str]) -> (Vec<[f64; 3]>, Vec<[u32; 3]>, serde_json::Value, String) {
-    let out = hollowface(tmp.path(), args);
-    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(out.status.success(), "{stderr}");
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let dir = args[args.iter().position(|a| *a == "-o").unwrap() + 1];
-    let net: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(tmp.join(dir).join("net.json")).unwrap()).unwrap();
-    let p = net["mesh"]["positions"].as_array().unwrap().iter();
-    let p = p.map(|v| [0, 1, 2].map(|k| v[k].as_f64().unwrap())).collect();
-    let t = net["mesh"]["triangles"].as_array().unwrap().iter();
-    let t = t.map(|v| [0, 1, 2].map(|k| v[k].as_u64().unwrap() as u32)).collect();
-    (p, t, report, stderr)
-}
 
 /// A cube of quads whose top is split into two quads by a raised vertex of valence 2, so that a fan from
 /// each quad's first corner gives both quads the same diagonal (an edge of four faces).
