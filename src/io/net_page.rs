@@ -51,6 +51,11 @@ pub const TAB_BASE: LineStyle = LineStyle {
     legend: "tab: fold back, glue under the same number",
 };
 
+/// How far below the centre of a line of digits or capitals (0.72 em tall in Helvetica and DejaVu Sans)
+/// its baseline lies, em: text is placed by its baseline, which every renderer honours
+/// (`dominant-baseline`, for one, is ignored by librsvg and the tools built on it).
+pub const BASELINE_BELOW_CENTRE: f64 = 0.36;
+
 /// The colour of the marks on cut edges without a tab.
 pub const MARK_RGB: [f32; 3] = [0.8, 0.0, 0.0];
 /// The colour of the faces without texture.
@@ -239,7 +244,7 @@ pub fn label_underline(label: &crate::papercraft::Label) -> Option<[P2; 2]> {
     if !reads_otherwise_upside_down(label.number) {
         return None;
     }
-    let half = 0.3 * label.size * label.number.to_string().len() as f64;
+    let half = 0.3 * label.size * label.width * label.number.to_string().len() as f64;
     let (sin, cos) = label.rotation_deg.to_radians().sin_cos();
     let (along, down) = ([cos, sin], [-sin, cos]);
     let below = add(label.pos, mul(down, 0.55 * label.size));

@@ -190,7 +190,14 @@ fn annotations(c: &mut Content, net: &Net, page: usize) {
                 fill(c, TAB_RGB, &t.polygon);
             }
             let l = &s.label;
-            text(c, &l.number.to_string(), l.pos, l.size, l.rotation_deg, [0.5, 0.35]);
+            condensed_text(
+                c,
+                &l.number.to_string(),
+                l.pos,
+                [l.size, l.width],
+                l.rotation_deg,
+                [0.5, BASELINE_BELOW_CENTRE],
+            );
             if let Some(underline) = label_underline(l) {
                 let [r, g, b] = TEXT_RGB;
                 c.save_state();
@@ -292,7 +299,7 @@ fn bold_text(
     let width = id_advance(s);
     let (sin, cos) = rotation_deg.to_radians().sin_cos();
     let (ex, up) = ([cos, sin], [sin, -cos]);
-    let origin = sub(sub(at, mul(ex, 0.5 * width * size)), mul(up, 0.36 * size));
+    let origin = sub(sub(at, mul(ex, 0.5 * width * size)), mul(up, BASELINE_BELOW_CENTRE * size));
     let m = [size * cos, size * sin, size * sin, -size * cos, origin[0], origin[1]].map(|v| v as f32);
     let bytes = win_ansi(s);
     c.save_state();
@@ -336,16 +343,21 @@ fn footer(c: &mut Content, items: Vec<FooterItem>) {
 /// Text of height `size` mm turned by `rotation_deg` (clockwise on the page), placed so that the point at
 /// `anchor` (fractions of its width and of its height above the baseline) is at `at`.
 fn text(c: &mut Content, s: &str, at: P2, size: f64, rotation_deg: f64, anchor: [f64; 2]) {
+    condensed_text(c, s, at, [size, 1.0], rotation_deg, anchor);
+}
+
+/// Text `size[0]` tall with its glyphs scaled horizontally by `size[1]`.
+fn condensed_text(c: &mut Content, s: &str, at: P2, size: [f64; 2], rotation_deg: f64, anchor: [f64; 2]) {
     let bytes = win_ansi(s);
-    let width: f64 = bytes.iter().map(|&b| advance(b)).sum::<f64>() / 1000.0;
+    let ([size, scale], width) = (size, bytes.iter().map(|&b| advance(b)).sum::<f64>() / 1000.0);
     let (sin, cos) = rotation_deg.to_radians().sin_cos();
     let (ex, up) = ([cos, sin], [sin, -cos]);
-    let origin = sub(sub(at, mul(ex, anchor[0] * width * size)), mul(up, anchor[1] * size));
+    let origin = sub(sub(at, mul(ex, anchor[0] * width * size * scale)), mul(up, anchor[1] * size));
     let [r, g, b] = TEXT_RGB;
     c.set_fill_rgb(r, g, b);
     c.begin_text();
     c.set_font(Name(b"F1"), 1.0);
-    let m = [size * cos, size * sin, size * sin, -size * cos, origin[0], origin[1]];
+    let m = [size * scale * cos, size * scale * sin, size * sin, -size * cos, origin[0], origin[1]];
     c.set_text_matrix(m.map(|v| v as f32));
     c.show(Str(&bytes));
     c.end_text();

@@ -82,6 +82,23 @@ fn text(s: &str, x: f64, y: f64, size: f64) -> Text {
     Text::new(s).set("x", f(x)).set("y", f(y)).set("font-size", f(size))
 }
 
+/// Digits or capitals centred on `c`, turned by `rotation_deg` about it and condensed along the line by
+/// `width`: placed by their baseline ([`BASELINE_BELOW_CENTRE`]) with `text-anchor="middle"` (set on the
+/// group), which every renderer honours.
+fn centred_text(s: &str, c: P2, size: f64, rotation_deg: f64, width: f64) -> Text {
+    let t = text(s, c[0], c[1] + BASELINE_BELOW_CENTRE * size, size);
+    let (x, y) = (f(c[0]), f(c[1]));
+    let mut transform = String::new();
+    if rotation_deg != 0.0 {
+        transform = format!("rotate({} {x} {y})", f(rotation_deg));
+    }
+    if width != 1.0 {
+        let (nx, ny) = (f(-c[0]), f(-c[1]));
+        transform += &format!(" translate({x} {y}) scale({} 1) translate({nx} {ny})", f(width));
+    }
+    if transform.is_empty() { t } else { t.set("transform", transform.trim_start()) }
+}
+
 /// The page's footer band: a 50 mm scale bar, the model and page number, and the legend of lines and marks.
 fn footer(items: Vec<FooterItem>) -> Group {
     let mut g = Group::new().set("id", "footer").set("font-family", "sans-serif").set("fill", hex(TEXT_RGB));
@@ -265,7 +282,6 @@ fn piece_ids(net: &Net, page: usize) -> Group {
         .set("font-family", "sans-serif")
         .set("font-weight", "bold")
         .set("text-anchor", "middle")
-        .set("dominant-baseline", "central")
         .set("fill", hex(ID_RGB))
         .set("stroke", "#fff")
         .set("stroke-linejoin", "round")
@@ -275,15 +291,9 @@ fn piece_ids(net: &Net, page: usize) -> Group {
         if id.text.is_empty() {
             continue;
         }
-        let mut t = text(&id.text, id.pos[0], id.pos[1], id.size)
+        let t = centred_text(&id.text, id.pos, id.size, id.rotation_deg, 1.0)
             .set("data-piece", pi)
             .set("stroke-width", f(ID_HALO * id.size));
-        if id.rotation_deg != 0.0 {
-            t = t.set(
-                "transform",
-                format!("rotate({} {} {})", f(id.rotation_deg), f(id.pos[0]), f(id.pos[1])),
-            );
-        }
         g = g.add(t);
     }
     g
@@ -304,8 +314,7 @@ pub fn overview_svg(net: &Net, view: &AssemblyView, title: &str) -> String {
         .set("id", "piece-ids")
         .set("font-family", "sans-serif")
         .set("font-weight", "bold")
-        .set("text-anchor", "middle")
-        .set("dominant-baseline", "central");
+        .set("text-anchor", "middle");
     for (k, v) in view.views.iter().enumerate() {
         let mut g = Group::new().set("id", format!("view-{}", k + 1));
         let caption = text(&v.caption, v.caption_at[0], v.caption_at[1], v.caption_mm)
@@ -354,7 +363,7 @@ pub fn overview_svg(net: &Net, view: &AssemblyView, title: &str) -> String {
                 .set("stroke", hex(ID_RGB))
                 .set("stroke-width", "0.2");
             let plate = if id.occluded { plate.set("stroke-dasharray", "0.6 0.4") } else { plate };
-            let label = text(&id.text, id.pos[0], id.pos[1], id.size)
+            let label = centred_text(&id.text, id.pos, id.size, 0.0, 1.0)
                 .set("data-piece", id.piece)
                 .set("data-view", k + 1)
                 .set("data-occluded", id.occluded)
@@ -374,7 +383,6 @@ fn annotations(net: &Net, page: usize) -> Group {
         .set("id", "labels")
         .set("font-family", "sans-serif")
         .set("text-anchor", "middle")
-        .set("dominant-baseline", "central")
         .set("fill", hex(TEXT_RGB));
     let mut marks = Group::new().set("id", "marks").set("fill", hex(MARK_RGB));
     let mut underlines = Group::new().set("id", "underlines").set("stroke", hex(TEXT_RGB));
@@ -384,9 +392,7 @@ fn annotations(net: &Net, page: usize) -> Group {
                 continue;
             }
             let l = &s.label;
-            let rotate = format!("rotate({} {} {})", f(l.rotation_deg), f(l.pos[0]), f(l.pos[1]));
-            labels =
-                labels.add(text(&l.number.to_string(), l.pos[0], l.pos[1], l.size).set("transform", rotate));
+            labels = labels.add(centred_text(&l.number.to_string(), l.pos, l.size, l.rotation_deg, l.width));
             if let Some([a, b]) = label_underline(l) {
                 let width = f(0.08 * l.size);
                 underlines = underlines.add(line(a, b).set("stroke-width", width));

@@ -3,7 +3,7 @@
 
 use crate::papercraft::context::EPS_OVERLAP;
 use crate::papercraft::geom::*;
-use crate::papercraft::net::Label;
+use crate::papercraft::net::{Label, MIN_CONDENSED};
 
 /// The smallest label height (mm) a person reads at arm's length; smaller ones are a last resort, counted.
 pub const MIN_LABEL_MM: f64 = 2.0;
@@ -18,7 +18,7 @@ const FLOOR_MM: f64 = 0.5;
 /// 0.73 em tall; a number that reads as another one upside down has an underline 0.55 em below the
 /// centre): corners, page mm.
 pub fn label_box(label: &Label) -> [P2; 4] {
-    let [hw, up, down] = extents(label.number, label.size);
+    let [hw, up, down] = extents(label.number, label.size, label.width);
     let (sin, cos) = label.rotation_deg.to_radians().sin_cos();
     let (u, n) = ([cos, sin], [-sin, cos]);
     let c = label.pos;
@@ -32,10 +32,10 @@ pub fn label_box(label: &Label) -> [P2; 4] {
 
 /// Half the width of a label's box, and how far it reaches above and below the centre (the underline of a
 /// number that reads otherwise upside down lies below), mm.
-fn extents(number: usize, size: f64) -> [f64; 3] {
+fn extents(number: usize, size: f64, width: f64) -> [f64; 3] {
     let digits = number.to_string().len() as f64;
     let underlined = reads_otherwise_upside_down(number);
-    [0.5 * size * (0.64 * digits + 0.1), 0.42 * size, size * if underlined { 0.62 } else { 0.42 }]
+    [0.5 * size * (0.64 * digits * width + 0.1), 0.42 * size, size * if underlined { 0.62 } else { 0.42 }]
 }
 
 /// True when every corner lies inside the convex polygon `poly` by at least `gap`.
@@ -112,16 +112,21 @@ impl LabelPlacer {
         let rotation_deg = sub(b, a)[1].atan2(sub(b, a)[0]).to_degrees();
         let (sin, cos) = rotation_deg.to_radians().sin_cos();
         let down_inward = dot([-sin, cos], inward) > 0.0;
+        // at each height the font's own width first, then condensed digits (a number of several digits on
+        // a short edge reads better condensed than smaller)
+        let widths: &[f64] = if number >= 10 { &[1.0, 0.85, MIN_CONDENSED] } else { &[1.0] };
         for &size in sizes {
-            let [_, up, down] = extents(number, size);
+            let [_, up, down] = extents(number, size, 1.0);
             let half_height = if down_inward { up } else { down };
-            for &t in ts {
-                let base = add(a, mul(sub(b, a), t));
-                let pos = add(base, mul(inward, gap + half_height + 1e-6));
-                let label = Label { number, pos, rotation_deg, size, on_tab: false };
-                let bx = label_box(&label);
-                if inside(&bx, region, gap) && self.free(piece, &bx) {
-                    return Some(label);
+            for &width in widths {
+                for &t in ts {
+                    let base = add(a, mul(sub(b, a), t));
+                    let pos = add(base, mul(inward, gap + half_height + 1e-6));
+                    let label = Label { number, pos, rotation_deg, size, on_tab: false, width };
+                    let bx = label_box(&label);
+                    if inside(&bx, region, gap) && self.free(piece, &bx) {
+                        return Some(label);
+                    }
                 }
             }
         }
@@ -202,7 +207,14 @@ fn fallback(number: usize, a: P2, b: P2, tri: &[P2; 3], size_mm: f64) -> Label {
     let mid = mul(add(a, b), 0.5);
     let pos = add(mid, mul(sub(inc, mid), (0.6 * size_mm).min(r) / r.max(1e-12)));
     let e = sub(b, a);
-    Label { number, pos, rotation_deg: e[1].atan2(e[0]).to_degrees(), size: size_mm, on_tab: false }
+    Label {
+        number,
+        pos,
+        rotation_deg: e[1].atan2(e[0]).to_degrees(),
+        size: size_mm,
+        on_tab: false,
+        width: 1.0,
+    }
 }
 
 /// Whether a number reads as another number when the page is upside down (`6` as `9`, `16` as `91`): such

@@ -140,6 +140,17 @@ pub struct Label {
     /// Printed on the side's glue tab (else inside its face, beside the edge).
     #[serde(default)]
     pub on_tab: bool,
+    /// Horizontal scale of the digits (1 = the font's own width; down to [`MIN_CONDENSED`] where a number
+    /// fits at full height only condensed, which reads better than a smaller one).
+    #[serde(default = "full_width")]
+    pub width: f64,
+}
+
+/// The narrowest digits a label is condensed to (a share of the font's own width).
+pub const MIN_CONDENSED: f64 = 0.7;
+
+fn full_width() -> f64 {
+    1.0
 }
 
 /// One of the two 2-D occurrences of a cut edge.

@@ -5,8 +5,9 @@
 use super::common::{Segment, icosphere, path_loops, svg_segments};
 use crate::util::{TempDir, hollowface, shared_data};
 
-/// A number's ink on the page: its digits (at most 0.6 em wide each, 0.72 em tall, centred on the
-/// anchor as `dominant-baseline="central"` and `text-anchor="middle"` put them), turned by its rotation.
+/// A number's ink on the page: its digits (at most 0.6 em wide each, 0.72 em tall above the baseline
+/// `y`, centred on `x` by `text-anchor="middle"`), turned by its rotation about their centre and condensed
+/// by its horizontal scale (at most to 0.7 of the font's width).
 struct Ink {
     text: String,
     size: f64,
@@ -22,11 +23,17 @@ fn inks(doc: &roxmltree::Document) -> Vec<Ink> {
         .filter(|n| n.has_tag_name("text"))
         .map(|n| {
             let text = n.text().unwrap().trim().to_string();
-            let (x, y, size) = (num(&n, "x"), num(&n, "y"), num(&n, "font-size"));
-            let t = n.attribute("transform").unwrap();
-            let r: f64 = t.trim_start_matches("rotate(").split(' ').next().unwrap().parse().unwrap();
+            let size = num(&n, "font-size");
+            let (x, y) = (num(&n, "x"), num(&n, "y") - 0.36 * size);
+            let t = n.attribute("transform").unwrap_or("");
+            let r: f64 =
+                t.strip_prefix("rotate(").map_or(0.0, |r| r.split(' ').next().unwrap().parse().unwrap());
             let (sin, cos) = r.to_radians().sin_cos();
-            let (hw, hh) = (0.3 * size * text.len() as f64, 0.36 * size);
+            // condensed digits: `scale(w 1)` about the anchor after the rotation
+            let width =
+                t.split("scale(").nth(1).map_or(1.0, |s| s.split(' ').next().unwrap().parse().unwrap());
+            assert!((0.7 - 1e-9..=1.0).contains(&width), "digits condensed to {width}");
+            let (hw, hh) = (0.3 * size * width * text.len() as f64, 0.36 * size);
             let at = |u: f64, v: f64| [x + u * cos - v * sin, y + u * sin + v * cos];
             Ink { text, size, centre: [x, y], corners: [at(-hw, -hh), at(hw, -hh), at(hw, hh), at(-hw, hh)] }
         })
@@ -158,8 +165,8 @@ fn numbers_are_readable_and_clear_and_almost_every_cut_edge_has_a_tab_on_a_spher
     icosphere_obj(&tmp);
     let (small, all) = check(&tmp, "ico.obj", "100");
     assert!(all > 500);
-    // a few numbers of three digits on the shortest edges have no room at 2 mm: at most 2 %
-    assert!(small as f64 <= 0.02 * all as f64, "{small} of {all} numbers under 2 mm");
+    // three-digit numbers on the shortest edges fit at 2 mm only condensed
+    assert_eq!(small, 0, "{small} of {all} numbers under 2 mm");
 }
 
 #[test]

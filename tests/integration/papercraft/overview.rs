@@ -22,13 +22,14 @@ fn write_obj(tmp: &TempDir, name: &str, (p, t): &(Vec<[f64; 3]>, Vec<[u32; 3]>))
     std::fs::write(tmp.join(name), s).unwrap();
 }
 
-/// A text element's centre, size and rotation (from `rotate(a x y)`, 0 without a transform).
+/// A text element's centre (its capitals 0.72 em tall above the baseline `y`, centred on `x`), size and
+/// rotation (from `rotate(a x y)`, 0 without a transform).
 fn placed(n: &roxmltree::Node) -> ([f64; 2], f64, f64) {
     let num = |a: &str| n.attribute(a).unwrap().parse::<f64>().unwrap();
     let rot = n
         .attribute("transform")
         .map_or(0.0, |t| t.trim_start_matches("rotate(").split([' ', ')']).next().unwrap().parse().unwrap());
-    ([num("x"), num("y")], num("font-size"), rot)
+    ([num("x"), num("y") - 0.36 * num("font-size")], num("font-size"), rot)
 }
 
 /// The corners of a box of `half` extents centred at `c`, turned by `deg` clockwise (y down).
