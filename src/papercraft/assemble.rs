@@ -73,13 +73,25 @@ fn cut_edges(ctx: &Ctx, parts: &Parts) -> (Vec<CutEdge>, TabStats, LabelStats, V
     }
     // numbers: the shortest edges get the shortest numbers (and their labels, the hardest to fit, go first)
     placed.reverse();
+    // (a later number may move an earlier one within its face: the labels are read once all are placed)
+    let handles: Vec<[usize; 2]> = placed
+        .iter()
+        .enumerate()
+        .map(|(ci, (_, cand, chosen))| {
+            [0, 1].map(|s| {
+                let c = &cand[s];
+                let tab = chosen.as_ref().filter(|t| t.0 == s).map(|t| t.1.as_slice());
+                labels.place(c.piece, c.face, ci + 1, c.a, c.b, &locals[c.piece].pos[c.face], tab)
+            })
+        })
+        .collect();
+    let (placed_labels, label_stats) = labels.finish();
     let mut out = Vec::with_capacity(placed.len());
-    for (ci, (e, cand, chosen)) in placed.into_iter().enumerate() {
+    for (ci, ((e, cand, chosen), handle)) in placed.into_iter().zip(handles).enumerate() {
         let ed = &ctx.topo.edges[e as usize];
         let sides = [0, 1].map(|s| {
             let c = &cand[s];
-            let tab = chosen.as_ref().filter(|t| t.0 == s).map(|t| t.1.as_slice());
-            let label = labels.place(c.piece, ci + 1, c.a, c.b, &locals[c.piece].pos[c.face], tab);
+            let label = placed_labels[handle[s]].clone();
             if !label.on_tab && !label_inside(&label, &locals[c.piece].pos[c.face]) {
                 extra[c.piece].extend(label_box(&label));
             }
@@ -102,7 +114,7 @@ fn cut_edges(ctx: &Ctx, parts: &Parts) -> (Vec<CutEdge>, TabStats, LabelStats, V
     for (p, tp) in tab_polys.into_iter().enumerate() {
         extra[p].extend(tp.into_iter().flatten());
     }
-    (out, tabs.stats, labels.stats, extra)
+    (out, tabs.stats, label_stats, extra)
 }
 
 fn label_inside(label: &Label, tri: &[P2; 3]) -> bool {

@@ -63,11 +63,28 @@ pub(super) struct LabelStats {
     pub collisions: usize,
 }
 
-/// Places the labels piece by piece (local frames), each clear of the earlier ones.
+/// A label placed inside a face, with what it was placed from (so that it can make room for another).
+struct InFace {
+    handle: usize,
+    a: P2,
+    b: P2,
+    tri: [P2; 3],
+}
+
+/// Places the labels piece by piece (local frames), each clear of the earlier ones; a label that would
+/// have to be smaller than [`MIN_LABEL_MM`] first asks the other labels of its face to move over.
 pub(super) struct LabelPlacer {
     grids: Vec<Grid>,
     boxes: Vec<Vec<[P2; 4]>>,
-    pub stats: LabelStats,
+    /// Boxes of labels that moved (their grid entries stay).
+    dead: Vec<Vec<bool>>,
+    /// Per label: its piece and its box's index.
+    box_of: Vec<(usize, usize)>,
+    labels: Vec<Label>,
+    /// The labels inside each (piece, face), at full size.
+    in_face: FastMap<(usize, usize), Vec<InFace>>,
+    on_tabs: usize,
+    collisions: usize,
     label_mm: f64,
 }
 
@@ -76,22 +93,56 @@ impl LabelPlacer {
         LabelPlacer {
             grids: (0..pieces).map(|_| Grid::new(cell)).collect(),
             boxes: vec![Vec::new(); pieces],
-            stats: LabelStats { smallest_mm: f64::INFINITY, ..LabelStats::default() },
+            dead: vec![Vec::new(); pieces],
+            box_of: Vec::new(),
+            labels: Vec::new(),
+            in_face: FastMap::default(),
+            on_tabs: 0,
+            collisions: 0,
             label_mm,
         }
     }
 
-    fn free(&self, piece: usize, b: &[P2; 4]) -> bool {
-        let bb = bbox(b);
-        !self.grids[piece].any(&bb, |id| convex_overlap(b, &self.boxes[piece][id as usize], EPS_OVERLAP))
+    /// The label behind a handle.
+    #[cfg(test)]
+    pub fn label(&self, handle: usize) -> &Label {
+        &self.labels[handle]
     }
 
-    fn commit(&mut self, piece: usize, label: &Label) {
+    /// The labels in the order they were placed (handles are their indices) and how they went.
+    pub fn finish(self) -> (Vec<Label>, LabelStats) {
+        let min = MIN_LABEL_MM.min(self.label_mm) - 1e-9;
+        let stats = LabelStats {
+            on_tabs: self.on_tabs,
+            below_min: self.labels.iter().filter(|l| l.size < min).count(),
+            smallest_mm: self.labels.iter().map(|l| l.size).fold(f64::INFINITY, f64::min),
+            collisions: self.collisions,
+        };
+        (self.labels, stats)
+    }
+
+    fn free(&self, piece: usize, b: &[P2; 4]) -> bool {
+        let bb = bbox(b);
+        !self.grids[piece].any(&bb, |id| {
+            !self.dead[piece][id as usize] && convex_overlap(b, &self.boxes[piece][id as usize], EPS_OVERLAP)
+        })
+    }
+
+    /// Adds a label's box to its piece; returns the box's index.
+    fn insert_box(&mut self, piece: usize, label: &Label) -> usize {
         let b = label_box(label);
-        self.grids[piece].insert(self.boxes[piece].len() as u32, &bbox(&b));
+        let id = self.boxes[piece].len();
+        self.grids[piece].insert(id as u32, &bbox(&b));
         self.boxes[piece].push(b);
-        self.stats.smallest_mm = self.stats.smallest_mm.min(label.size);
-        self.stats.below_min += usize::from(label.size < MIN_LABEL_MM.min(self.label_mm) - 1e-9);
+        self.dead[piece].push(false);
+        id
+    }
+
+    fn commit(&mut self, piece: usize, label: Label) -> usize {
+        let id = self.insert_box(piece, &label);
+        self.box_of.push((piece, id));
+        self.labels.push(label);
+        self.labels.len() - 1
     }
 
     /// The first free label of `sizes` × positions along `a → b` (fractions `ts`), its box `gap` from the
@@ -133,68 +184,121 @@ impl LabelPlacer {
         None
     }
 
-    /// The label of one side `a → b` of a cut edge on face `tri` of `piece`; on `tab` (the side's tab
-    /// polygon, base `a`, `b` first) when it fits there at full size or at least [`MIN_LABEL_MM`].
-    pub fn place(
-        &mut self,
+    /// A label inside face `tri` beside its side `a → b`, at one of `sizes`.
+    fn search_face(
+        &self,
         piece: usize,
         number: usize,
         a: P2,
         b: P2,
         tri: &[P2; 3],
-        tab: Option<&[P2]>,
-    ) -> Label {
-        let sizes = |top: f64, low: f64| {
-            let mut v = vec![top];
-            while v[v.len() - 1] * 0.9 > low {
-                v.push(v[v.len() - 1] * 0.9);
-            }
-            if v[v.len() - 1] > low {
-                v.push(low);
-            }
-            v
-        };
-        let full = self.label_mm;
-        let usable = sizes(full, MIN_LABEL_MM.min(full));
+        sizes: &[f64],
+    ) -> Option<Label> {
         let u = mul(sub(b, a), 1.0 / dist(a, b).max(1e-12));
+        let c = tri.iter().copied().find(|&p| dist(p, a) > 1e-12 && dist(p, b) > 1e-12).unwrap_or(tri[2]);
+        let inward = if cross(u, sub(c, a)) > 0.0 { [-u[1], u[0]] } else { [u[1], -u[0]] };
+        // towards the edge's end first: the labels of a face's edges (corner order) then turn like a
+        // pinwheel and leave each other room
+        let ts = [0.62, 0.56, 0.68, 0.5, 0.74, 0.44, 0.38, 0.8, 0.32, 0.26];
+        self.search(piece, number, a, b, inward, tri, sizes, &ts, GAP_MM)
+    }
+
+    /// The sizes from `top` down to `low` in steps of 10 %.
+    fn sizes(top: f64, low: f64) -> Vec<f64> {
+        let mut v = vec![top];
+        while v[v.len() - 1] * 0.9 > low {
+            v.push(v[v.len() - 1] * 0.9);
+        }
+        if v[v.len() - 1] > low {
+            v.push(low);
+        }
+        v
+    }
+
+    /// The label of one side `a → b` of a cut edge on face `face` (`tri`) of `piece`, on `tab` (the side's
+    /// tab polygon, base `a`, `b` first) when it fits there at full size or at least [`MIN_LABEL_MM`];
+    /// returns its handle.
+    #[allow(clippy::too_many_arguments)]
+    pub fn place(
+        &mut self,
+        piece: usize,
+        face: usize,
+        number: usize,
+        a: P2,
+        b: P2,
+        tri: &[P2; 3],
+        tab: Option<&[P2]>,
+    ) -> usize {
+        let full = self.label_mm;
+        let usable = Self::sizes(full, MIN_LABEL_MM.min(full));
         if let Some(poly) = tab {
+            let u = mul(sub(b, a), 1.0 / dist(a, b).max(1e-12));
             let out = sub(poly[2], b);
             let out = if cross(u, out) > 0.0 { [-u[1], u[0]] } else { [u[1], -u[0]] };
             if let Some(mut l) =
                 self.search(piece, number, a, b, out, poly, &usable, &[0.5, 0.4, 0.6], TAB_GAP_MM)
             {
                 l.on_tab = true;
-                self.stats.on_tabs += 1;
-                self.commit(piece, &l);
-                return l;
+                self.on_tabs += 1;
+                return self.commit(piece, l);
             }
         }
-        let c = tri.iter().copied().find(|&p| dist(p, a) > 1e-12 && dist(p, b) > 1e-12).unwrap_or(tri[2]);
-        let inward = if cross(u, sub(c, a)) > 0.0 { [-u[1], u[0]] } else { [u[1], -u[0]] };
-        // towards the edge's end first: the labels of a face's edges (corner order) then turn like a
-        // pinwheel and leave each other room
-        let ts = [0.62, 0.56, 0.68, 0.5, 0.74, 0.44, 0.38, 0.8, 0.32, 0.26];
-        let found = self.search(piece, number, a, b, inward, tri, &usable, &ts, GAP_MM).or_else(|| {
-            self.search(
-                piece,
-                number,
-                a,
-                b,
-                inward,
-                tri,
-                &sizes(MIN_LABEL_MM.min(full) * 0.9, FLOOR_MM),
-                &ts,
-                GAP_MM,
-            )
-        });
-        let label = found.unwrap_or_else(|| {
+        if let Some(l) = self.search_face(piece, number, a, b, tri, &usable) {
+            return self.commit_in_face(piece, face, l, a, b, tri);
+        }
+        if let Some(l) = self.make_room(piece, face, number, a, b, tri, &usable) {
+            return self.commit_in_face(piece, face, l, a, b, tri);
+        }
+        let small = Self::sizes(MIN_LABEL_MM.min(full) * 0.9, FLOOR_MM);
+        let label = self.search_face(piece, number, a, b, tri, &small).unwrap_or_else(|| {
             let l = fallback(number, a, b, tri, FLOOR_MM.max(full.min(MIN_LABEL_MM) * 0.25));
-            self.stats.collisions +=
+            self.collisions +=
                 usize::from(!self.free(piece, &label_box(&l)) || !inside(&label_box(&l), tri, 0.0));
             l
         });
-        self.commit(piece, &label);
-        label
+        self.commit(piece, label)
+    }
+
+    fn commit_in_face(&mut self, piece: usize, face: usize, l: Label, a: P2, b: P2, tri: &[P2; 3]) -> usize {
+        let handle = self.commit(piece, l);
+        self.in_face.entry((piece, face)).or_default().push(InFace { handle, a, b, tri: *tri });
+        handle
+    }
+
+    /// A place at a usable size made by moving one of the face's earlier labels: without it the new label
+    /// fits, and then it fits again elsewhere; that label is moved and the new one returned.
+    #[allow(clippy::too_many_arguments)]
+    fn make_room(
+        &mut self,
+        piece: usize,
+        face: usize,
+        number: usize,
+        a: P2,
+        b: P2,
+        tri: &[P2; 3],
+        usable: &[f64],
+    ) -> Option<Label> {
+        let others: Vec<(usize, P2, P2, [P2; 3])> =
+            self.in_face.get(&(piece, face))?.iter().map(|o| (o.handle, o.a, o.b, o.tri)).collect();
+        for (handle, oa, ob, otri) in others {
+            let (op, obox) = self.box_of[handle];
+            debug_assert_eq!(op, piece);
+            self.dead[piece][obox] = true;
+            if let Some(l) = self.search_face(piece, number, a, b, tri, usable) {
+                let trial = self.insert_box(piece, &l);
+                let onumber = self.labels[handle].number;
+                if let Some(moved) = self.search_face(piece, onumber, oa, ob, &otri, usable) {
+                    self.dead[piece][trial] = true;
+                    let id = self.insert_box(piece, &moved);
+                    self.box_of[handle] = (piece, id);
+                    self.labels[handle] = moved;
+                    return Some(l);
+                }
+                self.dead[piece][trial] = true;
+            }
+            self.dead[piece][obox] = false;
+        }
+        None
     }
 }
 
@@ -253,12 +357,13 @@ mod placement_tests {
     fn two_digit_label_fits_an_equilateral_face() {
         let tri = [[0.0, 0.0], [7.8, 0.0], [3.9, 6.75]];
         let mut lp = LabelPlacer::new(1, 5.0, 2.0);
-        let l = lp.place(0, 42, tri[0], tri[1], &tri, None);
-        eprintln!("{l:?} {:?}", label_box(&l));
+        let h = lp.place(0, 0, 42, tri[0], tri[1], &tri, None);
+        let l = lp.label(h);
+        eprintln!("{l:?} {:?}", label_box(l));
         assert!(l.size >= 2.0, "{l:?}");
-        let l = lp.place(0, 43, tri[1], tri[2], &tri, None);
-        assert!(l.size >= 2.0, "{l:?}");
-        let l = lp.place(0, 44, tri[2], tri[0], &tri, None);
-        assert!(l.size >= 2.0, "{l:?}");
+        let h = lp.place(0, 0, 43, tri[1], tri[2], &tri, None);
+        assert!(lp.label(h).size >= 2.0, "{:?}", lp.label(h));
+        let h = lp.place(0, 0, 44, tri[2], tri[0], &tri, None);
+        assert!(lp.label(h).size >= 2.0, "{:?}", lp.label(h));
     }
 }

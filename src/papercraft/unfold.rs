@@ -12,6 +12,8 @@ use crate::papercraft::piece_ids::place_piece_ids;
 const DEFAULT_SLIT_LEAF_DEG: f64 = 10.0;
 /// Variant choice: one more piece is worth this many cut edges without tab.
 const MARKS_PER_PIECE: usize = 20;
+/// Variant choice: one more page is worth this many pieces (paper is cheaper than assembly work).
+const PIECES_PER_PAGE: usize = 5;
 
 /// Unfold a triangle mesh (positions in mm) into printable nets: the best variant's net, with its pieces'
 /// ids placed.
@@ -25,14 +27,17 @@ pub fn unfold(
     let (area_w, area_h) = (ctx.area_w, ctx.area_h);
 
     // several deterministic weightings; keep the best net
+    // (convex, concave, length) weights of the edge cost (`edge_order`); a negative length weight folds
+    // long edges first, which shortens the cut line (Blender's Export Paper Model uses 0.5, 1, -0.05)
     let variants: Vec<((f64, f64, f64), Growth)> = vec![
         ((1.0, 1.0, 0.0), Growth::Kruskal),
         ((1.0, 1.0, -0.05), Growth::Kruskal),
-        ((1.0, 1.0, 0.1), Growth::Kruskal),
-        ((1.0, 1.0, 0.0), Growth::Bfs { compact: 0.0, seed_by_area: false }),
-        ((1.0, 1.0, 0.0), Growth::Bfs { compact: 0.02, seed_by_area: false }),
-        ((1.0, 1.0, 0.05), Growth::Bfs { compact: 0.05, seed_by_area: true }),
-        ((1.0, 1.0, 0.0), Growth::Bfs { compact: 0.2, seed_by_area: true }),
+        ((0.5, 1.0, -0.05), Growth::Kruskal),
+        ((0.5, 1.0, -0.5), Growth::Kruskal),
+        ((1.0, 1.0, -1.0), Growth::Kruskal),
+        ((1.0, 1.0, -2.0), Growth::Kruskal),
+        ((1.0, 1.0, 0.0), Growth::Bfs { compact: 0.05, seed_by_area: true }),
+        ((1.0, 1.0, -0.5), Growth::Bfs { compact: 0.0, seed_by_area: true }),
     ];
     // the slit-leaf guard pays off with Kruskal growth (many small islands to choose from); BFS variants
     // run unguarded (the slits they leave are opened after growth: guarded copies of them, tried before,
@@ -52,9 +57,11 @@ pub fn unfold(
         let (net, st, ls) = assemble(&ctx, &isl);
         let (ov, oob) = self_check(&net);
         // a piece costs as much as MARK_PER_PIECE marks (cut edges without tab); a tab or label under its
-        // minimum size as a mark
+        // minimum size as a mark; then the shorter cut line wins (less to cut and to glue), to 0.1 mm
         let flaws = st.marks + st.below_min + ls.below_min + ls.collisions;
-        let score = (ov + oob, net.pages, MARKS_PER_PIECE * net.pieces.len() + flaws, net.pieces.len(), i);
+        let cut_mm: f64 = net.cut_edges.iter().map(|c| dist(c.sides[0].a, c.sides[0].b)).sum();
+        let work = MARKS_PER_PIECE * (PIECES_PER_PAGE * net.pages + net.pieces.len()) + flaws;
+        let score = (ov + oob, work, (cut_mm * 10.0) as u64, i);
         if std::env::var_os("UNFOLD_DEBUG").is_some() {
             let sizes: Vec<usize> = net.pieces.iter().map(|p| p.faces.len()).collect();
             eprintln!("variant {i} {growth:?}: score {score:?} {:?}", &sizes[..sizes.len().min(6)]);
