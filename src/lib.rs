@@ -62,6 +62,7 @@ pub mod heightfield;
 pub mod io;
 pub mod math;
 pub mod mesh;
+pub mod palette;
 pub mod papercraft;
 pub mod portrait;
 pub mod preview;

@@ -225,12 +225,32 @@ pub struct PrintArgs {
     /// A relief folder written by `hollowface relief`, or a greyscale height map (8- or 16-bit PNG).
     #[arg(value_name = "RELIEF_DIR|HEIGHTMAP.png")]
     pub input: PathBuf,
-    /// The STL to write (a report `.json` and, for colour printers, a textured `.obj` go beside it).
-    #[arg(short, long, value_name = "OUT.stl")]
+    /// The file to write: `.stl`, `.3mf` or `.obj` (a report `.json` goes beside it; for colour printers a
+    /// textured `.obj` goes beside an STL too).
+    #[arg(short, long, value_name = "OUT.stl|OUT.3mf|OUT.obj")]
     pub output: PathBuf,
+    /// The output's format (default: from the extension of -o, STL for any other).
+    #[arg(long, value_enum, value_name = "FORMAT")]
+    pub format: Option<PrintFormat>,
+    /// Colour a 3MF with this many filament colours (2 to 16), the relief's albedo quantised: each
+    /// triangle's colour as a base material and as PrusaSlicer's and Bambu Studio's painted colour.
+    #[arg(long, value_name = "N")]
+    pub colours: Option<u32>,
     /// Printer options.
     #[command(flatten)]
     pub tuning: PrintTuning,
+}
+
+/// The format of a print.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PrintFormat {
+    /// Binary STL.
+    Stl,
+    /// 3MF: millimetres, one object on the build plate, with colour the albedo as a texture.
+    #[value(name = "3mf")]
+    ThreeMf,
+    /// A textured OBJ with its MTL and PNG.
+    Obj,
 }
 
 /// `hollowface flat`.

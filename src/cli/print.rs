@@ -1,6 +1,6 @@
-//! `hollowface print`: a relief folder or a height map in, a watertight STL (and a colour OBJ) out.
+//! `hollowface print`: a relief folder or a height map in, a watertight STL, 3MF or colour OBJ out.
 
-use super::args::{PrintArgs, PrintTuning};
+use super::args::{PrintArgs, PrintFormat, PrintTuning};
 use super::ui::Ui;
 use anyhow::Result;
 use hollowface::io::image::{RgbImage, decode_grey, encode_rgb8};
@@ -9,12 +9,14 @@ use hollowface::io::output::OutputSet;
 use hollowface::io::profile::find_profile;
 use hollowface::io::relief_dir::load_relief;
 use hollowface::io::stl::encode_stl;
-use hollowface::mesh::{Mesh, MeshParts};
+use hollowface::io::threemf::{ThreeMfColour, encode_3mf};
+use hollowface::mesh::{Mesh, MeshParts, Texture};
+use hollowface::palette::Palette;
 use hollowface::print::{
     Print, PrintDepth, PrintOptions, PrintSize, fit_to_printer_owned, height_map_relief,
 };
 use hollowface::profile::{PrinterProfile, Profile};
-use hollowface::{Error, ErrorKind};
+use hollowface::{Error, ErrorKind, Warning};
 use serde_json::{Value, json};
 use std::path::Path;
 use std::time::Instant;
@@ -92,8 +94,9 @@ pub fn options(tuning: &PrintTuning, depth_ratio: Option<f64>, height_map: bool)
     Ok(options)
 }
 
-/// The solid as a textured mesh for colour printers: texture coordinates from the position over the relief.
-pub fn colour_files(print: &Print, stem: &str) -> Result<Vec<(String, Vec<u8>)>> {
+/// The texture of a print's solid: the relief's albedo inside the object (clay where it has none), the
+/// board's colour around it; one pixel per cell of the relief, row 0 at the top.
+pub fn colour_texture(print: &Print) -> RgbImage {
     let f = &print.relief.field;
     let g = f.grid;
     let pixels: Vec<[u8; 3]> = (0..g.cell_count())
@@ -106,7 +109,13 @@ pub fn colour_files(print: &Print, stem: &str) -> Result<Vec<(String, Vec<u8>)>>
             c.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
         })
         .collect();
-    let texture = RgbImage { width: g.width, height: g.height, pixels };
+    RgbImage { width: g.width, height: g.height, pixels }
+}
+
+/// The texture coordinates of [`colour_texture`] for each vertex of the print's solid, from the vertex's
+/// position over the relief (v = 0 at the bottom; the walls and the back take their top edge's).
+pub fn vertex_uv(print: &Print) -> Vec<[f32; 2]> {
+    let g = print.relief.field.grid;
     let solid = &print.solid;
     let (lo, hi) = solid.positions.iter().fold(
         (hollowface::math::Vec3::repeat(f64::INFINITY), hollowface::math::Vec3::repeat(f64::NEG_INFINITY)),
@@ -119,8 +128,15 @@ pub fn colour_files(print: &Print, stem: &str) -> Result<Vec<(String, Vec<u8>)>>
         let v = ((y - margin) / (g.height as f64 * g.cell_size)).clamp(0.0, 1.0) as f32;
         [u, v]
     };
-    let corner_uv =
-        solid.triangles.iter().flat_map(|t| t.map(|i| uv_of(&solid.positions[i as usize]))).collect();
+    solid.positions.iter().map(uv_of).collect()
+}
+
+/// The solid as a textured mesh for colour printers: texture coordinates from the position over the relief.
+pub fn colour_files(print: &Print, stem: &str) -> Result<Vec<(String, Vec<u8>)>> {
+    let texture = colour_texture(print);
+    let uv = vertex_uv(print);
+    let solid = &print.solid;
+    let corner_uv = solid.triangles.iter().flat_map(|t| t.map(|i| uv[i as usize])).collect();
     let mesh = Mesh::new(MeshParts {
         positions: solid.positions.clone(),
         triangles: solid.triangles.clone(),
@@ -134,6 +150,64 @@ pub fn colour_files(print: &Print, stem: &str) -> Result<Vec<(String, Vec<u8>)>>
         (format!("{stem}.mtl"), encode_mtl("relief", &format!("{stem}.png")).into_bytes()),
         (format!("{stem}.png"), encode_rgb8(&texture)?),
     ])
+}
+
+/// Each triangle's colour in a palette of at most `count` colours quantised from [`colour_texture`]: the
+/// colour at the triangle's centroid, and the most used colour (filament 1) on the back.
+pub fn palette_colours(print: &Print, count: usize) -> Result<(Palette, Vec<u8>)> {
+    let image = colour_texture(print);
+    let palette = Palette::quantise(&image.pixels, count);
+    let texture = Texture::new(image.width, image.height, image.pixels)
+        .ok_or_else(|| Error::new(ErrorKind::Internal, "the print's texture is empty"))?;
+    let uv = vertex_uv(print);
+    let solid = &print.solid;
+    let colours = solid
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| solid.positions[i as usize]);
+            if (b - a).cross(&(c - a)).z < 0.0 && a.z == b.z && b.z == c.z {
+                return 0;
+            }
+            let [u, v] = t.iter().fold([0.0; 2], |s, &i| {
+                let [u, v] = uv[i as usize];
+                [s[0] + u / 3.0, s[1] + v / 3.0]
+            });
+            palette.nearest(texture.sample(u, v)) as u8
+        })
+        .collect();
+    Ok((palette, colours))
+}
+
+/// The 3MF of a print, plain, textured (`texture`) or painted with at most `colours` filament colours,
+/// and what the report says of it.
+pub fn three_mf(
+    print: &Print,
+    title: &str,
+    texture: bool,
+    colours: Option<usize>,
+) -> Result<(Vec<u8>, Value)> {
+    let hex = |c: &[u8; 3]| format!("#{:02X}{:02X}{:02X}", c[0], c[1], c[2]);
+    let triangle_count = print.solid.triangles.len();
+    let (bytes, colour) = match (colours, texture) {
+        (Some(n), _) => {
+            let (palette, triangle_colour) = palette_colours(print, n)?;
+            let colour =
+                ThreeMfColour::Palette { colours: &palette.colours, triangle_colour: &triangle_colour };
+            let used: Vec<String> = palette.colours.iter().map(hex).collect();
+            (encode_3mf(&print.solid, &colour, title)?, json!({ "palette": used, "asked": n }))
+        }
+        (None, true) => {
+            let png = encode_rgb8(&colour_texture(print))?;
+            let uv = vertex_uv(print);
+            let colour = ThreeMfColour::Texture { png: &png, vertex_uv: &uv };
+            (encode_3mf(&print.solid, &colour, title)?, json!("texture"))
+        }
+        (None, false) => (encode_3mf(&print.solid, &ThreeMfColour::None, title)?, Value::Null),
+    };
+    let report =
+        json!({ "format": "3mf", "triangle_count": triangle_count, "colour": colour, "bytes": bytes.len() });
+    Ok((bytes, report))
 }
 
 /// The one-line summary of a print.
@@ -155,12 +229,15 @@ pub fn summary(print: &Print) -> String {
     )
 }
 
-/// The output set of a print (the STL, its report and colour files beside it), its STL's name and stem.
+/// The output set of a print (the output, its report and colour files beside it), the output's name and stem.
 fn output_set(path: &Path) -> Result<(OutputSet, String, String)> {
     let (Some(name), Some(stem)) = (path.file_name(), path.file_stem()) else {
         return Err(Error::new(
             ErrorKind::InvalidOptions,
-            format!("-o {}: give the STL's file name, e.g. -o relief.stl", path.display()),
+            format!(
+                "-o {}: give the output's file name, e.g. -o relief.stl or -o relief.3mf",
+                path.display()
+            ),
         )
         .into());
     };
@@ -178,8 +255,46 @@ pub fn print_budget(relief: &hollowface::relief::Relief) -> Result<Value> {
     super::memory::check_budget(hollowface::budget::Estimate { bytes, what, advice })
 }
 
+/// The format of a print: `--format`, else the extension of `-o` (`.3mf`, `.obj`; STL for any other).
+pub fn print_format(args: &PrintArgs) -> PrintFormat {
+    let ext = args.output.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+    args.format.unwrap_or(match ext.as_deref() {
+        Some("3mf") => PrintFormat::ThreeMf,
+        Some("obj") => PrintFormat::Obj,
+        _ => PrintFormat::Stl,
+    })
+}
+
+fn format_name(format: PrintFormat) -> &'static str {
+    match format {
+        PrintFormat::Stl => "STL",
+        PrintFormat::ThreeMf => "3MF",
+        PrintFormat::Obj => "OBJ",
+    }
+}
+
+/// `--colours`, checked: 2 to 16 filament colours, for a 3MF only.
+fn palette_size(args: &PrintArgs, format: PrintFormat) -> Result<Option<usize>> {
+    let Some(n) = args.colours else { return Ok(None) };
+    let max = hollowface::io::threemf::MAX_PALETTE_COLOURS;
+    let message = if !(2..=max as u32).contains(&n) {
+        format!("--colours {n}: give 2 to {max} filament colours")
+    } else if format != PrintFormat::ThreeMf {
+        format!(
+            "--colours {n} paints a 3MF, but -o {} is written as {}: use -o NAME.3mf or --format 3mf",
+            args.output.display(),
+            format_name(format)
+        )
+    } else {
+        return Ok(Some(n as usize));
+    };
+    Err(Error::new(ErrorKind::InvalidOptions, message).into())
+}
+
 pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
     let started = Instant::now();
+    let format = print_format(args);
+    let colours = palette_size(args, format)?;
     let (printer, depth_ratio) = printer_of(find_profile(&args.tuning.profile)?)?;
     let input = &args.input;
     let stage = ui.stage("load", "reading the input");
@@ -239,20 +354,55 @@ pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
     let memory = print_budget(&relief)?;
     let print = fit_to_printer_owned(relief, &printer, &options)?;
     stage.done(summary(&print));
-    let stage = ui.stage("write", "writing the STL");
-    out.write(&name, &encode_stl(&print.solid)?)?;
-    let mut files = vec![name];
-    if printer.colour {
-        for (n, bytes) in colour_files(&print, &stem)? {
-            out.write(&n, &bytes)?;
-            files.push(n);
+    let stage = ui.stage("write", &format!("writing the {}", format_name(format)));
+    let mut files = Vec::new();
+    let output = match format {
+        PrintFormat::Stl => {
+            out.write(&name, &encode_stl(&print.solid)?)?;
+            files.push(name);
+            if printer.colour {
+                for (n, bytes) in colour_files(&print, &stem)? {
+                    out.write(&n, &bytes)?;
+                    files.push(n);
+                }
+            }
+            json!({ "format": "stl", "triangle_count": print.solid.triangles.len(), "colour": Value::Null })
         }
-    }
+        PrintFormat::ThreeMf => {
+            let texture = printer.colour || print.relief.field.albedo.is_some();
+            let (bytes, output) = three_mf(&print, &stem, texture, colours)?;
+            if let (Some(n), Some(used)) = (colours, output["colour"]["palette"].as_array()) {
+                if used.len() < n {
+                    ui.warnings(&[Warning::new(
+                        "print",
+                        format!(
+                            "the albedo has only {} distinct colours, so the 3mf has {} filaments, not {n}",
+                            used.len(),
+                            used.len()
+                        ),
+                    )]);
+                }
+            }
+            out.write(&name, &bytes)?;
+            files.push(name);
+            output
+        }
+        PrintFormat::Obj => {
+            // The textured OBJ under the name asked for, its MTL and PNG beside it.
+            for (n, bytes) in colour_files(&print, &stem)? {
+                let n = if n == format!("{stem}.obj") { name.clone() } else { n };
+                out.write(&n, &bytes)?;
+                files.push(n);
+            }
+            json!({ "format": "obj", "triangle_count": print.solid.triangles.len(), "colour": "texture" })
+        }
+    };
     let report = json!({
         "hollowface": env!("CARGO_PKG_VERSION"),
         "command": "print",
         "input": input.display().to_string(),
         "print": print.report,
+        "output": output,
         "files": files,
         "timings_s": { "total": started.elapsed().as_secs_f64() },
         "memory": super::memory::with_peak(memory),

@@ -17,4 +17,5 @@ pub mod poster_svg;
 pub mod profile;
 pub mod relief_dir;
 pub mod stl;
+pub mod threemf;
 pub mod weights;
