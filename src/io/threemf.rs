@@ -322,7 +322,7 @@ mod tests {
                 let mut f = archive.by_index(i).unwrap();
                 let mut out = Vec::new();
                 f.read_to_end(&mut out).unwrap();
-                (f.name().to_string(), out)
+                (f.name().unwrap().to_string(), out)
             })
             .collect()
     }

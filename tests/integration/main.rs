@@ -12,6 +12,7 @@ mod papercraft;
 mod portrait;
 mod preview;
 mod print;
+mod print_3mf;
 mod relief;
 mod util;
 mod weights;
