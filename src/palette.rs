@@ -72,8 +72,8 @@ fn histogram(pixels: &[[u8; 3]]) -> Vec<Entry> {
     for p in pixels {
         let k = ((p[0] as usize >> 3) << 10) | ((p[1] as usize >> 3) << 5) | (p[2] as usize >> 3);
         bins[k].0 += 1;
-        for ch in 0..3 {
-            bins[k].1[ch] += p[ch] as u64;
+        for (sum, &v) in bins[k].1.iter_mut().zip(p) {
+            *sum += v as u64;
         }
     }
     bins.iter()
@@ -87,8 +87,8 @@ fn mean(entries: &[Entry]) -> [f64; 3] {
     let total: f64 = entries.iter().map(|e| e.weight).sum();
     let mut m = [0.0; 3];
     for e in entries {
-        for ch in 0..3 {
-            m[ch] += e.colour[ch] * e.weight / total;
+        for (m, c) in m.iter_mut().zip(e.colour) {
+            *m += c * e.weight / total;
         }
     }
     m
@@ -165,8 +165,8 @@ fn kmeans(entries: &[Entry], centres: &mut [[f64; 3]]) -> Vec<f64> {
         let mut sums = vec![([0.0; 3], 0.0); centres.len()];
         for e in entries {
             let k = nearest(e.colour, centres);
-            for ch in 0..3 {
-                sums[k].0[ch] += e.colour[ch] * e.weight;
+            for (sum, c) in sums[k].0.iter_mut().zip(e.colour) {
+                *sum += c * e.weight;
             }
             sums[k].1 += e.weight;
         }

@@ -291,6 +291,67 @@ fn palette_size(args: &PrintArgs, format: PrintFormat) -> Result<Option<usize>> 
     Err(Error::new(ErrorKind::InvalidOptions, message).into())
 }
 
+/// What a print writes: the format, the palette size, the output's name and stem.
+struct Target {
+    format: PrintFormat,
+    colours: Option<usize>,
+    name: String,
+    stem: String,
+}
+
+/// Stages a print's output files (the colour OBJ beside an STL for colour printers); the report's
+/// `output` and the names written.
+fn write_print(
+    out: &mut OutputSet,
+    print: &Print,
+    colour_printer: bool,
+    target: &Target,
+    ui: &Ui,
+) -> Result<(Value, Vec<String>)> {
+    let (name, stem) = (&target.name, &target.stem);
+    let mut files = Vec::new();
+    let triangle_count = print.solid.triangles.len();
+    let output = match target.format {
+        PrintFormat::Stl => {
+            out.write(name, &encode_stl(&print.solid)?)?;
+            files.push(name.clone());
+            if colour_printer {
+                for (n, bytes) in colour_files(print, stem)? {
+                    out.write(&n, &bytes)?;
+                    files.push(n);
+                }
+            }
+            json!({ "format": "stl", "triangle_count": triangle_count, "colour": Value::Null })
+        }
+        PrintFormat::ThreeMf => {
+            let texture = colour_printer || print.relief.field.albedo.is_some();
+            let (bytes, output) = three_mf(print, stem, texture, target.colours)?;
+            if let (Some(n), Some(used)) = (target.colours, output["colour"]["palette"].as_array())
+                && used.len() < n
+            {
+                let k = used.len();
+                let message = format!(
+                    "the albedo has only {k} distinct colours, so the 3mf has {k} filaments, not {n}"
+                );
+                ui.warnings(&[Warning::new("print", message)]);
+            }
+            out.write(name, &bytes)?;
+            files.push(name.clone());
+            output
+        }
+        PrintFormat::Obj => {
+            // The textured OBJ under the name asked for, its MTL and PNG beside it.
+            for (n, bytes) in colour_files(print, stem)? {
+                let n = if n == format!("{stem}.obj") { name.clone() } else { n };
+                out.write(&n, &bytes)?;
+                files.push(n);
+            }
+            json!({ "format": "obj", "triangle_count": triangle_count, "colour": "texture" })
+        }
+    };
+    Ok((output, files))
+}
+
 pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
     let started = Instant::now();
     let format = print_format(args);
@@ -355,48 +416,8 @@ pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
     let print = fit_to_printer_owned(relief, &printer, &options)?;
     stage.done(summary(&print));
     let stage = ui.stage("write", &format!("writing the {}", format_name(format)));
-    let mut files = Vec::new();
-    let output = match format {
-        PrintFormat::Stl => {
-            out.write(&name, &encode_stl(&print.solid)?)?;
-            files.push(name);
-            if printer.colour {
-                for (n, bytes) in colour_files(&print, &stem)? {
-                    out.write(&n, &bytes)?;
-                    files.push(n);
-                }
-            }
-            json!({ "format": "stl", "triangle_count": print.solid.triangles.len(), "colour": Value::Null })
-        }
-        PrintFormat::ThreeMf => {
-            let texture = printer.colour || print.relief.field.albedo.is_some();
-            let (bytes, output) = three_mf(&print, &stem, texture, colours)?;
-            if let (Some(n), Some(used)) = (colours, output["colour"]["palette"].as_array()) {
-                if used.len() < n {
-                    ui.warnings(&[Warning::new(
-                        "print",
-                        format!(
-                            "the albedo has only {} distinct colours, so the 3mf has {} filaments, not {n}",
-                            used.len(),
-                            used.len()
-                        ),
-                    )]);
-                }
-            }
-            out.write(&name, &bytes)?;
-            files.push(name);
-            output
-        }
-        PrintFormat::Obj => {
-            // The textured OBJ under the name asked for, its MTL and PNG beside it.
-            for (n, bytes) in colour_files(&print, &stem)? {
-                let n = if n == format!("{stem}.obj") { name.clone() } else { n };
-                out.write(&n, &bytes)?;
-                files.push(n);
-            }
-            json!({ "format": "obj", "triangle_count": print.solid.triangles.len(), "colour": "texture" })
-        }
-    };
+    let target = Target { format, colours, name, stem: stem.clone() };
+    let (output, files) = write_print(&mut out, &print, printer.colour, &target, ui)?;
     let report = json!({
         "hollowface": env!("CARGO_PKG_VERSION"),
         "command": "print",
