@@ -236,6 +236,16 @@ fn coloured_three_mfs_carry_the_texture_or_a_palette() {
     let r = report(&tmp.join("p.json"));
     assert_eq!(r["output"]["colour"]["palette"].as_array().unwrap().len(), 3);
     assert_eq!(r["output"]["colour"]["asked"], 3);
+    // The textured OBJ alone, by its extension.
+    let out = hollowface(tmp.path(), &[&print[..], &["-o", "o/q.obj"]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut files: Vec<_> =
+        std::fs::read_dir(tmp.join("o")).unwrap().map(|e| e.unwrap().file_name()).collect();
+    files.sort();
+    assert_eq!(files, [".hollowface-outputs.json", "q.json", "q.mtl", "q.obj", "q.png"]);
+    let (mesh, warnings) = hollowface::io::obj::load_obj(&tmp.join("o/q.obj")).unwrap();
+    assert!(warnings.is_empty() && mesh.has_texture(), "{warnings:?}");
+    assert_eq!(report(&tmp.join("o/q.json"))["output"]["format"], "obj");
 }
 
 #[test]
