@@ -34,9 +34,9 @@ pub enum Command {
         after_help = "Example:\n  hollowface preview bunny-relief --angles -30:30:5 -o bunny-preview\n  hollowface preview model.obj --angles -45,0,45 -o model-preview"
     )]
     Preview(PreviewArgs),
-    /// Fit a relief (or a greyscale height map PNG) to a printer: real size, compressed depth, watertight STL.
+    /// Fit a relief (or a greyscale height map PNG) to a printer: real size, compressed depth, watertight STL or 3MF.
     #[command(
-        after_help = "Example:\n  hollowface print bunny-relief --profile prusa-mk4 --height-mm 120 -o bunny.stl\n  hollowface print face-relief --profile canvas-oil --height-mm 200 --depth-mm 5 -o face.stl\n  hollowface print heightmap.png --profile bambu-a1 --width-mm 150 --depth-mm 4 -o lithophane.stl"
+        after_help = "Example:\n  hollowface print bunny-relief --profile prusa-mk4 --height-mm 120 -o bunny.stl\n  hollowface print face-relief --profile bambu-x1c --height-mm 120 --colours 4 -o face.3mf\n  hollowface print face-relief --profile canvas-oil --height-mm 200 --depth-mm 5 -o face.stl\n  hollowface print heightmap.png --profile bambu-a1 --width-mm 150 --depth-mm 4 -o lithophane.stl"
     )]
     Print(PrintArgs),
     /// Make a flat print of a flat-mode relief: a poster at true size on paper, only the moving regions raised as small inserts.
