@@ -5,10 +5,12 @@ mod check;
 mod outline;
 mod scan;
 mod tin;
+mod walls;
 
 pub use check::{SolidChecks, check_solid};
 pub use outline::{inside_cells, is_simple, plate_region, simplify, trace};
-pub use tin::{Tin, triangulate, triangulate_polygon};
+pub use tin::{Tin, triangulate, triangulate_polygon, triangulate_seeded};
+pub use walls::min_angle_deg;
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::heightfield::HeightField;
@@ -119,7 +121,8 @@ pub fn build_solid(field: &HeightField, options: &SolidOptions) -> Result<(Solid
             }
         }
     }
-    let tin = triangulate(w, h, &z, options.max_error, options.max_triangles)?;
+    let seeds = boundary_seeds(w, h, &z, options.plate_thickness, g.cell_size);
+    let tin = triangulate_seeded(w, h, &z, &seeds, options.max_error, options.max_triangles)?;
     let s = g.cell_size;
     // The padded grid's cell (0, 0) in the field's world.
     let (ox, oy) = (g.origin_x - pad as Real * s, g.origin_y + pad as Real * s);
@@ -158,17 +161,77 @@ pub fn build_solid(field: &HeightField, options: &SolidOptions) -> Result<(Solid
     for (x, y) in [(min_x, min_y), (max_x, min_y), (max_x, max_y), (min_x, max_y)] {
         positions.push(Vec3::new(x, y, base));
     }
-    for (k, side) in sides.iter_mut().enumerate() {
-        side.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let chain: Vec<(f64, f64, u32)> =
-            side.iter().map(|&(u, i)| (u * s, positions[i as usize].z, i)).collect();
-        wall(&chain, n + k as u32, n + ((k + 1) % 4) as u32, &mut triangles);
-    }
-    // The back, facing down.
-    triangles.push([n, n + 2, n + 1]);
-    triangles.push([n, n + 3, n + 2]);
+    let chains: Vec<Vec<u32>> = sides
+        .iter_mut()
+        .map(|side| {
+            side.sort_by(|a, b| a.0.total_cmp(&b.0));
+            side.iter().map(|&(_, i)| i).collect()
+        })
+        .collect();
+    let ring = walls_around(&chains, n, base, &mut positions, &mut triangles)?;
+    walls::back(&ring, base, &mut positions, &mut triangles)?;
     // Place the solid on the bed: lowest corner at the origin.
     finish(positions, triangles, top_triangle_count, tin.max_error, s)
+}
+
+/// Points on the boundary of a `w × h` grid of heights `z` that the top must have so that no boundary edge
+/// is longer than [`walls::TOP_SPACING`] times the wall below it (at least `plate` high, plus the height
+/// where it is above the plane), in cells of size `cell`.
+fn boundary_seeds(w: usize, h: usize, z: &[f64], plate: Real, cell: Real) -> Vec<(usize, usize)> {
+    let mut seeds = Vec::new();
+    // Each side from one corner to the next: (start, step, length).
+    let sides = [((0, 0), (1, 0), w), ((0, h - 1), (1, 0), w), ((0, 0), (0, 1), h), ((w - 1, 0), (0, 1), h)];
+    for ((x0, y0), (dx, dy), len) in sides {
+        let mut t = 0;
+        loop {
+            let (x, y) = (x0 + t * dx, y0 + t * dy);
+            let wall = plate + z[y * w + x].max(0.0);
+            let step = ((walls::TOP_SPACING * wall / cell).floor() as usize).max(1);
+            // Spread the last steps evenly rather than leave a short one at the corner.
+            let left = len - 1 - t;
+            if left <= step {
+                break;
+            }
+            t += if left < 2 * step { left / 2 } else { step };
+            seeds.push((x0 + t * dx, y0 + t * dy));
+        }
+    }
+    seeds
+}
+
+/// The walls around a top: `chains[k]` is the top's boundary from its corner `k` to corner `k + 1`
+/// (counter-clockwise seen from above), and the base vertex under corner `k` is `first_base + k`. Returns
+/// the base vertices all around, in the same order.
+fn walls_around(
+    chains: &[Vec<u32>],
+    first_base: u32,
+    base: Real,
+    positions: &mut Vec<Vec3>,
+    triangles: &mut Vec<[u32; 3]>,
+) -> Result<Vec<u32>> {
+    let n = chains.len();
+    let length = |c: &Vec<u32>| {
+        let (a, b) = (positions[c[0] as usize], positions[c[c.len() - 1] as usize]);
+        (a.xy() - b.xy()).norm()
+    };
+    let lengths: Vec<Real> = chains.iter().map(length).collect();
+    // The vertical edge at each corner, split where a wall beside it is narrow.
+    let mut verticals: Vec<Vec<u32>> = Vec::with_capacity(n);
+    for k in 0..n {
+        let top = positions[chains[k][0] as usize];
+        let shorter = lengths[k].min(lengths[(k + n - 1) % n]);
+        let heights = walls::vertical_splits(base, top.z - base, shorter);
+        verticals.push((positions.len() as u32..).take(heights.len()).collect());
+        positions.extend(heights.iter().map(|&z| Vec3::new(top.x, top.y, z)));
+    }
+    let mut ring = Vec::new();
+    for (k, chain) in chains.iter().enumerate() {
+        let corners = (first_base + k as u32, first_base + ((k + 1) % n) as u32);
+        let ends = (verticals[k].as_slice(), verticals[(k + 1) % n].as_slice());
+        let base_chain = walls::wall(chain, corners, ends, base, positions, triangles)?;
+        ring.extend_from_slice(&base_chain[..base_chain.len() - 1]);
+    }
+    Ok(ring)
 }
 
 /// Puts a solid on the bed (its lowest corner at the origin), checks it and reports it. A solid that fails
@@ -196,37 +259,6 @@ fn finish(
     let report =
         SolidReport { top_triangle_count, triangle_count: triangles.len(), max_top_error, size, checks };
     Ok((Solid { positions, triangles, origin: lo }, report))
-}
-
-/// Triangulates one side wall: the region between the top's boundary `chain` (`(u, height, vertex)` in
-/// walking order, both corners included) and the base, with base corners `b0` (below the first) and `b1`
-/// (below the last). Seen from outside, u runs to the right, so counter-clockwise triangles face outwards.
-///
-/// Local peaks of the chain are cut off first (each is an ear above the chord of its neighbours); what is
-/// left only falls then rises, so it is fanned from `b0` down to its lowest vertex and from `b1` beyond it.
-/// A chain of `k` vertices gives `k` triangles, none degenerate.
-fn wall(chain: &[(f64, f64, u32)], b0: u32, b1: u32, out: &mut Vec<[u32; 3]>) {
-    let above = |a: &(f64, f64, u32), m: &(f64, f64, u32), c: &(f64, f64, u32)| {
-        // m strictly above the chord a–c.
-        (c.0 - a.0) * (m.1 - a.1) - (c.1 - a.1) * (m.0 - a.0) > 1e-12 * (c.0 - a.0).abs().max(1e-300)
-    };
-    let mut stack: Vec<(f64, f64, u32)> = Vec::with_capacity(chain.len());
-    for &v in chain {
-        while stack.len() >= 2 && above(&stack[stack.len() - 2], &stack[stack.len() - 1], &v) {
-            let m = stack.pop().unwrap_or(v);
-            let a = stack[stack.len() - 1];
-            out.push([a.2, v.2, m.2]);
-        }
-        stack.push(v);
-    }
-    let low = (0..stack.len()).min_by(|&i, &j| stack[i].1.total_cmp(&stack[j].1)).unwrap_or(0);
-    for i in 0..low {
-        out.push([b0, stack[i + 1].2, stack[i].2]);
-    }
-    out.push([b0, b1, stack[low].2]);
-    for i in low..stack.len().saturating_sub(1) {
-        out.push([b1, stack[i + 1].2, stack[i].2]);
-    }
 }
 
 /// The solid with a silhouette-shaped plate: the top inside the outline polygon, walls along it, the back.
@@ -259,7 +291,9 @@ fn build_silhouette_solid(
     // The outline lies `radius` cells from the object: simplifying it by a tenth of that keeps it clear and smooth.
     let polygon = outline::simplify(&outline::trace(&region, w, h), (0.1 * radius as f64).max(0.45));
     let eligible = outline::inside_cells(&polygon, w, h);
-    let (tin, back) =
+    // Long outline edges are split, so that the walls under them stay short.
+    let polygon = subdivide(&polygon, walls::TOP_SPACING * options.plate_thickness / g.cell_size);
+    let (tin, _) =
         triangulate_polygon(w, h, &z, &polygon, &eligible, options.max_error, options.max_triangles)?;
     let s = g.cell_size;
     let (ox, oy) = (g.origin_x - pad as Real * s, g.origin_y + pad as Real * s);
@@ -294,17 +328,30 @@ fn build_silhouette_solid(
         let p = positions[k];
         positions.push(Vec3::new(p.x, p.y, base));
     }
-    for k in 0..n {
-        let (a, b) = (ring[k], ring[(k + 1) % n]);
-        let (a2, b2) = (first_base + a, first_base + b);
-        triangles.push([b, a, a2]);
-        triangles.push([b, a2, b2]);
-    }
-    for t in &back {
-        let t2 = t.map(|i| first_base + i);
-        triangles.push(if up(&t2, &positions) <= 0.0 { t2 } else { [t2[0], t2[2], t2[1]] });
-    }
+    // The base vertices in the ring's order.
+    let mut reordered = positions[..first_base as usize].to_vec();
+    reordered.extend(ring.iter().map(|&k| positions[first_base as usize + k as usize]));
+    positions = reordered;
+    let chains: Vec<Vec<u32>> = (0..n).map(|k| vec![ring[k], ring[(k + 1) % n]]).collect();
+    let base_ring = walls_around(&chains, first_base, base, &mut positions, &mut triangles)?;
+    walls::back(&base_ring, base, &mut positions, &mut triangles)?;
     finish(positions, triangles, top_triangle_count, tin.max_error, s)
+}
+
+/// A closed polygon with its edges longer than `longest` split evenly.
+fn subdivide(polygon: &[[f64; 2]], longest: f64) -> Vec<[f64; 2]> {
+    let n = polygon.len();
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let (a, b) = (polygon[k], polygon[(k + 1) % n]);
+        let length = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        let pieces = (length / longest.max(1.0)).ceil().max(1.0) as usize;
+        for i in 0..pieces {
+            let t = i as f64 / pieces as f64;
+            out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -405,13 +452,50 @@ mod tests {
         assert!(built > 60, "only {built} of 120 silhouettes built");
     }
 
+    /// The smallest angle of the walls and the back (the triangles after the top's).
+    fn min_wall_angle(solid: &Solid, top: usize) -> f64 {
+        let p = |i: u32| solid.positions[i as usize];
+        solid.triangles[top..].iter().map(|t| min_angle_deg(p(t[0]), p(t[1]), p(t[2]))).fold(90.0, f64::min)
+    }
+
+    #[test]
+    fn walls_and_back_have_no_slivers() {
+        // A long boundary with steep hills and flat stretches, under a thin and a thick plate.
+        let grid = Grid { width: 300, height: 70, cell_size: 0.5, origin_x: 0.0, origin_y: 0.0 };
+        let mut f = HeightField::empty(grid);
+        for k in 0..grid.cell_count() {
+            let (i, j) = ((k / 300) as f64, (k % 300) as f64);
+            f.mask[k] = true;
+            f.height[k] = if j < 100.0 { 0.0 } else { 3.0 * (j * 0.21).sin() * (i * 0.13).cos() + 0.02 * j };
+        }
+        for (plate, outline) in [(0.5, PlateOutline::Rectangle), (4.0, PlateOutline::Rectangle)] {
+            let options = SolidOptions::new(0.01, plate).with_outline(outline).with_margin(1.0);
+            let (solid, report) = build_solid(&f, &options).unwrap();
+            let angle = min_wall_angle(&solid, report.top_triangle_count);
+            assert!(angle >= 5.0, "plate {plate}: {angle}°");
+        }
+        let mut rng = Rng(0x5eed);
+        for case in 0..40 {
+            let f = random_field(&mut rng);
+            let margin = f.grid.cell_size * (1.0 + rng.next() * 6.0);
+            let plate = 0.5 + rng.next() * 2.0;
+            let options =
+                SolidOptions::new(0.05, plate).with_margin(margin).with_outline(PlateOutline::Silhouette);
+            if let Ok((solid, report)) = build_solid(&f, &options) {
+                let angle = min_wall_angle(&solid, report.top_triangle_count);
+                assert!(angle >= 5.0, "case {case}: {angle}°");
+            }
+        }
+    }
+
     #[test]
     fn flat_field_is_a_box() {
         let grid = Grid { width: 10, height: 6, cell_size: 1.0, origin_x: 0.0, origin_y: 0.0 };
         let f = HeightField::empty(grid);
         let (solid, report) = build_solid(&f, &SolidOptions::new(0.01, 2.0)).unwrap();
         assert_eq!(report.top_triangle_count, 2);
-        assert_eq!(solid.triangles.len(), 2 + 4 * 2 + 2);
+        assert!(solid.triangles.len() <= 40, "{} triangles", solid.triangles.len());
+        assert!(min_wall_angle(&solid, report.top_triangle_count) >= 5.0);
         assert!((report.checks.volume - 9.0 * 5.0 * 2.0).abs() < 1e-9);
         assert_eq!(report.size, [9.0, 5.0, 2.0]);
     }

@@ -388,6 +388,19 @@ pub fn triangulate(
     max_error: Real,
     max_triangles: usize,
 ) -> Result<Tin> {
+    triangulate_seeded(width, height, z, &[], max_error, max_triangles)
+}
+
+/// [`triangulate`] with `seeds` (`(column, row)` samples) inserted after the corners, before the
+/// refinement: vertices the surface must have, such as boundary points that keep the walls below it short.
+pub fn triangulate_seeded(
+    width: usize,
+    height: usize,
+    z: &[f64],
+    seeds: &[(usize, usize)],
+    max_error: Real,
+    max_triangles: usize,
+) -> Result<Tin> {
     if width < 2 || height < 2 || z.len() != width * height {
         return Err(Error::new(ErrorKind::InvalidOptions, "a height field needs at least 2 × 2 samples"));
     }
@@ -402,6 +415,9 @@ pub fn triangulate(
     let internal =
         |e: spade::InsertionError| Error::new(ErrorKind::Internal, format!("triangulation failed: {e:?}"));
     for (x, y) in [(0, 0), (width - 1, 0), (width - 1, height - 1), (0, height - 1)] {
+        dt.insert(sample(x, y)).map_err(internal)?;
+    }
+    for &(x, y) in seeds.iter().filter(|&&(x, y)| x < width && y < height) {
         dt.insert(sample(x, y)).map_err(internal)?;
     }
     // Run inside the thread pool, so that the parallel scans of large stars are cheap to hand out.
