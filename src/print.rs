@@ -89,8 +89,10 @@ pub struct PrintReport {
     pub plate_mm: Real,
     /// The solid.
     pub solid: SolidReport,
-    /// True when the solid is turned by 90° about z to fit the bed.
+    /// True when the solid is turned by 90° about z to fit the bed (its `origin` stays the unturned one's).
     pub rotated: bool,
+    /// What the print could not do as asked (a depth capped or out of reach, a relief that prints flat).
+    pub warnings: Vec<crate::Warning>,
 }
 
 /// A relief fitted to a printer: the relief in mm and its solid.
@@ -131,7 +133,8 @@ pub fn fit_to_printer(
     solver: &mut PoissonSolver,
 ) -> Result<Print> {
     let (scaled, scale, object_mm) = scaled_relief(relief, printer, options, true)?;
-    let target = target_depth(printer, options, object_mm)?;
+    let mut warnings = Vec::new();
+    let target = target_depth(printer, options, object_mm, &mut warnings)?;
     let (relief_mm, compression) = match target {
         Some(d) => {
             let (r, report) = compress_to_depth_owned(scaled, &CompressOptions::new(d), solver)?;
@@ -139,7 +142,7 @@ pub fn fit_to_printer(
         }
         None => (scaled, None),
     };
-    build_print(relief_mm, compression, scale, object_mm, printer, options)
+    build_print(relief_mm, compression, (scale, object_mm, target, warnings), printer, options)
 }
 
 /// [`fit_to_printer`] on a relief it takes, with a solver of its own: the relief is dropped once cropped and
@@ -160,7 +163,8 @@ pub fn fit_to_printer_owned(
             .all(|((&l, &m), &w)| l == if m { relief.mode.lambda(w) } else { 0.0 });
     let (scaled, scale, object_mm) = scaled_relief(&relief, printer, options, !derived)?;
     drop(relief);
-    let target = target_depth(printer, options, object_mm)?;
+    let mut warnings = Vec::new();
+    let target = target_depth(printer, options, object_mm, &mut warnings)?;
     let (mut relief_mm, compression) = match target {
         Some(d) => {
             let mut solver = PoissonSolver::new();
@@ -172,7 +176,7 @@ pub fn fit_to_printer_owned(
     if derived {
         relief_mm.lambda = lambda_field(&relief_mm.field, relief_mm.mode);
     }
-    build_print(relief_mm, compression, scale, object_mm, printer, options)
+    build_print(relief_mm, compression, (scale, object_mm, target, warnings), printer, options)
 }
 
 /// The relief cropped to its object and scaled to mm (λ left empty unless `keep_lambda`), with the scale
@@ -197,10 +201,13 @@ fn scaled_relief(
         return Err(Error::new(ErrorKind::InvalidOptions, "the margin must be 0 mm or more"));
     }
     let [bed_x, bed_y, _] = printer.build_volume_mm;
+    // A silhouette plate reaches at least 1.5 cells beyond the mask, whatever the margin.
+    let cells = if options.outline == PlateOutline::Silhouette { 3.0 * s } else { 0.0 };
     // The largest scale that fits the bed, in either orientation.
     let fit_scale = |rotated: bool| {
         let (bx, by) = if rotated { (bed_y, bed_x) } else { (bed_x, bed_y) };
-        ((bx - 2.0 * margin) / width_src).min((by - 2.0 * margin) / height_src)
+        let with_margin = ((bx - 2.0 * margin) / width_src).min((by - 2.0 * margin) / height_src);
+        with_margin.min(bx / (width_src + cells)).min(by / (height_src + cells))
     };
     let best_fit = fit_scale(false).max(fit_scale(true));
     let scale = match options.size {
@@ -251,14 +258,17 @@ fn scaled_relief(
     Ok((Relief { field: cropped, lambda, mode: relief.mode }, scale, object_mm))
 }
 
-/// The depth to compress to, mm (`None`: keep the heights), checked against the printer's layers.
+/// The depth to compress to, mm (`None`: keep the heights), checked against the printer's layers and
+/// capped at the deepest relief it carries (a depth from a ratio is capped with a warning, one in mm is an
+/// error).
 fn target_depth(
     printer: &PrinterProfile,
     options: &PrintOptions,
     object_mm: [Real; 2],
+    warnings: &mut Vec<crate::Warning>,
 ) -> Result<Option<Real>> {
     let layer = printer.layer_height_mm;
-    let target = match options.depth {
+    let mut target = match options.depth {
         PrintDepth::Millimetres(d) => Some(d),
         PrintDepth::Ratio(r) => {
             if !(r.is_finite() && r > 0.0 && r < 1.0) {
@@ -271,6 +281,23 @@ fn target_depth(
         }
         PrintDepth::AsIs => None,
     };
+    if let (Some(d), Some(cap)) = (target, printer.max_depth_mm) {
+        if d > cap && matches!(options.depth, PrintDepth::Ratio(_)) {
+            warnings.push(crate::Warning::new(
+                "print",
+                format!(
+                    "the depth ratio gives {d:.2} mm, deeper than the {} carries: capped at {cap} mm",
+                    printer.name
+                ),
+            ));
+            target = Some(cap);
+        } else if d > cap {
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!("a depth of {d} mm is deeper than the {} carries (at most {cap} mm)", printer.name),
+            ));
+        }
+    }
     if let Some(d) = target {
         if !(d.is_finite() && d > 0.0) {
             return Err(Error::new(ErrorKind::InvalidOptions, "the depth must be a positive length in mm"));
@@ -288,12 +315,14 @@ fn target_depth(
     Ok(target)
 }
 
+/// Sizing: the scale, the object's size in mm, the depth aimed at and the warnings so far.
+type Sizing = (Real, [Real; 2], Option<Real>, Vec<crate::Warning>);
+
 /// The solid of a relief in mm, placed on the bed, and the report.
 fn build_print(
-    relief_mm: Relief,
+    mut relief_mm: Relief,
     compression: Option<CompressReport>,
-    scale: Real,
-    object_mm: [Real; 2],
+    (scale, object_mm, target, mut warnings): Sizing,
     printer: &PrinterProfile,
     options: &PrintOptions,
 ) -> Result<Print> {
@@ -301,14 +330,58 @@ fn build_print(
     let [bed_x, bed_y, bed_z] = printer.build_volume_mm;
     let layer = printer.layer_height_mm;
     let (lo, hi) = relief_mm.field.height_range();
-    let depth_mm = hi - lo;
+    let mut depth_mm = hi - lo;
+    if let (Some(cap), Some(_)) = (printer.max_depth_mm, target) {
+        // The compression lands within 2 % of its target, which may be the cap: scale the rest away.
+        if depth_mm > cap {
+            relief_mm.field.height.iter_mut().for_each(|h| *h *= cap / depth_mm);
+            depth_mm = cap;
+        }
+    }
     let max_error = options.max_error_mm.unwrap_or(0.49 * layer.default);
     let plate = options.plate_mm.unwrap_or(printer.plate_thickness_mm);
     if !(plate.is_finite() && plate > 0.0) {
         return Err(Error::new(ErrorKind::InvalidOptions, "the plate must be thicker than 0 mm"));
     }
     let solid_options = SolidOptions::new(max_error, plate).with_margin(margin).with_outline(options.outline);
+    if let (Some(cap), None) = (printer.max_depth_mm, target)
+        && depth_mm > cap * (1.0 + 1e-9)
+    {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!(
+                "a depth of {depth_mm} mm is deeper than the {} carries (at most {cap} mm)",
+                printer.name
+            ),
+        ));
+    }
+    if let Some(d) = target.filter(|&d| depth_mm < 0.98 * d) {
+        warnings.push(crate::Warning::new(
+            "print",
+            format!(
+                "a depth of {d} mm cannot be reached: the relief is {depth_mm:.2} mm deep uncompressed, and it is kept at that"
+            ),
+        ));
+    }
     let (mut solid, solid_report) = build_solid(&relief_mm.field, &solid_options)?;
+    if solid_report.top_depth <= 0.0 {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!(
+                "a relief {depth_mm:.3} mm deep is within the maximum error ({max_error:.3} mm) of the plane everywhere: nothing of it would remain; print deeper or give a smaller --max-error-mm"
+            ),
+        ));
+    }
+    // Within the 2 % the compression lands in.
+    if depth_mm <= 1.02 * layer.default.max(2.0 * max_error) {
+        warnings.push(crate::Warning::new(
+            "print",
+            format!(
+                "the relief is only {depth_mm:.3} mm deep, about one layer ({} mm) or less than twice the maximum error ({max_error:.3} mm): it will print almost flat ({} top triangles)",
+                layer.default, solid_report.top_triangle_count
+            ),
+        ));
+    }
     let [sx, sy, sz] = solid_report.size;
     let tolerance = 1e-6;
     let rotated = !(sx <= bed_x + tolerance && sy <= bed_y + tolerance);
@@ -340,6 +413,7 @@ fn build_print(
         plate_mm: plate,
         solid: solid_report,
         rotated,
+        warnings,
     };
     Ok(Print { relief: relief_mm, solid, report })
 }

@@ -64,6 +64,8 @@ pub struct PrinterProfile {
     pub plate_thickness_mm: f64,
     /// True when it prints colour (the albedo).
     pub colour: bool,
+    /// Deepest relief it can carry, mm (a surface such as a canvas); `None`: only the build volume limits it.
+    pub max_depth_mm: Option<f64>,
 }
 
 /// A surface that carries a relief, such as a painting's canvas.

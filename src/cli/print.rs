@@ -47,6 +47,7 @@ pub fn printer_of(profile: Profile) -> Result<(PrinterProfile, Option<f64>)> {
                 min_wall_mm: s.min_feature_mm,
                 plate_thickness_mm: 1.0,
                 colour: true,
+                max_depth_mm: Some(s.max_depth_mm),
             },
             Some(s.depth_ratio),
         ),
@@ -112,11 +113,13 @@ pub fn colour_files(print: &Print, stem: &str) -> Result<Vec<(String, Vec<u8>)>>
         (hollowface::math::Vec3::repeat(f64::INFINITY), hollowface::math::Vec3::repeat(f64::NEG_INFINITY)),
         |(lo, hi), p| (lo.inf(p), hi.sup(p)),
     );
-    let margin = (hi.x - lo.x - g.width as f64 * g.cell_size).max(0.0) / 2.0;
+    // Back to the relief's world: undo the turn, then add the solid's origin.
+    let (o, (w, h)) = (solid.origin, (g.width as f64 * g.cell_size, g.height as f64 * g.cell_size));
     let uv_of = |p: &hollowface::math::Vec3| {
-        let (x, y) = if print.report.rotated { (p.y, hi.x - p.x) } else { (p.x, p.y) };
-        let u = ((x - margin) / (g.width as f64 * g.cell_size)).clamp(0.0, 1.0) as f32;
-        let v = ((y - margin) / (g.height as f64 * g.cell_size)).clamp(0.0, 1.0) as f32;
+        let (x, y) = if print.report.rotated { (p.y, hi.x - lo.x - p.x) } else { (p.x, p.y) };
+        let (x, y) = (x + o.x - g.origin_x, y + o.y - (g.origin_y - h));
+        let u = (x / w).clamp(0.0, 1.0) as f32;
+        let v = (y / h).clamp(0.0, 1.0) as f32;
         [u, v]
     };
     let corner_uv =
@@ -239,6 +242,7 @@ pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
     let memory = print_budget(&relief)?;
     let print = fit_to_printer_owned(relief, &printer, &options)?;
     stage.done(summary(&print));
+    ui.warnings(&print.report.warnings);
     let stage = ui.stage("write", "writing the STL");
     out.write(&name, &encode_stl(&print.solid)?)?;
     let mut files = vec![name];

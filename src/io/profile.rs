@@ -231,6 +231,7 @@ pub fn decode_profile(text: &str, name: &str) -> Result<Profile> {
                 min_wall_mm: p.min_wall_mm,
                 plate_thickness_mm: p.plate_thickness_mm,
                 colour: p.colour,
+                max_depth_mm: None,
             }))
         }
         ("surface", None, Some(s), None) => {

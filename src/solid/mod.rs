@@ -38,7 +38,8 @@ pub struct SolidOptions {
 pub enum PlateOutline {
     /// The grid's rectangle grown by the margin.
     Rectangle,
-    /// The object's silhouette grown by the margin (at least one cell), holes filled.
+    /// The object's silhouette grown by the margin, holes filled: the outline lies at most the margin (and at
+    /// least 1.5 cells) beyond the centres of the mask's outer cells.
     Silhouette,
 }
 
@@ -88,6 +89,8 @@ pub struct SolidReport {
     pub triangle_count: usize,
     /// Largest vertical distance between the top and the height field over all cells.
     pub max_top_error: Real,
+    /// Height range (max − min) of the top's vertices: 0 when the top is the flat plane.
+    pub top_depth: Real,
     /// Size of the solid along x, y and z.
     pub size: [Real; 3],
     /// The checks (all hold, or the build fails).
@@ -108,7 +111,9 @@ pub fn build_solid(field: &HeightField, options: &SolidOptions) -> Result<(Solid
     // Whole cells, rounded down, so the solid never outgrows the size it was fitted to.
     let margin_cells = (options.margin / g.cell_size + 1e-9).floor() as usize;
     if options.outline == PlateOutline::Silhouette {
-        return build_silhouette_solid(field, options, margin_cells.max(1));
+        // The outline runs through cell corners, half a cell beyond the grown mask: keep it within the margin.
+        let radius = (options.margin / g.cell_size - 0.5 + 1e-9).floor().max(1.0) as usize;
+        return build_silhouette_solid(field, options, radius);
     }
     let pad = margin_cells;
     let (w, h) = (g.width + 2 * pad, g.height + 2 * pad);
@@ -256,8 +261,16 @@ fn finish(
     if !checks.is_valid() {
         return Err(Error::new(ErrorKind::Internal, format!("the solid failed its checks: {checks:?}")));
     }
-    let report =
-        SolidReport { top_triangle_count, triangle_count: triangles.len(), max_top_error, size, checks };
+    let top = triangles[..top_triangle_count].iter().flatten().map(|&i| positions[i as usize].z);
+    let (top_lo, top_hi) = top.fold((Real::INFINITY, Real::NEG_INFINITY), |(l, h), z| (l.min(z), h.max(z)));
+    let report = SolidReport {
+        top_triangle_count,
+        triangle_count: triangles.len(),
+        max_top_error,
+        top_depth: (top_hi - top_lo).max(0.0),
+        size,
+        checks,
+    };
     Ok((Solid { positions, triangles, origin: lo }, report))
 }
 

@@ -22,10 +22,13 @@ const BASE_SPACING: f64 = 4.0;
 /// length `TOP_SPACING · H` over a wall of height `H` gives angles of at least `atan(2 / TOP_SPACING)` (11°).
 pub(super) const TOP_SPACING: f64 = 10.0;
 
+/// Steiner points and triangles over a polygon's vertices and them.
+type Refined = (Vec<[f64; 2]>, Vec<[usize; 3]>);
+
 /// A constrained Delaunay triangulation of a simple polygon (`ring`, either orientation), refined inside to
 /// the angle limit without splitting its edges. Returns the Steiner points and the triangles, whose indices
 /// are ring indices below `ring.len()` and Steiner points above, in the polygon's plane counter-clockwise.
-fn refine_polygon(ring: &[[f64; 2]]) -> Result<(Vec<[f64; 2]>, Vec<[usize; 3]>)> {
+fn refine_polygon(ring: &[[f64; 2]]) -> Result<Refined> {
     type Cdt = ConstrainedDelaunayTriangulation<Point2<f64>>;
     let internal =
         |what: &str| Error::new(ErrorKind::Internal, format!("meshing a wall or the back: {what}"));
@@ -107,7 +110,7 @@ pub(super) fn wall(
     let (first, last) = (positions[chain[0] as usize], positions[chain[chain.len() - 1] as usize]);
     let (dx, dy) = (last.x - first.x, last.y - first.y);
     let length = (dx * dx + dy * dy).sqrt();
-    if !(length > 0.0) {
+    if length.is_nan() || length <= 0.0 {
         return Err(Error::new(ErrorKind::Internal, "a wall of no length"));
     }
     let (dx, dy) = (dx / length, dy / length);
@@ -138,7 +141,7 @@ pub(super) fn wall(
         let point = |i: usize| if i < ring.len() { ring[i] } else { steiner[i - ring.len()] };
         let mut split = vec![false; us.len() - 1];
         for t in &tris {
-            let [a, b, c] = t.map(|i| point(i));
+            let [a, b, c] = t.map(&point);
             if min_angle_deg(flat(a), flat(b), flat(c)) >= 0.75 * ANGLE_LIMIT_DEG {
                 continue;
             }

@@ -242,3 +242,220 @@ fn hm_benchmark_maps_beat_the_reference_triangle_counts() {
     assert!(report.triangle_count <= 30_460, "{} triangles", report.triangle_count);
     assert!(report.max_top_error <= 0.001 * (hi - lo));
 }
+
+/// The smallest angle of the walls (vertical triangles) and the back (on the bed) of an STL as written.
+fn min_wall_and_back_angle(mesh: &hollowface::mesh::Mesh) -> (f64, usize) {
+    let p = mesh.positions();
+    let (mut angle, mut count) = (90.0f64, 0);
+    for t in mesh.triangles() {
+        let [a, b, c] = t.map(|i| p[i as usize]);
+        let n = (b - a).cross(&(c - a));
+        let on_bed = [a, b, c].iter().all(|v| v.z.abs() < 1e-4);
+        if on_bed || n.z.abs() < 1e-6 * n.norm() {
+            angle = angle.min(hollowface::solid::min_angle_deg(a, b, c));
+            count += 1;
+        }
+    }
+    (angle, count)
+}
+
+#[test]
+fn walls_and_back_of_a_long_boundary_have_no_slivers() {
+    // A height map with hills, cliffs and flat stretches all along its boundary, printed thin and thick.
+    let tmp = TempDir::new("print-walls");
+    let (w, h) = (400, 300);
+    let samples: Vec<u16> = (0..w * h)
+        .map(|k| {
+            let (i, j) = ((k / w) as f64, (k % w) as f64);
+            let v = if j < 80.0 { 0.0 } else { 0.5 + 0.5 * (j * 0.11).sin() * (i * 0.07).cos() };
+            let cliff = if (i as usize / 37).is_multiple_of(2) { 0.3 } else { 0.0 };
+            ((v * 0.7 + cliff) * 65535.0) as u16
+        })
+        .collect();
+    let png = hollowface::io::image::encode_grey16(w, h, &samples).unwrap();
+    std::fs::write(tmp.join("hills.png"), png).unwrap();
+    for plate in ["0.6", "2", "8"] {
+        let args = [
+            "print",
+            "hills.png",
+            "--profile",
+            "bambu-a1",
+            "--width-mm",
+            "200",
+            "--depth-mm",
+            "6",
+            "--max-error-mm",
+            "0.01",
+            "--plate-mm",
+            plate,
+            "-o",
+            "hills.stl",
+            "-q",
+        ];
+        let out = hollowface(tmp.path(), &args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        check_admesh(&tmp.join("hills.stl"));
+        let mesh =
+            hollowface::io::stl::decode_stl(&std::fs::read(tmp.join("hills.stl")).unwrap(), "hills").unwrap();
+        let (angle, count) = min_wall_and_back_angle(&mesh);
+        assert!(angle >= 5.0 && count > 20, "plate {plate} mm: {count} triangles, smallest angle {angle}°");
+    }
+}
+
+#[test]
+fn silhouette_plates_fit_every_printer_at_the_default_size() {
+    let tmp = TempDir::new("print-silhouette");
+    let out = hollowface(
+        tmp.path(),
+        &["demo", "-q", "--resolution", "96", "--size", "32", "--angles", "0", "-o", "d"],
+    );
+    assert!(out.status.success());
+    for profile in hollowface::io::profile::builtin_profiles().unwrap() {
+        let Profile::Printer(printer) = profile else { continue };
+        let id = printer.id.as_str();
+        let out = hollowface(
+            tmp.path(),
+            &["print", "d", "--profile", id, "--outline", "silhouette", "-o", "s.stl", "-q"],
+        );
+        assert!(out.status.success(), "{id}: {}", String::from_utf8_lossy(&out.stderr));
+        let mesh = hollowface::io::stl::decode_stl(&std::fs::read(tmp.join("s.stl")).unwrap(), "s").unwrap();
+        let (lo, hi) = mesh.bounds();
+        let [bx, by, bz] = printer.build_volume_mm;
+        let size = hi - lo;
+        assert!(size.x <= bx + 1e-3 && size.y <= by + 1e-3 && size.z <= bz, "{id}: {size:?} on {bx} × {by}");
+        assert!(size.x > 0.9 * bx || size.y > 0.9 * by, "{id}: {size:?} does not fill the bed");
+        let (angle, _) = min_wall_and_back_angle(&mesh);
+        assert!(angle >= 5.0, "{id}: {angle}°");
+    }
+}
+
+#[test]
+fn the_canvas_depth_cap_holds_at_the_default_size() {
+    let tmp = TempDir::new("print-canvas");
+    let out = hollowface(
+        tmp.path(),
+        &["demo", "-q", "--resolution", "96", "--size", "32", "--angles", "0", "-o", "d"],
+    );
+    assert!(out.status.success());
+    let out = hollowface(tmp.path(), &["print", "d", "--profile", "canvas-oil", "-o", "c.stl"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("capped at 10 mm"), "{stderr}");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tmp.join("c.json")).unwrap()).unwrap();
+    let depth = report["print"]["depth_mm"].as_f64().unwrap();
+    assert!((9.5..=10.0 + 1e-9).contains(&depth), "depth {depth}");
+    assert!(report["print"]["warnings"][0]["message"].as_str().unwrap().contains("capped"));
+    // Asked in mm, a depth beyond the cap is an error.
+    let out =
+        hollowface(tmp.path(), &["print", "d", "--profile", "canvas-oil", "--depth-mm", "12", "-o", "x.stl"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("at most 10 mm"));
+}
+
+#[test]
+fn textures_stay_registered_on_turned_prints() {
+    // A tall relief (it fits the 332 × 190 mm bed only turned) with an albedo that differs everywhere.
+    let tmp = TempDir::new("print-texture");
+    let (w, h) = (24, 61);
+    let grid =
+        hollowface::heightfield::Grid { width: w, height: h, cell_size: 1.0, origin_x: 5.0, origin_y: 70.0 };
+    let mut field = hollowface::heightfield::HeightField::empty(grid);
+    let mut albedo = vec![[0.0; 3]; w * h];
+    for i in 0..h {
+        for j in 0..w {
+            let k = grid.index(i, j);
+            field.mask[k] = true;
+            field.height[k] = 2.0 + (j as f64 * 0.4).sin() + (i as f64 * 0.2).cos();
+            albedo[k] = [j as f32 / (w - 1) as f32, i as f32 / (h - 1) as f32, 0.5];
+        }
+    }
+    field.albedo = Some(albedo);
+    let relief = hollowface::relief::Relief {
+        lambda: vec![1.0; w * h],
+        field,
+        mode: hollowface::relief::ReliefMode::Object,
+    };
+    std::fs::create_dir_all(tmp.join("r")).unwrap();
+    let files = hollowface::io::relief_dir::encode_relief(
+        &relief,
+        "mm",
+        serde_json::json!({}),
+        serde_json::json!({}),
+    )
+    .unwrap();
+    for (name, bytes) in files {
+        std::fs::write(tmp.join("r").join(name), bytes).unwrap();
+    }
+    let out = hollowface(
+        tmp.path(),
+        &["print", "r", "--profile", "hp-jet-fusion-580", "--margin-mm", "0", "-o", "t.stl", "-q"],
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tmp.join("t.json")).unwrap()).unwrap();
+    assert_eq!(report["print"]["rotated"], true);
+    let s = report["print"]["scale"].as_f64().unwrap();
+    let (mesh, _) = hollowface::io::obj::load_obj(&tmp.join("t.obj")).unwrap();
+    let uv = mesh.corner_uv().unwrap();
+    let base = mesh.bounds().0.z + 1e-6;
+    let mut checked = 0;
+    for (c, &v) in mesh.triangles().iter().flatten().enumerate() {
+        let p = mesh.positions()[v as usize];
+        if p.z <= base + report["print"]["plate_mm"].as_f64().unwrap() {
+            continue; // walls and back
+        }
+        // Turned by 90°: the relief's columns run along y, its rows along x (row 0 at x = 0).
+        let (row, col) = (p.x / s, p.y / s);
+        let [u, v] = uv[c];
+        let (texel_col, texel_row) = (u as f64 * w as f64 - 0.5, (1.0 - v as f64) * h as f64 - 0.5);
+        assert!(
+            (texel_col - col).abs() < 0.01 && (texel_row - row).abs() < 0.01,
+            "vertex at cell ({row}, {col}) textured from texel ({texel_row}, {texel_col})"
+        );
+        checked += 1;
+    }
+    assert!(checked > 50, "{checked} corners checked");
+}
+
+#[test]
+fn depths_that_print_flat_or_cannot_be_reached_are_warned_about() {
+    let tmp = TempDir::new("print-depth-warnings");
+    let out = hollowface(
+        tmp.path(),
+        &["demo", "-q", "--resolution", "96", "--size", "32", "--angles", "0", "-o", "d"],
+    );
+    assert!(out.status.success());
+    for (depth, needle) in [("0.2", "print almost flat"), ("250", "cannot be reached")] {
+        let args = [
+            "print",
+            "d",
+            "--profile",
+            "prusa-mk4",
+            "--height-mm",
+            "100",
+            "--depth-mm",
+            depth,
+            "-o",
+            "w.stl",
+        ];
+        let out = hollowface(tmp.path(), &args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{depth}: {stderr}");
+        assert!(stderr.contains(needle), "{depth}: `{stderr}` lacks `{needle}`");
+        let report: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(tmp.join("w.json")).unwrap()).unwrap();
+        let warnings = report["print"]["warnings"].as_array().unwrap();
+        assert!(
+            warnings.iter().any(|w| w["message"].as_str().unwrap().contains(needle)),
+            "{depth}: {warnings:?}"
+        );
+    }
+    // Nothing of the relief would remain: an error.
+    let args =
+        ["print", "d", "--profile", "prusa-mk4", "--height-mm", "100", "--depth-mm", "0.07", "-o", "x.stl"];
+    let out = hollowface(tmp.path(), &args);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nothing of it would remain"));
+    assert!(!tmp.join("x.stl").exists());
+}
