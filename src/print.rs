@@ -364,7 +364,8 @@ fn build_print(
         ));
     }
     let (mut solid, solid_report) = build_solid(&relief_mm.field, &solid_options)?;
-    if solid_report.top_depth <= 0.0 {
+    // (A relief flat from the start, such as a blank height map, only gets the warning below.)
+    if solid_report.top_depth <= 0.0 && depth_mm > 0.0 {
         return Err(Error::new(
             ErrorKind::InvalidOptions,
             format!(
