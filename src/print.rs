@@ -318,6 +318,23 @@ fn target_depth(
 /// Sizing: the scale, the object's size in mm, the depth aimed at and the warnings so far.
 type Sizing = (Real, [Real; 2], Option<Real>, Vec<crate::Warning>);
 
+/// The largest slope error of the default top over the smallest feature the print has, degrees.
+pub const DEFAULT_SLOPE_ERROR_DEG: Real = 2.5;
+
+/// The default largest vertical error of a printed top, mm: the error that tilts the surface by at most
+/// [`DEFAULT_SLOPE_ERROR_DEG`] over the smallest feature in the plane (the printer's nozzle or pixel, or
+/// the relief's cell where that is coarser), and never more than just under half a layer.
+///
+/// The illusion lives in the shading, and shading follows the surface's normal: a vertical error `e`
+/// over a feature `f` tilts the normal by `atan(e / f)`, so a bound on the height alone (half a layer,
+/// 0.1 mm) flattens every detail finer than a few millimetres. With a 0.4 mm nozzle this gives 0.017 mm;
+/// on the demo relief the top then keeps 0.96 of the band-pass detail and a Laplacian correlation of
+/// 0.92 at the nozzle's scale against a top at 0.001 mm (`tests/integration/print_detail.rs`).
+pub fn default_max_error_mm(printer: &PrinterProfile, cell_mm: Real) -> Real {
+    let feature = printer.xy_resolution_mm.max(cell_mm);
+    (DEFAULT_SLOPE_ERROR_DEG.to_radians().tan() * feature).min(0.49 * printer.layer_height_mm.default)
+}
+
 /// The solid of a relief in mm, placed on the bed, and the report.
 fn build_print(
     mut relief_mm: Relief,
@@ -338,7 +355,8 @@ fn build_print(
             depth_mm = cap;
         }
     }
-    let max_error = options.max_error_mm.unwrap_or(0.49 * layer.default);
+    let max_error =
+        options.max_error_mm.unwrap_or_else(|| default_max_error_mm(printer, relief_mm.field.grid.cell_size));
     let plate = options.plate_mm.unwrap_or(printer.plate_thickness_mm);
     if !(plate.is_finite() && plate > 0.0) {
         return Err(Error::new(ErrorKind::InvalidOptions, "the plate must be thicker than 0 mm"));

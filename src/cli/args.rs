@@ -196,7 +196,7 @@ pub struct PrintTuning {
     /// The relief's depth as a fraction of the object's height (default 1/40 = 0.025, the paper's thin face).
     #[arg(long, value_name = "R")]
     pub depth_ratio: Option<f64>,
-    /// Largest vertical error of the top surface in mm (default: just below half the profile's layer height).
+    /// Largest vertical error of the top surface in mm (default: a slope error of at most 2.5° over the profile's nozzle or pixel, at most half a layer).
     #[arg(long, value_name = "MM")]
     pub max_error_mm: Option<f64>,
     /// Backing-plate thickness in mm (default: the profile's).

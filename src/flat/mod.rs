@@ -374,8 +374,7 @@ fn make_insert(
             }
         }
     }
-    let layer = printer.layer_height_mm;
-    let max_error = options.max_error_mm.unwrap_or(0.49 * layer.default);
+    let max_error = options.max_error_mm.unwrap_or_else(|| crate::print::default_max_error_mm(printer, cs));
     let plate = options.plate_mm.unwrap_or(printer.plate_thickness_mm);
     let solid_options = SolidOptions::new(max_error, plate)
         .with_outline(PlateOutline::Silhouette)

@@ -13,6 +13,7 @@ mod portrait;
 mod preview;
 mod print;
 mod print_3mf;
+mod print_detail;
 mod relief;
 mod util;
 mod weights;
