@@ -3,7 +3,6 @@
 use crate::papercraft::context::Ctx;
 use crate::papercraft::geom::*;
 use crate::papercraft::net::{Hinge, NetFace};
-use std::collections::HashMap;
 
 /// Flattened piece in local coordinates.
 pub(super) struct LocalPiece {
@@ -13,14 +12,14 @@ pub(super) struct LocalPiece {
 }
 
 pub(super) fn flatten(ctx: &Ctx, faces: &[u32], hinge_edges: &[u32]) -> LocalPiece {
-    let mut adj: HashMap<u32, Vec<(u32, u32)>> = HashMap::new();
+    let mut adj: FastMap<u32, Vec<(u32, u32)>> = FastMap::default();
     for &e in hinge_edges {
         let o = &ctx.topo.edges[e as usize].occ;
         adj.entry(o[0].0).or_default().push((e, o[1].0));
         adj.entry(o[1].0).or_default().push((e, o[0].0));
     }
     let root = *faces.iter().min().unwrap();
-    let mut index: HashMap<u32, usize> = HashMap::new();
+    let mut index: FastMap<u32, usize> = FastMap::default();
     let mut out = LocalPiece { faces: vec![root], pos: vec![ctx.canonical(root)], hinges: Vec::new() };
     index.insert(root, 0);
     let mut head = 0;
@@ -86,7 +85,7 @@ pub(super) fn outline_loops(
             segs.push((key(t[k], a), key(t[(k + 1) % 3], b), a));
         }
     }
-    let mut by_start: HashMap<Key, Vec<usize>> = HashMap::new();
+    let mut by_start: FastMap<Key, Vec<usize>> = FastMap::default();
     for (i, s) in segs.iter().enumerate() {
         by_start.entry(s.0).or_default().push(i);
     }
