@@ -30,7 +30,7 @@ fn flatten_all(ctx: &Ctx, isl: &Islands) -> Parts {
     }
     let mut is_hinge = vec![false; ctx.topo.edges.len()];
     for &i in &order {
-        for &e in &isl.hinges[i] {
+        for &e in isl.hinges[i].iter() {
             is_hinge[e as usize] = true;
         }
     }

@@ -227,7 +227,7 @@ fn repair(ctx: &Ctx, isl: &mut Islands, order: &[u32], small_frac: f64) {
                 continue;
             }
             let mut cands: Vec<(usize, u32, u32, u32)> = Vec::new();
-            for &f in &isl.faces[s as usize] {
+            for &f in isl.faces[s as usize].iter() {
                 for &e in &ctx.topo.face_edges[f as usize] {
                     let ed = &ctx.topo.edges[e as usize];
                     if !ed.hinge_ok {

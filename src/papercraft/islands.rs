@@ -3,16 +3,24 @@
 
 use crate::papercraft::context::{Ctx, EPS_OVERLAP};
 use crate::papercraft::geom::*;
+use std::rc::Rc;
 
-/// Islands during growth.
+/// The value behind a shared island part, taken out (copied when another copy still shares it).
+fn take<T: Clone + Default>(v: &mut Rc<T>) -> T {
+    Rc::unwrap_or_clone(std::mem::take(v))
+}
+
+/// Islands during growth. Each island's faces, hull, grid and hinges are shared (copy on write), so that a
+/// copy kept to undo an attempt costs the per-face arrays only, and the attempt copies just the islands it
+/// changes.
 #[derive(Clone)]
 pub(super) struct Islands {
     pos2: Vec<[P2; 3]>,
     pub of: Vec<u32>,
-    pub faces: Vec<Vec<u32>>,
-    pub hull: Vec<Vec<P2>>,
-    pub grid: Vec<Grid>,
-    pub hinges: Vec<Vec<u32>>,
+    pub faces: Vec<Rc<Vec<u32>>>,
+    pub hull: Vec<Rc<Vec<P2>>>,
+    pub grid: Vec<Rc<Grid>>,
+    pub hinges: Vec<Rc<Vec<u32>>>,
     pub anchor: Vec<bool>,
     pub dirty: Vec<bool>,
     /// Joins may not close the star of a vertex whose defect is below this
@@ -54,12 +62,12 @@ impl Islands {
         self.pos2[f as usize] = p;
         let id = self.faces.len() as u32;
         self.of[f as usize] = id;
-        self.faces.push(vec![f]);
-        self.hull.push(convex_hull(p.to_vec()));
+        self.faces.push(Rc::new(vec![f]));
+        self.hull.push(Rc::new(convex_hull(p.to_vec())));
         let mut g = Grid::new(ctx.cell);
         g.insert(f, &bbox(&p));
-        self.grid.push(g);
-        self.hinges.push(Vec::new());
+        self.grid.push(Rc::new(g));
+        self.hinges.push(Rc::default());
         self.anchor.push(false);
         self.dirty.push(true);
     }
@@ -81,14 +89,14 @@ impl Islands {
             (ib, ia, g, f)
         };
         let t = self.onto(ctx, e, fm, fs);
-        let mut hp: Vec<P2> = self.hull[stay as usize].clone();
+        let mut hp: Vec<P2> = self.hull[stay as usize].to_vec();
         hp.extend(self.hull[mover as usize].iter().map(|&p| t.apply(p)));
         let hull = convex_hull(hp);
         if !hull_fits(&hull, ctx.grow, ctx.area_w, ctx.area_h) {
             return false;
         }
         if self.guard > 0.0 {
-            for &h in &self.faces[mover as usize] {
+            for &h in self.faces[mover as usize].iter() {
                 for &v in &ctx.tris[h as usize] {
                     if ctx.vdefect[v as usize] < self.guard
                         && ctx.vstar[v as usize].iter().all(|&q| {
@@ -106,7 +114,7 @@ impl Islands {
         }
         let grid = &self.grid[stay as usize];
         let mut moved: Vec<[P2; 3]> = Vec::with_capacity(self.faces[mover as usize].len());
-        for &h in &self.faces[mover as usize] {
+        for &h in self.faces[mover as usize].iter() {
             let tri = self.pos2[h as usize].map(|p| t.apply(p));
             moved.push(tri);
             let tri = &tri;
@@ -124,19 +132,21 @@ impl Islands {
             }
         }
         // commit
-        let mfaces = std::mem::take(&mut self.faces[mover as usize]);
+        let mfaces = take(&mut self.faces[mover as usize]);
+        let grid = Rc::make_mut(&mut self.grid[stay as usize]);
         for (h, tri) in mfaces.iter().zip(moved) {
             self.pos2[*h as usize] = tri;
             self.of[*h as usize] = stay;
-            self.grid[stay as usize].insert(*h, &bbox(&tri));
+            grid.insert(*h, &bbox(&tri));
         }
-        self.faces[stay as usize].extend(mfaces);
-        self.grid[mover as usize] = Grid::default();
-        self.hull[stay as usize] = hull;
-        self.hull[mover as usize].clear();
-        let mh = std::mem::take(&mut self.hinges[mover as usize]);
-        self.hinges[stay as usize].extend(mh);
-        self.hinges[stay as usize].push(e);
+        Rc::make_mut(&mut self.faces[stay as usize]).extend(mfaces);
+        self.grid[mover as usize] = Rc::default();
+        self.hull[stay as usize] = Rc::new(hull);
+        self.hull[mover as usize] = Rc::default();
+        let mh = take(&mut self.hinges[mover as usize]);
+        let hinges = Rc::make_mut(&mut self.hinges[stay as usize]);
+        hinges.extend(mh);
+        hinges.push(e);
         self.hinge[e as usize] = true;
         let anch = self.anchor[stay as usize] || self.anchor[mover as usize];
         self.anchor[stay as usize] = anch;
@@ -192,13 +202,13 @@ impl Islands {
 
     /// Dissolve island `i` into single faces.
     pub fn dissolve(&mut self, ctx: &Ctx, i: u32) -> Vec<u32> {
-        let fs = std::mem::take(&mut self.faces[i as usize]);
-        for &e in &self.hinges[i as usize] {
+        let fs = take(&mut self.faces[i as usize]);
+        for &e in self.hinges[i as usize].iter() {
             self.hinge[e as usize] = false;
         }
-        self.hinges[i as usize].clear();
-        self.hull[i as usize].clear();
-        self.grid[i as usize] = Grid::default();
+        self.hinges[i as usize] = Rc::default();
+        self.hull[i as usize] = Rc::default();
+        self.grid[i as usize] = Rc::default();
         for &f in &fs {
             self.singleton(ctx, f);
         }
@@ -208,10 +218,10 @@ impl Islands {
     /// Remove faces `remove` from island `i`: they become single faces and the
     /// rest splits into the components of the remaining hinge forest (frames kept).
     pub fn split_out(&mut self, ctx: &Ctx, i: u32, remove: &[u32]) {
-        let faces = std::mem::take(&mut self.faces[i as usize]);
-        let hinges = std::mem::take(&mut self.hinges[i as usize]);
-        self.hull[i as usize].clear();
-        self.grid[i as usize] = Grid::default();
+        let faces = take(&mut self.faces[i as usize]);
+        let hinges = take(&mut self.hinges[i as usize]);
+        self.hull[i as usize] = Rc::default();
+        self.grid[i as usize] = Rc::default();
         let mut idx: FastMap<u32, usize> = FastMap::default();
         for (k, &f) in faces.iter().enumerate() {
             idx.insert(f, k);
@@ -244,27 +254,27 @@ impl Islands {
             }
             let r = find(&mut uf, k);
             let id = *comp.entry(r).or_insert_with(|| {
-                self.faces.push(Vec::new());
-                self.hull.push(Vec::new());
-                self.grid.push(Grid::new(ctx.cell));
-                self.hinges.push(Vec::new());
+                self.faces.push(Rc::default());
+                self.hull.push(Rc::default());
+                self.grid.push(Rc::new(Grid::new(ctx.cell)));
+                self.hinges.push(Rc::default());
                 self.anchor.push(false);
                 self.dirty.push(true);
                 (self.faces.len() - 1) as u32
             });
-            self.faces[id as usize].push(f);
+            Rc::make_mut(&mut self.faces[id as usize]).push(f);
             self.of[f as usize] = id;
             let b = bbox(&self.pos2[f as usize]);
-            self.grid[id as usize].insert(f, &b);
+            Rc::make_mut(&mut self.grid[id as usize]).insert(f, &b);
         }
         for &e in &kept_h {
             let f = ctx.topo.edges[e as usize].occ[0].0;
             let id = self.of[f as usize];
-            self.hinges[id as usize].push(e);
+            Rc::make_mut(&mut self.hinges[id as usize]).push(e);
         }
         for &id in comp.values() {
             let pts: Vec<P2> = self.faces[id as usize].iter().flat_map(|&f| self.pos2[f as usize]).collect();
-            self.hull[id as usize] = convex_hull(pts);
+            self.hull[id as usize] = Rc::new(convex_hull(pts));
         }
         for &f in remove {
             self.singleton(ctx, f);
@@ -274,7 +284,7 @@ impl Islands {
     /// Cut hinge `e` of island `i`: the island splits into the two halves of its hinge tree (frames kept).
     pub fn cut_hinge(&mut self, ctx: &Ctx, i: u32, e: u32) {
         self.hinge[e as usize] = false;
-        self.hinges[i as usize].retain(|&x| x != e);
+        Rc::make_mut(&mut self.hinges[i as usize]).retain(|&x| x != e);
         self.split_out(ctx, i, &[]);
     }
 
