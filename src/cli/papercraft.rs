@@ -309,6 +309,8 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
     });
     out.write("report.json", &serde_json::to_vec_pretty(&report)?)?;
     out.commit()?;
-    stage.done(format!("{} ({} pages)", Path::new(&args.output).display(), craft.net.pages));
+    let pages = craft.net.pages;
+    let plural = if pages == 1 { "page" } else { "pages" };
+    stage.done(format!("{} ({pages} {plural})", Path::new(&args.output).display()));
     Ok(report)
 }
