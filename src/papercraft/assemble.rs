@@ -5,7 +5,7 @@ use crate::papercraft::context::Ctx;
 use crate::papercraft::flatten::{LocalPiece, flatten, outline_loops};
 use crate::papercraft::geom::*;
 use crate::papercraft::islands::Islands;
-use crate::papercraft::labels::{LabelPlacer, LabelStats, label_box};
+use crate::papercraft::labels::{LabelPlacer, LabelStats, Side, label_box};
 use crate::papercraft::net::*;
 use crate::papercraft::tabs::{TabPlacer, TabStats};
 
@@ -81,7 +81,8 @@ fn cut_edges(ctx: &Ctx, parts: &Parts) -> (Vec<CutEdge>, TabStats, LabelStats, V
             [0, 1].map(|s| {
                 let c = &cand[s];
                 let tab = chosen.as_ref().filter(|t| t.0 == s).map(|t| t.1.as_slice());
-                labels.place(c.piece, c.face, ci + 1, c.a, c.b, &locals[c.piece].pos[c.face], tab)
+                let tri = locals[c.piece].pos[c.face];
+                labels.place(Side { piece: c.piece, face: c.face, a: c.a, b: c.b, tri }, ci + 1, tab)
             })
         })
         .collect();

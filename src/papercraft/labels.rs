@@ -63,12 +63,21 @@ pub(super) struct LabelStats {
     pub collisions: usize,
 }
 
-/// A label placed inside a face, with what it was placed from (so that it can make room for another).
+/// One side of a cut edge: the segment `a → b` of face `face` (corners `tri`) of `piece`, in the piece's
+/// frame.
+#[derive(Clone, Copy)]
+pub(super) struct Side {
+    pub piece: usize,
+    pub face: usize,
+    pub a: P2,
+    pub b: P2,
+    pub tri: [P2; 3],
+}
+
+/// A label placed inside a face, with the side it belongs to (so that it can make room for another).
 struct InFace {
     handle: usize,
-    a: P2,
-    b: P2,
-    tri: [P2; 3],
+    side: Side,
 }
 
 /// Places the labels piece by piece (local frames), each clear of the earlier ones; a label that would
@@ -184,23 +193,16 @@ impl LabelPlacer {
         None
     }
 
-    /// A label inside face `tri` beside its side `a → b`, at one of `sizes`.
-    fn search_face(
-        &self,
-        piece: usize,
-        number: usize,
-        a: P2,
-        b: P2,
-        tri: &[P2; 3],
-        sizes: &[f64],
-    ) -> Option<Label> {
+    /// A label inside the side's face beside it, at one of `sizes`.
+    fn search_face(&self, side: &Side, number: usize, sizes: &[f64]) -> Option<Label> {
+        let Side { piece, a, b, tri, .. } = *side;
         let u = mul(sub(b, a), 1.0 / dist(a, b).max(1e-12));
         let c = tri.iter().copied().find(|&p| dist(p, a) > 1e-12 && dist(p, b) > 1e-12).unwrap_or(tri[2]);
         let inward = if cross(u, sub(c, a)) > 0.0 { [-u[1], u[0]] } else { [u[1], -u[0]] };
         // towards the edge's end first: the labels of a face's edges (corner order) then turn like a
         // pinwheel and leave each other room
         let ts = [0.62, 0.56, 0.68, 0.5, 0.74, 0.44, 0.38, 0.8, 0.32, 0.26];
-        self.search(piece, number, a, b, inward, tri, sizes, &ts, GAP_MM)
+        self.search(piece, number, a, b, inward, &tri, sizes, &ts, GAP_MM)
     }
 
     /// The sizes from `top` down to `low` in steps of 10 %.
@@ -215,20 +217,11 @@ impl LabelPlacer {
         v
     }
 
-    /// The label of one side `a → b` of a cut edge on face `face` (`tri`) of `piece`, on `tab` (the side's
-    /// tab polygon, base `a`, `b` first) when it fits there at full size or at least [`MIN_LABEL_MM`];
-    /// returns its handle.
-    #[allow(clippy::too_many_arguments)]
-    pub fn place(
-        &mut self,
-        piece: usize,
-        face: usize,
-        number: usize,
-        a: P2,
-        b: P2,
-        tri: &[P2; 3],
-        tab: Option<&[P2]>,
-    ) -> usize {
+    /// The label numbered `number` of one side of a cut edge, on `tab` (the side's tab polygon, base `a`,
+    /// `b` first) when it fits there at full size or at least [`MIN_LABEL_MM`], else in its face; returns
+    /// its handle.
+    pub fn place(&mut self, side: Side, number: usize, tab: Option<&[P2]>) -> usize {
+        let Side { piece, a, b, tri, .. } = side;
         let full = self.label_mm;
         let usable = Self::sizes(full, MIN_LABEL_MM.min(full));
         if let Some(poly) = tab {
@@ -243,51 +236,36 @@ impl LabelPlacer {
                 return self.commit(piece, l);
             }
         }
-        if let Some(l) = self.search_face(piece, number, a, b, tri, &usable) {
-            return self.commit_in_face(piece, face, l, a, b, tri);
-        }
-        if let Some(l) = self.make_room(piece, face, number, a, b, tri, &usable) {
-            return self.commit_in_face(piece, face, l, a, b, tri);
+        if let Some(l) =
+            self.search_face(&side, number, &usable).or_else(|| self.make_room(&side, number, &usable))
+        {
+            let handle = self.commit(piece, l);
+            self.in_face.entry((piece, side.face)).or_default().push(InFace { handle, side });
+            return handle;
         }
         let small = Self::sizes(MIN_LABEL_MM.min(full) * 0.9, FLOOR_MM);
-        let label = self.search_face(piece, number, a, b, tri, &small).unwrap_or_else(|| {
-            let l = fallback(number, a, b, tri, FLOOR_MM.max(full.min(MIN_LABEL_MM) * 0.25));
+        let label = self.search_face(&side, number, &small).unwrap_or_else(|| {
+            let l = fallback(number, a, b, &tri, FLOOR_MM.max(full.min(MIN_LABEL_MM) * 0.25));
             self.collisions +=
-                usize::from(!self.free(piece, &label_box(&l)) || !inside(&label_box(&l), tri, 0.0));
+                usize::from(!self.free(piece, &label_box(&l)) || !inside(&label_box(&l), &tri, 0.0));
             l
         });
         self.commit(piece, label)
     }
 
-    fn commit_in_face(&mut self, piece: usize, face: usize, l: Label, a: P2, b: P2, tri: &[P2; 3]) -> usize {
-        let handle = self.commit(piece, l);
-        self.in_face.entry((piece, face)).or_default().push(InFace { handle, a, b, tri: *tri });
-        handle
-    }
-
     /// A place at a usable size made by moving one of the face's earlier labels: without it the new label
     /// fits, and then it fits again elsewhere; that label is moved and the new one returned.
-    #[allow(clippy::too_many_arguments)]
-    fn make_room(
-        &mut self,
-        piece: usize,
-        face: usize,
-        number: usize,
-        a: P2,
-        b: P2,
-        tri: &[P2; 3],
-        usable: &[f64],
-    ) -> Option<Label> {
-        let others: Vec<(usize, P2, P2, [P2; 3])> =
-            self.in_face.get(&(piece, face))?.iter().map(|o| (o.handle, o.a, o.b, o.tri)).collect();
-        for (handle, oa, ob, otri) in others {
-            let (op, obox) = self.box_of[handle];
-            debug_assert_eq!(op, piece);
+    fn make_room(&mut self, side: &Side, number: usize, usable: &[f64]) -> Option<Label> {
+        let piece = side.piece;
+        let others: Vec<(usize, Side)> =
+            self.in_face.get(&(piece, side.face))?.iter().map(|o| (o.handle, o.side)).collect();
+        for (handle, other) in others {
+            let (_, obox) = self.box_of[handle];
             self.dead[piece][obox] = true;
-            if let Some(l) = self.search_face(piece, number, a, b, tri, usable) {
+            if let Some(l) = self.search_face(side, number, usable) {
                 let trial = self.insert_box(piece, &l);
                 let onumber = self.labels[handle].number;
-                if let Some(moved) = self.search_face(piece, onumber, oa, ob, &otri, usable) {
+                if let Some(moved) = self.search_face(&other, onumber, usable) {
                     self.dead[piece][trial] = true;
                     let id = self.insert_box(piece, &moved);
                     self.box_of[handle] = (piece, id);
@@ -357,13 +335,14 @@ mod placement_tests {
     fn two_digit_label_fits_an_equilateral_face() {
         let tri = [[0.0, 0.0], [7.8, 0.0], [3.9, 6.75]];
         let mut lp = LabelPlacer::new(1, 5.0, 2.0);
-        let h = lp.place(0, 0, 42, tri[0], tri[1], &tri, None);
+        let side = |a: usize, b: usize| Side { piece: 0, face: 0, a: tri[a], b: tri[b], tri };
+        let h = lp.place(side(0, 1), 42, None);
         let l = lp.label(h);
         eprintln!("{l:?} {:?}", label_box(l));
         assert!(l.size >= 2.0, "{l:?}");
-        let h = lp.place(0, 0, 43, tri[1], tri[2], &tri, None);
+        let h = lp.place(side(1, 2), 43, None);
         assert!(lp.label(h).size >= 2.0, "{:?}", lp.label(h));
-        let h = lp.place(0, 0, 44, tri[2], tri[0], &tri, None);
+        let h = lp.place(side(2, 0), 44, None);
         assert!(lp.label(h).size >= 2.0, "{:?}", lp.label(h));
     }
 }
