@@ -87,8 +87,8 @@ pub(super) struct LabelPlacer {
     boxes: Vec<Vec<[P2; 4]>>,
     /// Boxes of labels that moved (their grid entries stay).
     dead: Vec<Vec<bool>>,
-    /// Per label: its piece and its box's index.
-    box_of: Vec<(usize, usize)>,
+    /// Per label: its box's index in its piece.
+    box_of: Vec<usize>,
     labels: Vec<Label>,
     /// The labels inside each (piece, face), at full size.
     in_face: FastMap<(usize, usize), Vec<InFace>>,
@@ -149,7 +149,7 @@ impl LabelPlacer {
 
     fn commit(&mut self, piece: usize, label: Label) -> usize {
         let id = self.insert_box(piece, &label);
-        self.box_of.push((piece, id));
+        self.box_of.push(id);
         self.labels.push(label);
         self.labels.len() - 1
     }
@@ -260,7 +260,7 @@ impl LabelPlacer {
         let others: Vec<(usize, Side)> =
             self.in_face.get(&(piece, side.face))?.iter().map(|o| (o.handle, o.side)).collect();
         for (handle, other) in others {
-            let (_, obox) = self.box_of[handle];
+            let obox = self.box_of[handle];
             self.dead[piece][obox] = true;
             if let Some(l) = self.search_face(side, number, usable) {
                 let trial = self.insert_box(piece, &l);
@@ -268,7 +268,7 @@ impl LabelPlacer {
                 if let Some(moved) = self.search_face(&other, onumber, usable) {
                     self.dead[piece][trial] = true;
                     let id = self.insert_box(piece, &moved);
-                    self.box_of[handle] = (piece, id);
+                    self.box_of[handle] = id;
                     self.labels[handle] = moved;
                     return Some(l);
                 }

@@ -1,6 +1,6 @@
 //! Printing: watertight solids checked by admesh, depth on target, footprint on the bed, bad input.
 
-use super::util::{TempDir, check_admesh, hollowface, shared_data};
+use super::util::{TempDir, check_admesh, hollowface, shared_data, small_relief};
 use hollowface::heightfield::{RasterOptions, rasterize};
 use hollowface::io::profile::find_profile;
 use hollowface::print::{PrintDepth, PrintOptions, PrintSize, fit_to_printer};
@@ -185,11 +185,7 @@ fn random_solids_pass_admesh() {
 #[test]
 fn bad_print_input_is_reported_clearly() {
     let tmp = TempDir::new("print-bad");
-    let out = hollowface(
-        tmp.path(),
-        &["demo", "-q", "--resolution", "96", "--size", "32", "--angles", "0", "-o", "d"],
-    );
-    assert!(out.status.success());
+    small_relief(&tmp);
     let mut bad =
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/prusa-mk4.toml"))
             .unwrap();
@@ -305,11 +301,7 @@ fn walls_and_back_of_a_long_boundary_have_no_slivers() {
 #[test]
 fn silhouette_plates_fit_every_printer_at_the_default_size() {
     let tmp = TempDir::new("print-silhouette");
-    let out = hollowface(
-        tmp.path(),
-        &["demo", "-q", "--resolution", "96", "--size", "32", "--angles", "0", "-o", "d"],
-    );
-    assert!(out.status.success());
+    small_relief(&tmp);
     for profile in hollowface::io::profile::builtin_profiles().unwrap() {
         let Profile::Printer(printer) = profile else { continue };
         let id = printer.id.as_str();
@@ -332,11 +324,7 @@ fn silhouette_plates_fit_every_printer_at_the_default_size() {
 #[test]
 fn the_canvas_depth_cap_holds_at_the_default_size() {
     let tmp = TempDir::new("print-canvas");
-    let out = hollowface(
-        tmp.path(),
-        &["demo", "-q", "--resolution", "96", "--size", "32", "--angles", "0", "-o", "d"],
-    );
-    assert!(out.status.success());
+    small_relief(&tmp);
     let out = hollowface(tmp.path(), &["print", "d", "--profile", "canvas-oil", "-o", "c.stl"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
@@ -421,11 +409,7 @@ fn textures_stay_registered_on_turned_prints() {
 #[test]
 fn depths_that_print_flat_or_cannot_be_reached_are_warned_about() {
     let tmp = TempDir::new("print-depth-warnings");
-    let out = hollowface(
-        tmp.path(),
-        &["demo", "-q", "--resolution", "96", "--size", "32", "--angles", "0", "-o", "d"],
-    );
-    assert!(out.status.success());
+    small_relief(&tmp);
     for (depth, needle) in [("0.2", "print almost flat"), ("250", "cannot be reached")] {
         let args = [
             "print",

@@ -2,7 +2,7 @@
 //! consistently oriented mesh placed as the STL, the texture or the palette, and PrusaSlicer slicing it.
 
 use super::obj_path;
-use super::util::{TempDir, hollowface};
+use super::util::{TempDir, hollowface, small_relief};
 use std::collections::{BTreeMap, HashMap};
 use std::io::Read;
 use std::path::Path;
@@ -99,11 +99,7 @@ fn report(path: &Path) -> serde_json::Value {
 #[test]
 fn three_mf_prints_are_closed_millimetre_meshes_placed_as_the_stl() {
     let tmp = TempDir::new("3mf");
-    let out = hollowface(
-        tmp.path(),
-        &["demo", "-q", "--resolution", "96", "--size", "32", "--angles", "0", "-o", "d"],
-    );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    small_relief(&tmp);
     let print = ["print", "d", "--profile", "prusa-mk4", "--height-mm", "60", "-q"];
     for o in [&["-o", "s/bunny.stl"][..], &["-o", "m/bunny.3mf"], &["-o", "f/bunny.x", "--format", "3mf"]] {
         let out = hollowface(tmp.path(), &[&print[..], o].concat());

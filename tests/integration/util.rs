@@ -103,3 +103,12 @@ pub fn check_admesh(stl: &Path) {
     assert_eq!(value("Degenerate facets"), 0, "{text}");
     assert_eq!(value("Number of parts"), 1, "{text}");
 }
+
+/// A small demo relief (96 cells, 32 mm, one view) written to `tmp/d`, for the commands that print it.
+pub fn small_relief(tmp: &TempDir) {
+    let out = hollowface(
+        tmp.path(),
+        &["demo", "-q", "--resolution", "96", "--size", "32", "--angles", "0", "-o", "d"],
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}

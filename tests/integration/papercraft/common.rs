@@ -13,6 +13,18 @@ pub type Mesh = (Vec<[f64; 3]>, Vec<[u32; 3]>);
 /// A line segment on a page, mm.
 pub type Segment = ([f64; 2], [f64; 2]);
 
+/// The z of `(a − o) × (b − o)`: positive when `b` lies to the left of `o → a`.
+pub fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
+/// Two segments cross properly (each one's ends strictly on both sides of the other).
+pub fn segments_cross(p: Segment, q: Segment) -> bool {
+    let (d1, d2) = (cross(q.0, q.1, p.0), cross(q.0, q.1, p.1));
+    let (d3, d4) = (cross(p.0, p.1, q.0), cross(p.0, p.1, q.1));
+    d1 * d2 < 0.0 && d3 * d4 < 0.0
+}
+
 /// A mesh of the shared test data (`relative` below `../shared/data`), scaled to `height` mm tall if
 /// given; `None` (with a printed reason) when the data is absent.
 pub fn load(relative: &str, height: Option<f64>) -> Option<Mesh> {

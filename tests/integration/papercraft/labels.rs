@@ -2,7 +2,7 @@
 //! number at least 2 mm tall, its ink clear of every other number and of every cut, fold and score line,
 //! numbers on tabs where the report says; and cut edges without a tab (marks) at most 2 % of them.
 
-use super::common::{Segment, icosphere, path_loops, svg_segments};
+use super::common::{Segment, icosphere, path_loops, segments_cross, svg_segments};
 use crate::util::{TempDir, hollowface, shared_data};
 
 /// A number's ink on the page: its digits (at most 0.6 em wide each, 0.72 em tall above the baseline
@@ -38,16 +38,6 @@ fn inks(doc: &roxmltree::Document) -> Vec<Ink> {
             Ink { text, size, centre: [x, y], corners: [at(-hw, -hh), at(hw, -hh), at(hw, hh), at(-hw, hh)] }
         })
         .collect()
-}
-
-fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-}
-
-fn segments_cross(p: Segment, q: Segment) -> bool {
-    let (d1, d2) = (cross(q.0, q.1, p.0), cross(q.0, q.1, p.1));
-    let (d3, d4) = (cross(p.0, p.1, q.0), cross(p.0, p.1, q.1));
-    d1 * d2 < 0.0 && d3 * d4 < 0.0
 }
 
 fn inside(p: [f64; 2], poly: &[[f64; 2]]) -> bool {

@@ -4,7 +4,7 @@
 //! room at all, on a piece of a few small faces, is counted);
 //! `overview.svg` at the paper's size, with every id; the PDF one page longer than the SVG pages.
 
-use super::common::{icosphere, load, path_loops};
+use super::common::{cross, icosphere, load, path_loops, segments_cross};
 use crate::util::{TempDir, hollowface};
 use hollowface::papercraft::piece_ids::id_advance;
 
@@ -39,16 +39,6 @@ fn corners(c: [f64; 2], half: [f64; 2], deg: f64) -> [[f64; 2]; 4] {
         let (dx, dy) = (x * half[0], y * half[1]);
         [c[0] + co * dx - s * dy, c[1] + s * dx + co * dy]
     })
-}
-
-fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-}
-
-fn segments_cross(p: Seg, q: Seg) -> bool {
-    let (d1, d2) = (cross(q.0, q.1, p.0), cross(q.0, q.1, p.1));
-    let (d3, d4) = (cross(p.0, p.1, q.0), cross(p.0, p.1, q.1));
-    d1 * d2 < 0.0 && d3 * d4 < 0.0
 }
 
 fn inside_convex(p: [f64; 2], poly: &[[f64; 2]]) -> bool {
