@@ -12,6 +12,10 @@ use hollowface::solver::{PoissonOptions, PoissonSolver, apply_operator};
 use hollowface::weights::{WeightsOptions, solve_weights};
 use std::time::{Duration, Instant};
 
+#[path = "../tests/integration/gltf_writer.rs"]
+#[allow(dead_code)]
+mod gltf_writer;
+
 /// Runs `f` `runs` times and prints the best and median times.
 fn bench<T>(name: &str, runs: usize, mut f: impl FnMut() -> T) -> Duration {
     let mut times = Vec::with_capacity(runs);
@@ -565,4 +569,73 @@ fn main() {
     if wanted("command") {
         whole_command();
     }
+    if wanted("gltf") {
+        gltf_clip();
+    }
+}
+
+/// A skinned grid of 224 × 224 vertices (50,176; 99,458 triangles) facing +Z, four joints in a chain up
+/// the grid, each vertex weighted between its two nearest joints, and a one-second clip of 30 keys turning
+/// every joint: the `.glb` decoded and the clip evaluated at 30 poses.
+fn gltf_clip() {
+    println!("== glTF clip: a 50k-vertex skinned mesh, 30 poses");
+    let n = 224;
+    let mut w = gltf_writer::GltfWriter::default();
+    let mut positions = Vec::new();
+    let (mut joints, mut weights) = (Vec::new(), Vec::new());
+    for k in 0..n * n {
+        let (x, y) = ((k % n) as f32 / (n - 1) as f32, (k / n) as f32 / (n - 1) as f32);
+        positions.extend([x - 0.5, 3.0 * y, 0.2 * (6.0 * x).sin()]);
+        let s = (3.0 * y).min(2.999);
+        let j = s.floor();
+        joints.extend([j as u16, (j as u16 + 1).min(3), 0, 0]);
+        weights.extend([1.0 - (s - j), s - j, 0.0, 0.0]);
+    }
+    let mut indices = Vec::new();
+    for i in 0..n - 1 {
+        for j in 0..n - 1 {
+            let k = (i * n + j) as u32;
+            indices.extend([k, k + 1, k + n as u32 + 1, k, k + n as u32 + 1, k + n as u32]);
+        }
+    }
+    let pos = w.floats(&positions, "VEC3");
+    let ind = w.indices(&indices);
+    let joints = w.u16s(&joints, "VEC4");
+    let weights = w.floats(&weights, "VEC4");
+    let mut ibm = Vec::new();
+    for j in 0..4 {
+        ibm.extend([1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -(j as f32), 0.0, 1.0]);
+    }
+    let ibm = w.floats(&ibm, "MAT4");
+    let times: Vec<f32> = (0..30).map(|k| k as f32 / 29.0).collect();
+    let input = w.floats(&times, "SCALAR");
+    let keys: Vec<f32> = times.iter().flat_map(|t| { let a = 0.3 * (6.0 * t).sin(); [0.0, 0.0, a.sin(), a.cos()] }).collect();
+    let output = w.floats(&keys, "VEC4");
+    let doc = serde_json::json!({
+        "scenes": [{ "nodes": [0, 4] }],
+        "nodes": [
+            { "children": [1] }, { "translation": [0.0, 1.0, 0.0], "children": [2] },
+            { "translation": [0.0, 1.0, 0.0], "children": [3] }, { "translation": [0.0, 1.0, 0.0] },
+            { "mesh": 0, "skin": 0 },
+        ],
+        "meshes": [{ "primitives": [{ "attributes": { "POSITION": pos, "JOINTS_0": joints, "WEIGHTS_0": weights }, "indices": ind }] }],
+        "skins": [{ "joints": [0, 1, 2, 3], "inverseBindMatrices": ibm }],
+        "animations": [{
+            "samplers": [{ "input": input, "output": output, "interpolation": "LINEAR" }],
+            "channels": (1..4).map(|j| serde_json::json!({ "sampler": 0, "target": { "node": j, "path": "rotation" } })).collect::<Vec<_>>(),
+        }],
+    });
+    let glb = w.glb(doc);
+    let none = |_: &str| -> std::io::Result<Vec<u8>> { Err(std::io::ErrorKind::NotFound.into()) };
+    let decode = || hollowface::io::gltf::decode_gltf(&glb, "bench.glb", &none).expect("glb").0;
+    bench(&format!("decode the .glb ({} MB)", glb.len() >> 20), 5, decode);
+    let scene = decode();
+    let clip = &scene.rig.clips[0];
+    bench("evaluate 30 poses", 5, || times.iter().map(|&t| scene.rig.evaluate(Some(clip), t as f64)).collect::<Vec<_>>());
+    bench("decode + rest mesh + 30 poses", 5, || {
+        let scene = decode();
+        let rest = scene.mesh(scene.rig.evaluate(None, 0.0)).expect("mesh");
+        let poses: Vec<_> = times.iter().map(|&t| scene.rig.evaluate(Some(&scene.rig.clips[0]), t as f64)).collect();
+        (rest, poses)
+    });
 }

@@ -50,6 +50,7 @@
 //! are in the mesh's own units until a relief is fitted to a printer profile, then in millimetres.
 #![deny(missing_docs)]
 
+pub mod animation;
 pub mod budget;
 pub mod compress;
 pub mod demo;

@@ -136,9 +136,41 @@ pub struct ReliefArgs {
     /// The output folder.
     #[arg(short, long, value_name = "DIR")]
     pub output: PathBuf,
+    /// Poses from a glTF clip or a frame sequence.
+    #[command(flatten)]
+    pub clip: ClipArgs,
     /// Relief options.
     #[command(flatten)]
     pub tuning: ReliefTuning,
+}
+
+/// Where the example poses come from besides `--pose`: a glTF mesh's animation clip, or a frame sequence.
+#[derive(Debug, Args)]
+pub struct ClipArgs {
+    /// Frames of an animation as OBJ files with the rest mesh's vertices: a pattern (`frames/walk_*.obj`; `*` and `?` in the file name) or a folder of .obj files, in natural order (walk_2 before walk_10).
+    #[arg(long, value_name = "GLOB|DIR", conflicts_with = "poses")]
+    pub pose_sequence: Option<String>,
+    /// glTF: the animation clip, by name or index (default: the first).
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub animation: Option<String>,
+    /// glTF: the example poses at these times of the clip, in seconds (comma-separated).
+    #[arg(long, value_name = "T1,T2,...", value_delimiter = ',', conflicts_with_all = ["pose_count", "pose_sequence"])]
+    pub times: Vec<f64>,
+    /// glTF clip or frame sequence: the number of example poses, those that best cover the motion (farthest-point sampling of displacements from the rest pose) [default: 3].
+    #[arg(long = "poses", value_name = "N")]
+    pub pose_count: Option<usize>,
+    /// glTF: the rest mesh: `bind` (the scene without the clip: the bind pose, morph weights at their defaults) or `first` (the clip's pose at its first key).
+    #[arg(long, value_enum, default_value = "bind")]
+    pub rest: RestArg,
+}
+
+/// Which pose of a glTF is the rest mesh.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RestArg {
+    /// The scene without animation: nodes as the file places them, morph weights at their defaults.
+    Bind,
+    /// The clip's pose at its first key time.
+    First,
 }
 
 /// Options of the preview renders.

@@ -1,6 +1,7 @@
 //! The command line: flag parsing, the commands, terminal feedback.
 
 pub mod args;
+pub mod clip;
 pub mod face_space;
 pub mod flat;
 pub mod interrupt;

@@ -30,14 +30,8 @@ enum WeightSource {
 pub fn run_relief(args: &ReliefArgs, ui: &Ui) -> Result<Value> {
     let started = Instant::now();
     let stage = ui.stage("load", "reading meshes");
-    let (mesh, warnings) = load_obj(&args.mesh)?;
+    let super::clip::Loaded { animation, warnings, pose_files, clip } = super::clip::load_animation(args, ui)?;
     ui.warnings(&warnings);
-    let mut poses = Vec::new();
-    for path in &args.poses {
-        poses.push(Pose { name: path.display().to_string(), positions: load_obj_positions(path)? });
-    }
-    let animation =
-        Animation::new(mesh, poses).map_err(|e| Error::new(ErrorKind::PoseMismatch, e.to_string()))?;
     let source = match &args.weights {
         Some(path) => {
             let name = path.display().to_string();
@@ -79,8 +73,9 @@ pub fn run_relief(args: &ReliefArgs, ui: &Ui) -> Result<Value> {
     };
     let inputs = json!({
         "mesh": absolute(&args.mesh),
-        "poses": args.poses.iter().map(|p| absolute(p)).collect::<Vec<_>>(),
+        "poses": pose_files.iter().map(|p| absolute(p)).collect::<Vec<_>>(),
         "weights": args.weights.as_ref().map(|p| absolute(p)),
+        "clip": clip,
     });
     let run = Run { inputs, out, started, command: "relief", warnings };
     build(&animation, source, &args.tuning, run, ui, None)
@@ -429,6 +424,10 @@ fn relief_budget(animation: &Animation, tuning: &ReliefTuning, demo: bool) -> Re
 pub fn source_animation(source: &Value) -> (Option<Animation>, Option<String>) {
     if source["builtin"] == "bunny" {
         return (hollowface::demo::bunny_animation().ok(), None);
+    }
+    if let Some(result) = super::clip::source_animation(source) {
+        let note = |e| format!("the source animation could not be read again ({e}); the contact sheet shows the relief only");
+        return result.map_or_else(|e| (None, Some(note(e))), |a| (Some(a), None));
     }
     let Some(mesh) = source["mesh"].as_str() else {
         return (

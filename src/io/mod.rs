@@ -1,8 +1,10 @@
 //! Input and output at the edges: codecs (bytes in, bytes out) and thin file helpers.
 
 pub mod face_space;
+pub mod frames;
 pub mod fs;
 pub mod gif;
+pub mod gltf;
 pub mod image;
 pub mod inputs;
 pub mod landmarks;

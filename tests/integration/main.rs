@@ -4,6 +4,8 @@ mod cli;
 mod face;
 mod flat;
 mod golden;
+mod gltf;
+mod gltf_writer;
 mod limits;
 mod memory;
 mod obj;
@@ -15,6 +17,7 @@ mod print;
 mod print_3mf;
 mod print_detail;
 mod relief;
+mod sequence;
 mod util;
 mod weights;
 
