@@ -160,6 +160,10 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
                 let bytes = hollowface::io::fs::read_capped(input, hollowface::io::fs::MESH_CAP)?;
                 hollowface::io::stl::decode_stl(&bytes, &input.display().to_string())?
             }
+        } else if hollowface::io::gltf::is_gltf_path(input) {
+            let (scene, warnings) = hollowface::io::gltf::load_gltf(input)?;
+            ui.warnings(&warnings);
+            scene.mesh(scene.rig.evaluate(None, 0.0))?
         } else {
             let (mesh, warnings) = hollowface::io::obj::load_obj(input)?;
             ui.warnings(&warnings);

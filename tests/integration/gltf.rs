@@ -267,7 +267,13 @@ fn relief_from_a_skinned_glb() {
         let weights = hollowface::io::weights::decode_weights(&text, "weights.txt").unwrap();
         let error = rms(&weights, &head);
         assert!(error <= 0.05, "{mesh}: weights rms {error}");
+        // The preview reads the clip's poses back from the sidecar.
+        let out = hollowface(tmp.path(), &["preview", &out_dir, "--angles", "0", "--size", "48", "-o", "prev"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success() && !err.contains("could not be read again"), "{mesh}: {err}");
     }
+    let out = hollowface(tmp.path(), &["preview", "bunny.glb", "--angles", "0", "--size", "48", "-o", "prev-mesh"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
 /// Bad files and options: a clear message naming the file, exit code 1, and no output folder.
@@ -297,4 +303,55 @@ fn bad_gltf_inputs_are_refused() {
         }
         assert!(!tmp.join("out").exists(), "{args:?} left an output");
     }
+}
+
+/// A textured triangle (its image a file beside the .gltf, read through the resource reader) and a
+/// coloured one: texture coordinates turned to v = 0 at the bottom, linear colours to sRGB.
+#[test]
+fn textures_and_vertex_colours() {
+    let mut w = GltfWriter::default();
+    let pos = w.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+    let uv = w.floats(&[0.25, 0.25, 1.0, 0.0, 0.0, 1.0], "VEC2");
+    let colour = w.floats(&[0.5, 0.0, 1.0, 0.5, 0.0, 1.0, 0.5, 0.0, 1.0], "VEC3");
+    let doc = json!({
+        "scenes": [{ "nodes": [0, 1] }],
+        "nodes": [{ "mesh": 0 }, { "mesh": 1 }],
+        "meshes": [
+            { "primitives": [{ "attributes": { "POSITION": pos, "TEXCOORD_0": uv }, "material": 0 }] },
+            { "primitives": [{ "attributes": { "POSITION": pos, "COLOR_0": colour } }] },
+        ],
+        "materials": [{ "pbrMetallicRoughness": { "baseColorTexture": { "index": 0 } } }],
+        "textures": [{ "source": 0 }],
+        "images": [{ "uri": "skin%20tone.png" }],
+    });
+    let image = hollowface::io::image::RgbImage { width: 2, height: 1, pixels: vec![[255, 0, 0], [0, 0, 255]] };
+    let png = hollowface::io::image::encode_rgb8(&image).unwrap();
+    let read = move |name: &str| if name == "skin tone.png" { Ok(png.clone()) } else { no_files(name) };
+    let (text, bin) = w.gltf_with_file(doc, "t.bin");
+    let reader = move |name: &str| if name == "t.bin" { Ok(bin.clone()) } else { read(name) };
+    let (scene, warnings) = decode_gltf(text.as_bytes(), "t.gltf", &reader).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    let mesh = scene.mesh(scene.rig.evaluate(None, 0.0)).unwrap();
+    assert!(mesh.has_texture());
+    assert_eq!(mesh.corner_uv().unwrap()[0], [0.25, 0.75]);
+    // The textured triangle's first corner samples the left (red) pixel.
+    assert!(mesh.albedo_at(0, [1.0, 0.0, 0.0]).unwrap()[0] > 0.9);
+    // The second mesh has no material: the default white one, and its vertex colours (linear 0.5 → sRGB).
+    let c = mesh.vertex_colors().unwrap()[3];
+    assert!((c[0] - 0.7354).abs() < 1e-3 && c[1] == 0.0 && (c[2] - 1.0).abs() < 1e-6, "{c:?}");
+}
+
+/// `--rest first`: the rest mesh is the clip's first pose; with the skinned bunny's clip starting at 0°
+/// the rest is the bind pose and the poses the same.
+#[test]
+fn rest_pose_choice() {
+    let (w, doc, _) = skinned_bunny();
+    let scene = decode(&w.glb(doc));
+    let clip = scene.clip(None).unwrap();
+    assert_eq!(clip.range(), (0.0, 3.0));
+    assert_eq!(clip.key_times(), vec![0.0, 1.0, 2.0, 3.0]);
+    let first = scene.rig.evaluate(Some(clip), 0.0);
+    let bind = scene.rig.evaluate(None, 0.0);
+    let error = first.iter().zip(&bind).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+    assert!(error < 1e-6, "{error}");
 }
