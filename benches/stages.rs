@@ -609,7 +609,13 @@ fn gltf_clip() {
     let ibm = w.floats(&ibm, "MAT4");
     let times: Vec<f32> = (0..30).map(|k| k as f32 / 29.0).collect();
     let input = w.floats(&times, "SCALAR");
-    let keys: Vec<f32> = times.iter().flat_map(|t| { let a = 0.3 * (6.0 * t).sin(); [0.0, 0.0, a.sin(), a.cos()] }).collect();
+    let keys: Vec<f32> = times
+        .iter()
+        .flat_map(|t| {
+            let a = 0.3 * (6.0 * t).sin();
+            [0.0, 0.0, a.sin(), a.cos()]
+        })
+        .collect();
     let output = w.floats(&keys, "VEC4");
     let doc = serde_json::json!({
         "scenes": [{ "nodes": [0, 4] }],
@@ -631,11 +637,19 @@ fn gltf_clip() {
     bench(&format!("decode the .glb ({} MB)", glb.len() >> 20), 5, decode);
     let scene = decode();
     let clip = &scene.rig.clips[0];
-    bench("evaluate 30 poses", 5, || times.iter().map(|&t| scene.rig.evaluate(Some(clip), t as f64)).collect::<Vec<_>>());
+    bench("evaluate 30 poses", 5, || {
+        times.iter().map(|&t| scene.rig.evaluate(Some(clip), t as f64)).collect::<Vec<_>>()
+    });
+    let rest = scene.rig.evaluate(None, 0.0);
+    let poses: Vec<_> = times.iter().map(|&t| scene.rig.evaluate(Some(clip), t as f64)).collect();
+    bench("choose 3 of the 30 poses (farthest-point sampling)", 5, || {
+        hollowface::animation::choose_poses(&rest, &poses, 3)
+    });
     bench("decode + rest mesh + 30 poses", 5, || {
         let scene = decode();
         let rest = scene.mesh(scene.rig.evaluate(None, 0.0)).expect("mesh");
-        let poses: Vec<_> = times.iter().map(|&t| scene.rig.evaluate(Some(&scene.rig.clips[0]), t as f64)).collect();
+        let poses: Vec<_> =
+            times.iter().map(|&t| scene.rig.evaluate(Some(&scene.rig.clips[0]), t as f64)).collect();
         (rest, poses)
     });
 }

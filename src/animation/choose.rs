@@ -27,7 +27,9 @@ pub struct PoseChoice {
 /// gives two. Ties go to the earlier candidate, so the result does not depend on anything but the input.
 pub fn choose_poses(rest: &[Vec3], candidates: &[Vec<Vec3>], count: usize) -> PoseChoice {
     let n = rest.len().max(1) as Real;
-    let rms = |a: &[Vec3], b: &[Vec3]| (a.iter().zip(b).map(|(p, q)| (p - q).norm_squared()).sum::<Real>() / n).sqrt();
+    let rms = |a: &[Vec3], b: &[Vec3]| {
+        (a.iter().zip(b).map(|(p, q)| (p - q).norm_squared()).sum::<Real>() / n).sqrt()
+    };
     let size = rest.iter().map(|p| p.norm()).fold(0.0, Real::max).max(Real::MIN_POSITIVE);
     let mut nearest: Vec<Real> = candidates.par_iter().map(|c| rms(c, rest)).collect();
     let mut choice = PoseChoice { picked: Vec::new(), distances: Vec::new(), coverage: 0.0 };

@@ -149,7 +149,8 @@ impl Clip {
 
     /// Every channel's key times, sorted, without repeats.
     pub fn key_times(&self) -> Vec<Real> {
-        let mut times: Vec<Real> = self.channels.iter().flat_map(|c| c.sampler.times().iter().copied()).collect();
+        let mut times: Vec<Real> =
+            self.channels.iter().flat_map(|c| c.sampler.times().iter().copied()).collect();
         times.sort_by(Real::total_cmp);
         times.dedup();
         times
@@ -289,13 +290,20 @@ fn check_part(part: &Part, node_count: usize) -> Result<(), RigError> {
         return Err(format!("a morph target does not have the mesh's {v} vertices"));
     }
     if part.default_weights.len() != part.targets.len() {
-        return Err(format!("{} default weights for {} morph targets", part.default_weights.len(), part.targets.len()));
+        return Err(format!(
+            "{} default weights for {} morph targets",
+            part.default_weights.len(),
+            part.targets.len()
+        ));
     }
     let Some(skin) = &part.skin else { return Ok(()) };
     if skin.joints.iter().any(|&j| j >= node_count) || skin.inverse_bind.len() != skin.joints.len() {
         return Err("the skin's joints or inverse bind matrices do not match".into());
     }
-    if skin.stride == 0 || skin.vertex_joints.len() != v * skin.stride || skin.vertex_weights.len() != v * skin.stride {
+    if skin.stride == 0
+        || skin.vertex_joints.len() != v * skin.stride
+        || skin.vertex_weights.len() != v * skin.stride
+    {
         return Err(format!("the skin does not give joints and weights for each of the {v} vertices"));
     }
     if let Some(&j) = skin.vertex_joints.iter().find(|&&j| j as usize >= skin.joints.len()) {

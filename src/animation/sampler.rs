@@ -171,7 +171,10 @@ mod tests {
         let s = Sampler::new(vec![0.0, 1.0], values, 4, Interpolation::Linear).unwrap();
         let q = at(&s, 0.5, true);
         let half = (std::f64::consts::PI / 8.0).sin();
-        assert!((q[1] - half).abs() < 1e-12 && (q[3] - (std::f64::consts::PI / 8.0).cos()).abs() < 1e-12, "{q:?}");
+        assert!(
+            (q[1] - half).abs() < 1e-12 && (q[3] - (std::f64::consts::PI / 8.0).cos()).abs() < 1e-12,
+            "{q:?}"
+        );
     }
 
     #[test]

@@ -48,7 +48,10 @@ fn morph_weights_follow_the_clip() {
         skin: None,
     });
     let sampler = linear(vec![0.0, 1.0], vec![0.0, 1.0], 1);
-    rig.clips.push(Clip { name: "w".into(), channels: vec![Channel { node: 0, property: Property::Weights, sampler }] });
+    rig.clips.push(Clip {
+        name: "w".into(),
+        channels: vec![Channel { node: 0, property: Property::Weights, sampler }],
+    });
     rig.check().unwrap();
     close(rig.evaluate(None, 0.0)[0], Vec3::new(0.25, 1.0, 0.0));
     close(rig.evaluate(Some(&rig.clips[0]), 0.5)[0], Vec3::new(0.5, 1.0, 0.0));
@@ -78,7 +81,10 @@ fn two_joint_skin() {
     });
     let h = std::f64::consts::FRAC_1_SQRT_2;
     let sampler = linear(vec![0.0, 1.0], vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, h, h], 4);
-    rig.clips.push(Clip { name: "turn".into(), channels: vec![Channel { node: 1, property: Property::Rotation, sampler }] });
+    rig.clips.push(Clip {
+        name: "turn".into(),
+        channels: vec![Channel { node: 1, property: Property::Rotation, sampler }],
+    });
     rig.check().unwrap();
     // The mesh node's own translation is ignored for a skinned mesh: the bind pose is the stored positions.
     let rest = rig.evaluate(None, 0.0);
@@ -98,6 +104,12 @@ fn bad_rigs_are_refused() {
     rig.nodes.push(node("a", Some(0), Vec3::zeros()));
     assert!(rig.check().is_err());
     rig.nodes[0].parent = None;
-    rig.parts.push(Part { node: 0, positions: vec![Vec3::zeros()], targets: vec![vec![]], default_weights: vec![], skin: None });
+    rig.parts.push(Part {
+        node: 0,
+        positions: vec![Vec3::zeros()],
+        targets: vec![vec![]],
+        default_weights: vec![],
+        skin: None,
+    });
     assert!(rig.check().unwrap_err().contains("default weights"));
 }

@@ -17,6 +17,9 @@ use std::path::{Path, PathBuf};
 pub const DEFAULT_POSES: usize = 3;
 /// The most candidate poses a clip is sampled at (its key times, or this many evenly spaced times).
 pub const MAX_CANDIDATES: usize = 120;
+/// A clip's candidates include this many even steps over its range (besides its key times), so that a clip
+/// of few keys also offers the poses between them.
+pub const EVEN_CANDIDATES: usize = 30;
 
 /// What `relief` loaded: the animation, the warnings, the pose files, and the `clip` entry of the inputs.
 pub struct Loaded {
@@ -45,7 +48,9 @@ pub fn load_animation(args: &ReliefArgs, ui: &Ui) -> Result<Loaded> {
         )));
     }
     if c.pose_count.is_some() && !gltf && c.pose_sequence.is_none() {
-        return Err(options_error("--poses N chooses poses from a glTF clip or a --pose-sequence; give one of them"));
+        return Err(options_error(
+            "--poses N chooses poses from a glTF clip or a --pose-sequence; give one of them",
+        ));
     }
     if c.pose_count == Some(0) {
         return Err(options_error("--poses must be at least 1"));
@@ -73,7 +78,7 @@ pub fn load_animation(args: &ReliefArgs, ui: &Ui) -> Result<Loaded> {
 /// The frames of a sequence, the chosen ones as the poses.
 fn sequence_animation(
     mesh: hollowface::mesh::Mesh,
-    warnings: Vec<Warning>,
+    mut warnings: Vec<Warning>,
     pattern: &str,
     count: usize,
     ui: &Ui,
@@ -85,11 +90,16 @@ fn sequence_animation(
         let positions = load_obj_positions(file)?;
         if positions.len() != mesh.vertex_count() {
             let name = file.display().to_string();
-            return Err(mismatch(hollowface::mesh::PoseMismatch { name, expected: mesh.vertex_count(), got: positions.len() }));
+            return Err(mismatch(hollowface::mesh::PoseMismatch {
+                name,
+                expected: mesh.vertex_count(),
+                got: positions.len(),
+            }));
         }
         frames.push(positions);
     }
-    let picked = pick(mesh.positions(), &frames, count, &format!("the {} frames of {pattern}", files.len()))?;
+    let what = format!("the {} frames of {pattern}", files.len());
+    let picked = pick(mesh.positions(), &frames, count, &what, &mut warnings)?;
     let names: Vec<String> = picked.iter().map(|&k| file_name(&files[k])).collect();
     stage.done(format!(
         "{} of {} frames chosen (farthest-point sampling): frames {} ({})",
@@ -121,8 +131,22 @@ fn file_name(path: &Path) -> String {
 }
 
 /// Farthest-point sampling of `count` candidates, returned in candidate order; an error when none moves.
-fn pick(rest: &[Vec3], candidates: &[Vec<Vec3>], count: usize, what: &str) -> Result<Vec<usize>> {
+fn pick(
+    rest: &[Vec3],
+    candidates: &[Vec<Vec3>],
+    count: usize,
+    what: &str,
+    warnings: &mut Vec<Warning>,
+) -> Result<Vec<usize>> {
     let choice = choose_poses(rest, candidates, count);
+    if !choice.picked.is_empty() && choice.picked.len() < count {
+        let message = format!(
+            "{what} hold only {} distinct pose(s) besides the rest pose, so {} of the {count} asked for are used",
+            choice.picked.len(),
+            choice.picked.len()
+        );
+        warnings.push(Warning::new("poses", message));
+    }
     if choice.picked.is_empty() {
         return Err(Error::new(
             ErrorKind::PoseMismatch,
@@ -137,7 +161,7 @@ fn pick(rest: &[Vec3], candidates: &[Vec<Vec3>], count: usize, what: &str) -> Re
 
 /// The rest mesh and poses of a glTF file's clip.
 fn gltf_animation(args: &ReliefArgs, ui: &Ui) -> Result<Loaded> {
-    let (scene, warnings) = load_gltf(&args.mesh)?;
+    let (scene, mut warnings) = load_gltf(&args.mesh)?;
     let c = &args.clip;
     if scene.rig.clips.is_empty() && c.animation.is_none() && args.weights.is_some() {
         let rest = scene.mesh(scene.rig.evaluate(None, 0.0))?;
@@ -148,7 +172,13 @@ fn gltf_animation(args: &ReliefArgs, ui: &Ui) -> Result<Loaded> {
     let clip = scene.clip(c.animation.as_deref())?;
     let index = scene.rig.clips.iter().position(|k| std::ptr::eq(k, clip)).unwrap_or(0);
     let (times, chosen_by, candidates) = if c.times.is_empty() {
-        let (times, n) = choose_times(&scene, clip, c.rest, c.pose_count.unwrap_or(DEFAULT_POSES), &args.mesh)?;
+        let (times, n) = choose_times(
+            &scene,
+            clip,
+            (c.rest, c.pose_count.unwrap_or(DEFAULT_POSES)),
+            &args.mesh,
+            &mut warnings,
+        )?;
         (times, "farthest-point sampling", n)
     } else {
         check_times(&c.times, clip, &args.mesh)?;
@@ -199,7 +229,10 @@ fn evaluate(scene: &GltfScene, clip: &Clip, rest: RestArg, times: &[Real], path:
     let rest = scene.mesh(rest_positions(scene, clip, rest))?;
     let poses = times
         .iter()
-        .map(|&t| Pose { name: format!("{} `{}` at {t:.3} s", path.display(), clip.name), positions: scene.rig.evaluate(Some(clip), t) })
+        .map(|&t| Pose {
+            name: format!("{} `{}` at {t:.3} s", path.display(), clip.name),
+            positions: scene.rig.evaluate(Some(clip), t),
+        })
         .collect();
     Animation::new(rest, poses).map_err(mismatch)
 }
@@ -217,18 +250,29 @@ fn check_times(times: &[Real], clip: &Clip, path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// The candidate times of a clip (its key times, or [`MAX_CANDIDATES`] evenly spaced ones) and the
-/// `count` chosen by farthest-point sampling, in time order; also the number of candidates.
-fn choose_times(scene: &GltfScene, clip: &Clip, rest: RestArg, count: usize, path: &Path) -> Result<(Vec<Real>, usize)> {
+/// The candidate times of a clip (its key times and [`EVEN_CANDIDATES`] + 1 evenly spaced times, or
+/// [`MAX_CANDIDATES`] evenly spaced ones where that makes more) and the `count` chosen by farthest-point
+/// sampling, in time order; also the number of candidates.
+fn choose_times(
+    scene: &GltfScene,
+    clip: &Clip,
+    (rest, count): (RestArg, usize),
+    path: &Path,
+    warnings: &mut Vec<Warning>,
+) -> Result<(Vec<Real>, usize)> {
     let mut times = clip.key_times();
+    let (lo, hi) = clip.range();
+    times.extend((0..=EVEN_CANDIDATES).map(|i| lo + (hi - lo) * i as Real / EVEN_CANDIDATES as Real));
+    times.sort_by(Real::total_cmp);
+    times.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * (1.0 + b.abs()));
     if times.len() > MAX_CANDIDATES {
-        let (lo, hi) = clip.range();
-        times = (0..MAX_CANDIDATES).map(|i| lo + (hi - lo) * i as Real / (MAX_CANDIDATES - 1) as Real).collect();
+        times =
+            (0..MAX_CANDIDATES).map(|i| lo + (hi - lo) * i as Real / (MAX_CANDIDATES - 1) as Real).collect();
     }
     let rest_positions = rest_positions(scene, clip, rest);
     let candidates: Vec<Vec<Vec3>> = times.iter().map(|&t| scene.rig.evaluate(Some(clip), t)).collect();
     let what = format!("the poses of the clip `{}` of {}", clip.name, path.display());
-    let picked = pick(&rest_positions, &candidates, count, &what)?;
+    let picked = pick(&rest_positions, &candidates, count, &what, warnings)?;
     Ok((picked.iter().map(|&k| times[k]).collect(), times.len()))
 }
 
@@ -242,10 +286,12 @@ pub fn source_animation(source: &Value) -> Option<hollowface::Result<Animation>>
     let load = || -> hollowface::Result<Animation> {
         let (scene, _) = load_gltf(mesh)?;
         let rest = if source["clip"]["rest"] == "first" { RestArg::First } else { RestArg::Bind };
-        let times: Vec<Real> = source["clip"]["times_s"].as_array().into_iter().flatten().filter_map(Value::as_f64).collect();
+        let times: Vec<Real> =
+            source["clip"]["times_s"].as_array().into_iter().flatten().filter_map(Value::as_f64).collect();
         let Some(index) = source["clip"]["animation_index"].as_u64() else {
             let rest = scene.mesh(scene.rig.evaluate(None, 0.0))?;
-            return Animation::new(rest, Vec::new()).map_err(|e| Error::new(ErrorKind::PoseMismatch, e.to_string()));
+            return Animation::new(rest, Vec::new())
+                .map_err(|e| Error::new(ErrorKind::PoseMismatch, e.to_string()));
         };
         let clip = scene.clip(Some(&index.to_string()))?;
         evaluate(&scene, clip, rest, &times, mesh).map_err(|e| Error::new(ErrorKind::Parse, e.to_string()))

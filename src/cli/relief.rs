@@ -30,7 +30,8 @@ enum WeightSource {
 pub fn run_relief(args: &ReliefArgs, ui: &Ui) -> Result<Value> {
     let started = Instant::now();
     let stage = ui.stage("load", "reading meshes");
-    let super::clip::Loaded { animation, warnings, pose_files, clip } = super::clip::load_animation(args, ui)?;
+    let super::clip::Loaded { animation, warnings, pose_files, clip } =
+        super::clip::load_animation(args, ui)?;
     ui.warnings(&warnings);
     let source = match &args.weights {
         Some(path) => {
@@ -426,7 +427,11 @@ pub fn source_animation(source: &Value) -> (Option<Animation>, Option<String>) {
         return (hollowface::demo::bunny_animation().ok(), None);
     }
     if let Some(result) = super::clip::source_animation(source) {
-        let note = |e| format!("the source animation could not be read again ({e}); the contact sheet shows the relief only");
+        let note = |e| {
+            format!(
+                "the source animation could not be read again ({e}); the contact sheet shows the relief only"
+            )
+        };
         return result.map_or_else(|e| (None, Some(note(e))), |a| (Some(a), None));
     }
     let Some(mesh) = source["mesh"].as_str() else {

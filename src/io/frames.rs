@@ -11,22 +11,27 @@ use std::path::{Path, PathBuf};
 /// The regular files that `pattern` names, in natural order, or an error when there are none.
 pub fn list_frames(pattern: &str) -> Result<Vec<PathBuf>> {
     let path = Path::new(pattern);
-    let bad = |message: String| Error::new(ErrorKind::InvalidOptions, format!("--pose-sequence {pattern}: {message}"));
+    let bad = |message: String| {
+        Error::new(ErrorKind::InvalidOptions, format!("--pose-sequence {pattern}: {message}"))
+    };
     let (dir, name_pattern) = if path.is_dir() {
         (path.to_path_buf(), "*.obj".to_string())
     } else {
-        let name = path.file_name().and_then(|n| n.to_str()).ok_or_else(|| bad("no file name to match".into()))?;
+        let name =
+            path.file_name().and_then(|n| n.to_str()).ok_or_else(|| bad("no file name to match".into()))?;
         let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         if dir.to_string_lossy().contains(['*', '?']) {
             return Err(bad("wildcards are allowed in the file name only, not in its folder".into()));
         }
         (dir.to_path_buf(), name.to_string())
     };
-    let entries = std::fs::read_dir(&dir).map_err(|e| bad(format!("the folder {} cannot be read ({e})", dir.display())))?;
+    let entries = std::fs::read_dir(&dir)
+        .map_err(|e| bad(format!("the folder {} cannot be read ({e})", dir.display())))?;
     let mut files: Vec<(String, PathBuf)> = Vec::new();
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
-        let is_file = entry.file_type().is_ok_and(|t| t.is_file() || t.is_symlink()) && entry.path().is_file();
+        let is_file =
+            entry.file_type().is_ok_and(|t| t.is_file() || t.is_symlink()) && entry.path().is_file();
         if is_file && wildcard_match(&name_pattern.to_lowercase(), &name.to_lowercase()) {
             files.push((name, entry.path()));
         }

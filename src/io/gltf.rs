@@ -44,10 +44,14 @@ impl GltfScene {
         let clips = &self.rig.clips;
         let found = match which {
             None => clips.first(),
-            Some(w) => clips.iter().find(|c| c.name == w).or_else(|| w.parse::<usize>().ok().and_then(|i| clips.get(i))),
+            Some(w) => clips
+                .iter()
+                .find(|c| c.name == w)
+                .or_else(|| w.parse::<usize>().ok().and_then(|i| clips.get(i))),
         };
         found.ok_or_else(|| {
-            let names: Vec<String> = clips.iter().enumerate().map(|(i, c)| format!("{i}: `{}`", c.name)).collect();
+            let names: Vec<String> =
+                clips.iter().enumerate().map(|(i, c)| format!("{i}: `{}`", c.name)).collect();
             let what = match which {
                 None => "has no animation".to_string(),
                 Some(w) => format!("has no animation named or numbered `{w}`"),
@@ -64,7 +68,9 @@ impl GltfScene {
 
 /// True for a path whose extension is `.gltf` or `.glb` (any case).
 pub fn is_gltf_path(path: &std::path::Path) -> bool {
-    path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
 }
 
 /// Reads a `.gltf` or `.glb` file and the buffers and textures it names (relative to its folder).
@@ -73,18 +79,24 @@ pub fn load_gltf(path: &std::path::Path) -> Result<(GltfScene, Vec<Warning>)> {
     let bytes = crate::io::fs::read_capped(path, crate::io::fs::MESH_CAP)?;
     let dir = path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
     let reader = move |rel: &str| {
-        crate::io::fs::read_capped(&dir.join(rel), crate::io::fs::MESH_CAP).map_err(|e| std::io::Error::other(e.to_string()))
+        crate::io::fs::read_capped(&dir.join(rel), crate::io::fs::MESH_CAP)
+            .map_err(|e| std::io::Error::other(e.to_string()))
     };
     decode_gltf(&bytes, &name, &reader)
 }
 
 /// Decodes a glTF 2.0 file (JSON or binary). `name` names it in messages; `read_resource` reads the files
 /// its buffers and images name. A texture that cannot be read is a warning; a buffer is an error.
-pub fn decode_gltf(bytes: &[u8], name: &str, read_resource: ResourceReader) -> Result<(GltfScene, Vec<Warning>)> {
+pub fn decode_gltf(
+    bytes: &[u8],
+    name: &str,
+    read_resource: ResourceReader,
+) -> Result<(GltfScene, Vec<Warning>)> {
     let bad = |message: String| Error::new(ErrorKind::Parse, format!("{name}: {message}"));
     check_glb_header(bytes).map_err(bad)?;
-    let gltf = gltf::Gltf::from_slice_without_validation(bytes)
-        .map_err(|e| bad(format!("not a readable glTF 2.0 file ({e}); re-export it as glTF 2.0 (.gltf or .glb)")))?;
+    let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| {
+        bad(format!("not a readable glTF 2.0 file ({e}); re-export it as glTF 2.0 (.gltf or .glb)"))
+    })?;
     let required: Vec<&str> = gltf.extensions_required().collect();
     if !required.is_empty() {
         return Err(bad(format!(
@@ -143,12 +155,16 @@ fn resolve_buffers(
         let i = buffer.index();
         let (data, source) = match buffer.source() {
             gltf::buffer::Source::Bin => (blob.take(), "the .glb's binary chunk".to_string()),
-            gltf::buffer::Source::Uri(uri) => (Some(read_uri(uri, name, &format!("buffer {i}"), read)?), short_uri(uri)),
+            gltf::buffer::Source::Uri(uri) => {
+                (Some(read_uri(uri, name, &format!("buffer {i}"), read)?), short_uri(uri))
+            }
         };
         let Some(data) = data else {
             return Err(Error::new(
                 ErrorKind::Parse,
-                format!("{name}: buffer {i} refers to the binary chunk, which the file lacks: the file is truncated or damaged"),
+                format!(
+                    "{name}: buffer {i} refers to the binary chunk, which the file lacks: the file is truncated or damaged"
+                ),
             ));
         };
         if data.len() < buffer.length() {
@@ -177,9 +193,12 @@ fn read_uri(uri: &str, name: &str, what: &str, read: ResourceReader) -> Result<V
         let payload = rest.split_once(";base64,").map(|(_, p)| p).ok_or_else(|| {
             Error::new(ErrorKind::Parse, format!("{name}: {what} has a data URI that is not base64"))
         })?;
-        return base64::engine::general_purpose::STANDARD
-            .decode(payload.trim_end())
-            .map_err(|e| Error::new(ErrorKind::Parse, format!("{name}: {what} has a data URI whose base64 is invalid ({e})")));
+        return base64::engine::general_purpose::STANDARD.decode(payload.trim_end()).map_err(|e| {
+            Error::new(
+                ErrorKind::Parse,
+                format!("{name}: {what} has a data URI whose base64 is invalid ({e})"),
+            )
+        });
     }
     let path = percent_decode(uri);
     read(&path).map_err(|e| {
@@ -197,12 +216,13 @@ fn percent_decode(uri: &str) -> String {
     let mut i = 0;
     while i < b.len() {
         let hex = |c: u8| (c as char).to_digit(16);
-        if b[i] == b'%' && i + 2 < b.len() {
-            if let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2])) {
-                out.push((h * 16 + l) as u8);
-                i += 3;
-                continue;
-            }
+        if b[i] == b'%'
+            && i + 2 < b.len()
+            && let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2]))
+        {
+            out.push((h * 16 + l) as u8);
+            i += 3;
+            continue;
         }
         out.push(b[i]);
         i += 1;
@@ -216,14 +236,20 @@ fn check_layout(doc: &gltf::Document, buffers: &[Vec<u8>]) -> std::result::Resul
     for view in doc.views() {
         let len = buffers[view.buffer().index()].len();
         if view.offset().checked_add(view.length()).is_none_or(|end| end > len) {
-            return Err(format!("buffer view {} runs past the end of its buffer: the file is truncated or damaged", view.index()));
+            return Err(format!(
+                "buffer view {} runs past the end of its buffer: the file is truncated or damaged",
+                view.index()
+            ));
         }
     }
     let fits = |view: &gltf::buffer::View, offset: usize, count: usize, size: usize| {
         let stride = view.stride().unwrap_or(size);
         count >= 1
             && stride >= size
-            && (count - 1).checked_mul(stride).and_then(|s| s.checked_add(offset + size)).is_some_and(|end| end <= view.length())
+            && (count - 1)
+                .checked_mul(stride)
+                .and_then(|s| s.checked_add(offset + size))
+                .is_some_and(|end| end <= view.length())
     };
     for a in doc.accessors() {
         let ok = a.view().is_none_or(|v| fits(&v, a.offset(), a.count(), a.size()))
@@ -233,14 +259,22 @@ fn check_layout(doc: &gltf::Document, buffers: &[Vec<u8>]) -> std::result::Resul
                     && fits(&v.view(), v.offset(), s.count(), a.size())
             });
         if !ok || a.count() == 0 {
-            return Err(format!("accessor {} does not fit in its buffer view: the file is truncated or damaged", a.index()));
+            return Err(format!(
+                "accessor {} does not fit in its buffer view: the file is truncated or damaged",
+                a.index()
+            ));
         }
     }
     Ok(())
 }
 
 /// Checks an accessor's component type and dimensions against those allowed for what it holds.
-fn check_type(a: &Accessor, what: &str, types: &[DataType], dims: Dimensions) -> std::result::Result<(), String> {
+fn check_type(
+    a: &Accessor,
+    what: &str,
+    types: &[DataType],
+    dims: Dimensions,
+) -> std::result::Result<(), String> {
     if !types.contains(&a.data_type()) || a.dimensions() != dims {
         return Err(format!(
             "{what} (accessor {}) is {:?} {:?}, where {dims:?} of {types:?} is needed (quantized or compressed data is not read; export plain floats)",

@@ -45,7 +45,12 @@ fn morph_triangle() -> Vec<u8> {
         weights(sampler(&[0.0, 1.0], &[0.2, 0.4, 0.6, 0.8], "SCALAR", "STEP")),
         weights(sampler(&[0.0, 1.0], &[0.0, 0.0, 1.0, 0.5], "SCALAR", "LINEAR")),
         // Per key: in-tangents, values, out-tangents (2 targets each).
-        weights(sampler(&[0.0, 2.0], &[0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0], "SCALAR", "CUBICSPLINE")),
+        weights(sampler(
+            &[0.0, 2.0],
+            &[0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0],
+            "SCALAR",
+            "CUBICSPLINE",
+        )),
     ];
     // 0° to 90° about z, the second key given with its sign flipped (the same rotation).
     let q90 = quat([0.0, 0.0, 1.0], 90.0).map(|x| -x);
@@ -53,7 +58,12 @@ fn morph_triangle() -> Vec<u8> {
     animations.push(rotation(sampler(&[0.0, 1.0], &[q0, q90].concat(), "VEC4", "LINEAR")));
     // A cubic spline interpolates the components as they are (no shorter-arc flip): the unflipped key.
     let (zero, q90_cubic) = ([0.0; 4], quat([0.0, 0.0, 1.0], 90.0));
-    animations.push(rotation(sampler(&[0.0, 1.0], &[zero, q0, zero, zero, q90_cubic, zero].concat(), "VEC4", "CUBICSPLINE")));
+    animations.push(rotation(sampler(
+        &[0.0, 1.0],
+        &[zero, q0, zero, zero, q90_cubic, zero].concat(),
+        "VEC4",
+        "CUBICSPLINE",
+    )));
     animations.push(rotation(sampler(&[0.0, 1.0], &[q0, q90].concat(), "VEC4", "STEP")));
     let names = ["step", "linear", "cubic", "spin", "spin cubic", "spin step"];
     for (a, name) in animations.iter_mut().zip(names) {
@@ -175,7 +185,8 @@ fn lines_are_refused() {
 /// the head weights.
 pub fn skinned_bunny() -> (GltfWriter, Value, Vec<f64>) {
     let (mesh, _) = hollowface::io::obj::decode_obj(BUNNY_OBJ, "bunny.obj", &no_files).unwrap();
-    let positions: Vec<f32> = mesh.positions().iter().flat_map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
+    let positions: Vec<f32> =
+        mesh.positions().iter().flat_map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
     let head: Vec<f64> = positions
         .chunks(3)
         .map(|p| head_weight(&Vec3::new(p[0] as f64, p[1] as f64, p[2] as f64)))
@@ -249,30 +260,50 @@ fn relief_from_a_skinned_glb() {
     let (text, bin) = w.gltf_with_file(doc, "bunny data.bin");
     std::fs::write(tmp.join("bunny.gltf"), text).unwrap();
     std::fs::write(tmp.join("bunny data.bin"), bin).unwrap();
-    for (mesh, extra) in [("bunny.glb", vec!["--poses", "3"]), ("bunny.gltf", vec!["--times", "1,2,3", "--animation", "0"])] {
+    for (mesh, extra) in
+        [("bunny.glb", vec!["--poses", "3"]), ("bunny.gltf", vec!["--times", "1,2,3", "--animation", "0"])]
+    {
         let out_dir = format!("out-{mesh}");
         let mut args = vec!["relief", "--mesh", mesh, "--resolution", "96", "-o", &out_dir];
         args.extend(extra);
         let out = hollowface(tmp.path(), &args);
         assert!(out.status.success(), "{mesh}: {}", String::from_utf8_lossy(&out.stderr));
         let stdout = String::from_utf8_lossy(&out.stderr);
-        assert!(stdout.contains("clip `turn`") && stdout.contains("1.000 s, 2.000 s, 3.000 s"), "{stdout}");
-        let report: Value = serde_json::from_slice(&std::fs::read(tmp.join(&out_dir).join("report.json")).unwrap()).unwrap();
-        assert_eq!(report["inputs"]["clip"]["times_s"], json!([1.0, 2.0, 3.0]), "{mesh}");
-        let angles: Vec<f64> = report["weights"]["poses"].as_array().unwrap().iter().map(|p| p["angle_degrees"].as_f64().unwrap()).collect();
-        for (got, want) in angles.iter().zip([10.0, 20.0, 30.0]) {
-            assert!((got - want).abs() < 0.1, "{mesh}: angles {angles:?}");
+        assert!(stdout.contains("clip `turn`") && stdout.contains("3.000 s (by"), "{stdout}");
+        let report: Value =
+            serde_json::from_slice(&std::fs::read(tmp.join(&out_dir).join("report.json")).unwrap()).unwrap();
+        let numbers = |v: &Value, key: &str| -> Vec<f64> {
+            v.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| if key.is_empty() { x } else { &x[key] }.as_f64().unwrap())
+                .collect()
+        };
+        let times = numbers(&report["inputs"]["clip"]["times_s"], "");
+        let angles = numbers(&report["weights"]["poses"], "angle_degrees");
+        assert_eq!((times.len(), angles.len()), (3, 3), "{mesh}: {times:?} {angles:?}");
+        // The clip turns 10° a second; the poses farthest apart are its end (30°) and its middle (15°).
+        for (t, got) in times.iter().zip(&angles) {
+            assert!((got - 10.0 * t).abs() < 0.1, "{mesh}: times {times:?}, angles {angles:?}");
+        }
+        if mesh.ends_with("glb") {
+            assert!(times.contains(&3.0) && times.contains(&1.5), "{times:?}");
+            assert_eq!(report["inputs"]["clip"]["candidates"], 31);
+        } else {
+            assert_eq!(times, vec![1.0, 2.0, 3.0]);
         }
         let text = std::fs::read_to_string(tmp.join(&out_dir).join("weights.txt")).unwrap();
         let weights = hollowface::io::weights::decode_weights(&text, "weights.txt").unwrap();
         let error = rms(&weights, &head);
         assert!(error <= 0.05, "{mesh}: weights rms {error}");
         // The preview reads the clip's poses back from the sidecar.
-        let out = hollowface(tmp.path(), &["preview", &out_dir, "--angles", "0", "--size", "48", "-o", "prev"]);
+        let out =
+            hollowface(tmp.path(), &["preview", &out_dir, "--angles", "0", "--size", "48", "-o", "prev"]);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success() && !err.contains("could not be read again"), "{mesh}: {err}");
     }
-    let out = hollowface(tmp.path(), &["preview", "bunny.glb", "--angles", "0", "--size", "48", "-o", "prev-mesh"]);
+    let out =
+        hollowface(tmp.path(), &["preview", "bunny.glb", "--angles", "0", "--size", "48", "-o", "prev-mesh"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
@@ -324,7 +355,8 @@ fn textures_and_vertex_colours() {
         "textures": [{ "source": 0 }],
         "images": [{ "uri": "skin%20tone.png" }],
     });
-    let image = hollowface::io::image::RgbImage { width: 2, height: 1, pixels: vec![[255, 0, 0], [0, 0, 255]] };
+    let image =
+        hollowface::io::image::RgbImage { width: 2, height: 1, pixels: vec![[255, 0, 0], [0, 0, 255]] };
     let png = hollowface::io::image::encode_rgb8(&image).unwrap();
     let read = move |name: &str| if name == "skin tone.png" { Ok(png.clone()) } else { no_files(name) };
     let (text, bin) = w.gltf_with_file(doc, "t.bin");

@@ -28,7 +28,7 @@ fn components(kind: &str) -> usize {
 
 impl GltfWriter {
     fn view(&mut self, bytes: &[u8]) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         self.views.push(json!({ "buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len() }));
@@ -60,7 +60,8 @@ impl GltfWriter {
         let bytes: Vec<u8> = data.iter().flat_map(|x| x.to_le_bytes()).collect();
         let view = self.view(&bytes);
         let count = data.len() / components(kind);
-        self.accessors.push(json!({ "bufferView": view, "componentType": U16, "count": count, "type": kind }));
+        self.accessors
+            .push(json!({ "bufferView": view, "componentType": U16, "count": count, "type": kind }));
         self.accessors.len() - 1
     }
 
@@ -68,7 +69,8 @@ impl GltfWriter {
     pub fn indices(&mut self, data: &[u32]) -> usize {
         let bytes: Vec<u8> = data.iter().flat_map(|x| x.to_le_bytes()).collect();
         let view = self.view(&bytes);
-        self.accessors.push(json!({ "bufferView": view, "componentType": U32, "count": data.len(), "type": "SCALAR" }));
+        self.accessors
+            .push(json!({ "bufferView": view, "componentType": U32, "count": data.len(), "type": "SCALAR" }));
         self.accessors.len() - 1
     }
 
@@ -89,11 +91,11 @@ impl GltfWriter {
     /// A `.glb` file.
     pub fn glb(&self, doc: Value) -> Vec<u8> {
         let mut json = serde_json::to_vec(&self.document(doc, None)).unwrap();
-        while json.len() % 4 != 0 {
+        while !json.len().is_multiple_of(4) {
             json.push(b' ');
         }
         let mut bin = self.bin.clone();
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let total = 12 + 8 + json.len() + 8 + bin.len();

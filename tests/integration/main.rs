@@ -3,9 +3,9 @@
 mod cli;
 mod face;
 mod flat;
-mod golden;
 mod gltf;
 mod gltf_writer;
+mod golden;
 mod limits;
 mod memory;
 mod obj;

@@ -34,16 +34,34 @@ fn a_sequence_picks_the_frames_that_cover_the_motion() {
     write_frames(&tmp);
     for pattern in ["frames/f_*.obj", "frames"] {
         let out_dir = format!("out-{}", pattern.len());
-        let args = ["relief", "--mesh", "bunny.obj", "--pose-sequence", pattern, "--poses", "3", "--resolution", "96", "-o", &out_dir];
+        let args = [
+            "relief",
+            "--mesh",
+            "bunny.obj",
+            "--pose-sequence",
+            pattern,
+            "--poses",
+            "3",
+            "--resolution",
+            "96",
+            "-o",
+            &out_dir,
+        ];
         let out = hollowface(tmp.path(), &args);
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let stdout = String::from_utf8_lossy(&out.stderr);
         assert!(stdout.contains("frames 6, 8, 11 (f_7.obj, f_9.obj, f_12.obj)"), "{stdout}");
-        let report: Value = serde_json::from_slice(&std::fs::read(tmp.join(&out_dir).join("report.json")).unwrap()).unwrap();
+        let report: Value =
+            serde_json::from_slice(&std::fs::read(tmp.join(&out_dir).join("report.json")).unwrap()).unwrap();
         let clip = &report["inputs"]["clip"];
         assert_eq!(clip["frames"], serde_json::json!([6, 8, 11]), "{clip}");
         assert_eq!(clip["frame_count"], 12);
-        let angles: Vec<f64> = report["weights"]["poses"].as_array().unwrap().iter().map(|p| p["angle_degrees"].as_f64().unwrap()).collect();
+        let angles: Vec<f64> = report["weights"]["poses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["angle_degrees"].as_f64().unwrap())
+            .collect();
         for (got, want) in angles.iter().zip([13.0, 21.0, 30.0]) {
             assert!((got - want).abs() < 0.1, "angles {angles:?}");
         }
@@ -61,7 +79,10 @@ fn a_frame_with_another_vertex_count_is_named() {
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("f_5.obj") && err.contains(&format!("{} vertices", rest.len() - 1)), "{err}");
     assert!(!tmp.join("out").exists());
-    let out = hollowface(tmp.path(), &["relief", "--mesh", "bunny.obj", "--pose-sequence", "frames/g_*.obj", "-o", "out"]);
+    let out = hollowface(
+        tmp.path(),
+        &["relief", "--mesh", "bunny.obj", "--pose-sequence", "frames/g_*.obj", "-o", "out"],
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("no file") && err.contains("g_*.obj"), "{err}");
@@ -89,7 +110,22 @@ fn quad_meshes_and_their_frames() {
     for k in 1..=4 {
         std::fs::write(tmp.join(&format!("q/frame{k}.obj")), obj_positions(&grid(0.1 * k as f64))).unwrap();
     }
-    let out = hollowface(tmp.path(), &["relief", "--mesh", "quads.obj", "--pose-sequence", "q", "--poses", "2", "--resolution", "32", "-o", "out"]);
+    let out = hollowface(
+        tmp.path(),
+        &[
+            "relief",
+            "--mesh",
+            "quads.obj",
+            "--pose-sequence",
+            "q",
+            "--poses",
+            "2",
+            "--resolution",
+            "32",
+            "-o",
+            "out",
+        ],
+    );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report: Value = serde_json::from_slice(&std::fs::read(tmp.join("out/report.json")).unwrap()).unwrap();
     assert_eq!(report["mesh"]["triangle_count"], 18);

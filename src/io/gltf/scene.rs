@@ -2,7 +2,9 @@
 //! the clips, and the merged mesh's surface.
 
 use super::{Primitive, SceneReader, check_type, read_uri};
-use crate::animation::{Channel, Clip, Interpolation, Mat4, Node, Part, Property, Rig, Sampler, Skin, Transform};
+use crate::animation::{
+    Channel, Clip, Interpolation, Mat4, Node, Part, Property, Rig, Sampler, Skin, Transform,
+};
 use crate::io::obj::ResourceReader;
 use crate::math::{Real, Vec3};
 use crate::mesh::{Material, MeshParts, Texture};
@@ -13,6 +15,8 @@ use gltf::mesh::Mode;
 use nalgebra::{Quaternion, UnitQuaternion};
 
 type Buffers<'b> = &'b [Vec<u8>];
+/// One JOINTS_n/WEIGHTS_n set: four joints and four weights per vertex.
+type Influences = (Vec<[u16; 4]>, Vec<[f32; 4]>);
 
 impl SceneReader<'_> {
     fn bad(&self, message: impl std::fmt::Display) -> Error {
@@ -26,9 +30,10 @@ impl SceneReader<'_> {
     /// The rig and the merged surface.
     pub(super) fn read(&mut self, read_resource: ResourceReader) -> Result<(Rig, MeshParts)> {
         let doc = self.doc;
-        let scene = doc.default_scene().or_else(|| doc.scenes().next()).ok_or_else(|| {
-            self.bad("the file has no scene; export the scene with its meshes")
-        })?;
+        let scene = doc
+            .default_scene()
+            .or_else(|| doc.scenes().next())
+            .ok_or_else(|| self.bad("the file has no scene; export the scene with its meshes"))?;
         let (nodes, order, map) = self.nodes(&scene)?;
         let mut rig = Rig { nodes, ..Default::default() };
         let materials = self.materials(read_resource);
@@ -39,8 +44,13 @@ impl SceneReader<'_> {
             let mesh_name = mesh.name().map(str::to_string).unwrap_or_else(|| format!("{}", mesh.index()));
             for prim in mesh.primitives() {
                 let what = format!("mesh `{mesh_name}`, primitive {}", prim.index());
-                let defaults = node.weights().or(mesh.weights()).map(|w| w.iter().map(|&x| x as Real).collect());
-                let set = prim.material().pbr_metallic_roughness().base_color_texture().map_or(0, |t| t.tex_coord());
+                let defaults =
+                    node.weights().or(mesh.weights()).map(|w| w.iter().map(|&x| x as Real).collect());
+                let set = prim
+                    .material()
+                    .pbr_metallic_roughness()
+                    .base_color_texture()
+                    .map_or(0, |t| t.tex_coord());
                 if let Some(p) = self.primitive(&prim, &what, index, defaults, skin.as_ref(), set)? {
                     prims.push(p);
                 }
@@ -52,7 +62,9 @@ impl SceneReader<'_> {
         let (global, _) = rig.node_state(None, 0.0);
         let flips: Vec<bool> = prims
             .iter()
-            .map(|p| p.part.skin.is_none() && global[p.part.node].fixed_view::<3, 3>(0, 0).determinant() < 0.0)
+            .map(|p| {
+                p.part.skin.is_none() && global[p.part.node].fixed_view::<3, 3>(0, 0).determinant() < 0.0
+            })
             .collect();
         let surface = surface(&prims, &flips, materials);
         rig.parts = prims.into_iter().map(|p| p.part).collect();
@@ -129,14 +141,18 @@ impl SceneReader<'_> {
         let buffers: Buffers = self.buffers;
         let reader = prim.reader(|b| Some(&buffers[b.index()][..]));
         let unread = |attribute: &str| self.bad(format!("{what}: {attribute} could not be read"));
-        let position = prim.get(&Semantic::Positions).ok_or_else(|| self.bad(format!("{what} has no POSITION")))?;
-        check_type(&position, &format!("{what}: POSITION"), &[D::F32], Dimensions::Vec3).map_err(|e| self.bad(e))?;
-        let positions: Vec<Vec3> = reader.read_positions().ok_or_else(|| unread("POSITION"))?.map(vec3).collect();
+        let position =
+            prim.get(&Semantic::Positions).ok_or_else(|| self.bad(format!("{what} has no POSITION")))?;
+        check_type(&position, &format!("{what}: POSITION"), &[D::F32], Dimensions::Vec3)
+            .map_err(|e| self.bad(e))?;
+        let positions: Vec<Vec3> =
+            reader.read_positions().ok_or_else(|| unread("POSITION"))?.map(vec3).collect();
         let n = positions.len();
         let indices: Vec<u32> = match prim.indices() {
             Some(a) => {
                 let types = [D::U8, D::U16, D::U32];
-                check_type(&a, &format!("{what}: indices"), &types, Dimensions::Scalar).map_err(|e| self.bad(e))?;
+                check_type(&a, &format!("{what}: indices"), &types, Dimensions::Scalar)
+                    .map_err(|e| self.bad(e))?;
                 reader.read_indices().ok_or_else(|| unread("the indices"))?.into_u32().collect()
             }
             None => (0..n as u32).collect(),
@@ -166,7 +182,13 @@ impl SceneReader<'_> {
         let skin = match skin {
             Some((joints, inverse_bind)) => {
                 let (stride, vertex_joints, vertex_weights) = self.influences(prim, what, n)?;
-                Some(Skin { joints: joints.clone(), inverse_bind: inverse_bind.clone(), stride, vertex_joints, vertex_weights })
+                Some(Skin {
+                    joints: joints.clone(),
+                    inverse_bind: inverse_bind.clone(),
+                    stride,
+                    vertex_joints,
+                    vertex_weights,
+                })
             }
             None => None,
         };
@@ -183,8 +205,7 @@ impl SceneReader<'_> {
         Ok(values)
     }
 
-    fn colors(&self, prim: &gltf::Primitive, what: &str, n: usize) -> Result<Option<Vec<[f32; 3]>>>
-    {
+    fn colors(&self, prim: &gltf::Primitive, what: &str, n: usize) -> Result<Option<Vec<[f32; 3]>>> {
         let buffers: Buffers = self.buffers;
         let reader = prim.reader(|b| Some(&buffers[b.index()][..]));
         let Some(a) = prim.get(&Semantic::Colors(0)) else { return Ok(None) };
@@ -197,8 +218,7 @@ impl SceneReader<'_> {
         Ok(Some(self.sized(it.into_rgb_f32().map(|c| c.map(linear_to_srgb)).collect(), n, &name)?))
     }
 
-    fn targets(&self, prim: &gltf::Primitive, what: &str, n: usize) -> Result<Vec<Vec<Vec3>>>
-    {
+    fn targets(&self, prim: &gltf::Primitive, what: &str, n: usize) -> Result<Vec<Vec<Vec3>>> {
         let buffers: Buffers = self.buffers;
         let reader = prim.reader(|b| Some(&buffers[b.index()][..]));
         for (k, target) in prim.morph_targets().enumerate() {
@@ -211,7 +231,10 @@ impl SceneReader<'_> {
         for (k, (positions, _, _)) in reader.read_morph_targets().enumerate() {
             let deltas: Vec<Vec3> = positions.map(|p| p.map(vec3).collect()).unwrap_or_default();
             if !deltas.is_empty() && deltas.len() != n {
-                return Err(self.bad(format!("{what}: morph target {k} has {} positions for {n} vertices", deltas.len())));
+                return Err(self.bad(format!(
+                    "{what}: morph target {k} has {} positions for {n} vertices",
+                    deltas.len()
+                )));
             }
             targets.push(deltas);
         }
@@ -219,18 +242,30 @@ impl SceneReader<'_> {
     }
 
     /// The joints and weights of each vertex (all JOINTS_n/WEIGHTS_n sets), the weights normalised.
-    fn influences(&self, prim: &gltf::Primitive, what: &str, n: usize) -> Result<(usize, Vec<u16>, Vec<f32>)>
-    {
+    fn influences(
+        &self,
+        prim: &gltf::Primitive,
+        what: &str,
+        n: usize,
+    ) -> Result<(usize, Vec<u16>, Vec<f32>)> {
         let buffers: Buffers = self.buffers;
         let reader = prim.reader(|b| Some(&buffers[b.index()][..]));
-        let mut sets: Vec<(Vec<[u16; 4]>, Vec<[f32; 4]>)> = Vec::new();
+        let mut sets: Vec<Influences> = Vec::new();
         let mut s = 0;
         while let (Some(ja), Some(wa)) = (prim.get(&Semantic::Joints(s)), prim.get(&Semantic::Weights(s))) {
             let (jn, wn) = (format!("{what}: JOINTS_{s}"), format!("{what}: WEIGHTS_{s}"));
             check_type(&ja, &jn, &[D::U8, D::U16], Dimensions::Vec4).map_err(|e| self.bad(e))?;
             check_type(&wa, &wn, &[D::U8, D::U16, D::F32], Dimensions::Vec4).map_err(|e| self.bad(e))?;
-            let j = reader.read_joints(s).ok_or_else(|| self.bad(format!("{jn} could not be read")))?.into_u16().collect();
-            let w = reader.read_weights(s).ok_or_else(|| self.bad(format!("{wn} could not be read")))?.into_f32().collect();
+            let j = reader
+                .read_joints(s)
+                .ok_or_else(|| self.bad(format!("{jn} could not be read")))?
+                .into_u16()
+                .collect();
+            let w = reader
+                .read_weights(s)
+                .ok_or_else(|| self.bad(format!("{wn} could not be read")))?
+                .into_f32()
+                .collect();
             sets.push((self.sized(j, n, &jn)?, self.sized(w, n, &wn)?));
             s += 1;
         }
@@ -275,7 +310,9 @@ impl SceneReader<'_> {
             gltf::image::Source::View { view, .. } => {
                 Ok(self.buffers[view.buffer().index()][view.offset()..view.offset() + view.length()].to_vec())
             }
-            gltf::image::Source::Uri { uri, .. } => read_uri(uri, self.name, &format!("image {}", image.index()), read),
+            gltf::image::Source::Uri { uri, .. } => {
+                read_uri(uri, self.name, &format!("image {}", image.index()), read)
+            }
         };
         match bytes.and_then(|b| crate::io::image::decode_texture(&b)) {
             Ok(t) => Some(t),
@@ -290,7 +327,8 @@ impl SceneReader<'_> {
     fn clips(&mut self, map: &[Option<usize>], rig: &Rig) -> Result<Vec<Clip>> {
         let mut clips = Vec::new();
         for anim in self.doc.animations() {
-            let name = anim.name().map(str::to_string).unwrap_or_else(|| format!("animation {}", anim.index()));
+            let name =
+                anim.name().map(str::to_string).unwrap_or_else(|| format!("animation {}", anim.index()));
             let mut channels = Vec::new();
             for (c, channel) in anim.channels().enumerate() {
                 let what = format!("animation `{name}`, channel {c}");
@@ -312,23 +350,30 @@ impl SceneReader<'_> {
     ) -> Result<Option<Channel>> {
         use gltf::animation::Property as P;
         let Some(node) = map[channel.target().node().index()] else {
-            self.warn(format!("{what} animates node {}, which is not in the scene; it is ignored", channel.target().node().index()));
+            self.warn(format!(
+                "{what} animates node {}, which is not in the scene; it is ignored",
+                channel.target().node().index()
+            ));
             return Ok(None);
         };
         let any = [D::F32, D::I8, D::U8, D::I16, D::U16];
         let targets = rig.parts.iter().find(|p| p.node == node).map_or(0, |p| p.targets.len());
-        let (property, types, dims, width): (Property, &[D], Dimensions, usize) = match channel.target().property() {
-            P::Translation => (Property::Translation, &[D::F32], Dimensions::Vec3, 3),
-            P::Rotation => (Property::Rotation, &any, Dimensions::Vec4, 4),
-            P::Scale => (Property::Scale, &[D::F32], Dimensions::Vec3, 3),
-            P::MorphTargetWeights => (Property::Weights, &any, Dimensions::Scalar, targets),
-        };
+        let (property, types, dims, width): (Property, &[D], Dimensions, usize) =
+            match channel.target().property() {
+                P::Translation => (Property::Translation, &[D::F32], Dimensions::Vec3, 3),
+                P::Rotation => (Property::Rotation, &any, Dimensions::Vec4, 4),
+                P::Scale => (Property::Scale, &[D::F32], Dimensions::Vec3, 3),
+                P::MorphTargetWeights => (Property::Weights, &any, Dimensions::Scalar, targets),
+            };
         if width == 0 {
-            self.warn(format!("{what} animates the morph weights of a node without morph targets; it is ignored"));
+            self.warn(format!(
+                "{what} animates the morph weights of a node without morph targets; it is ignored"
+            ));
             return Ok(None);
         }
         let sampler = channel.sampler();
-        check_type(&sampler.input(), &format!("{what}: key times"), &[D::F32], Dimensions::Scalar).map_err(|e| self.bad(e))?;
+        check_type(&sampler.input(), &format!("{what}: key times"), &[D::F32], Dimensions::Scalar)
+            .map_err(|e| self.bad(e))?;
         check_type(&sampler.output(), &format!("{what}: values"), types, dims).map_err(|e| self.bad(e))?;
         let buffers: Buffers = self.buffers;
         let reader = channel.reader(|b| Some(&buffers[b.index()][..]));
@@ -348,7 +393,8 @@ impl SceneReader<'_> {
         if property == Property::Rotation && interpolation != Interpolation::CubicSpline {
             values.chunks_mut(4).for_each(normalise_quaternion);
         }
-        let sampler = Sampler::new(times, values, width, interpolation).map_err(|e| self.bad(format!("{what}: {e}")))?;
+        let sampler = Sampler::new(times, values, width, interpolation)
+            .map_err(|e| self.bad(format!("{what}: {e}")))?;
         Ok(Some(Channel { node, property, sampler }))
     }
 }
@@ -378,8 +424,12 @@ fn node_of(n: &gltf::Node, parent: Option<usize>) -> Node {
     let (t, r, s) = n.transform().decomposed();
     let trs = (vec3(t), unit_quaternion(r), vec3(s));
     let transform = match n.transform() {
-        gltf::scene::Transform::Matrix { matrix } => Transform::Matrix(Mat4::from_fn(|r, c| matrix[c][r] as Real)),
-        gltf::scene::Transform::Decomposed { .. } => Transform::Trs { translation: trs.0, rotation: trs.1, scale: trs.2 },
+        gltf::scene::Transform::Matrix { matrix } => {
+            Transform::Matrix(Mat4::from_fn(|r, c| matrix[c][r] as Real))
+        }
+        gltf::scene::Transform::Decomposed { .. } => {
+            Transform::Trs { translation: trs.0, rotation: trs.1, scale: trs.2 }
+        }
     };
     let name = n.name().map(str::to_string).unwrap_or_else(|| format!("node {}", n.index()));
     Node { name, parent, transform, trs }
@@ -393,7 +443,9 @@ pub(super) fn triangles_of(mode: Mode, indices: &[u32]) -> Vec<[u32; 3]> {
         Mode::TriangleStrip => (0..n.saturating_sub(2))
             .map(|i| [indices[i], indices[i + 1 + i % 2], indices[i + 2 - i % 2]])
             .collect(),
-        Mode::TriangleFan => (0..n.saturating_sub(2)).map(|i| [indices[i + 1], indices[i + 2], indices[0]]).collect(),
+        Mode::TriangleFan => {
+            (0..n.saturating_sub(2)).map(|i| [indices[i + 1], indices[i + 2], indices[0]]).collect()
+        }
         _ => indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
     };
     tris.into_iter().filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]).collect()
@@ -408,21 +460,25 @@ fn linear_to_srgb(c: f32) -> f32 {
 /// The merged mesh's triangles (offset per part, reversed where a part's node mirrors it), corner texture
 /// coordinates where a material has a texture, vertex colours and materials.
 fn surface(prims: &[Primitive], flips: &[bool], mut materials: Vec<Material>) -> MeshParts {
-    let textured = prims.iter().any(|p| p.material.is_some_and(|m| materials[m].texture.is_some()) && p.uv.is_some());
+    let textured =
+        prims.iter().any(|p| p.material.is_some_and(|m| materials[m].texture.is_some()) && p.uv.is_some());
     let with_materials = prims.iter().any(|p| p.material.is_some());
     let with_colors = prims.iter().any(|p| p.colors.is_some());
     let default_material = materials.len() as u32;
     if with_materials && prims.iter().any(|p| p.material.is_none()) {
         materials.push(Material { name: "default".into(), diffuse: [1.0; 3], texture: None });
     }
-    let mut parts = MeshParts { materials: if with_materials { materials } else { Vec::new() }, ..Default::default() };
+    let mut parts =
+        MeshParts { materials: if with_materials { materials } else { Vec::new() }, ..Default::default() };
     let mut offset = 0u32;
     for (p, &flip) in prims.iter().zip(flips) {
         for t in &p.triangles {
             let t = if flip { [t[0], t[2], t[1]] } else { *t };
             parts.triangles.push(t.map(|i| i + offset));
             if textured {
-                parts.corner_uv.extend(t.iter().map(|&i| p.uv.as_ref().map_or([0.0; 2], |uv| uv[i as usize])));
+                parts
+                    .corner_uv
+                    .extend(t.iter().map(|&i| p.uv.as_ref().map_or([0.0; 2], |uv| uv[i as usize])));
             }
             if with_materials {
                 parts.triangle_materials.push(p.material.map_or(default_material, |m| m as u32));
