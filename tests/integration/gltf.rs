@@ -387,3 +387,25 @@ fn rest_pose_choice() {
     let error = first.iter().zip(&bind).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
     assert!(error < 1e-6, "{error}");
 }
+
+/// A real exported file, when `HOLLOWFACE_GLTF_SAMPLE` names one (a rigged, animated .gltf or .glb such as
+/// the Khronos sample models RiggedSimple or CesiumMan, which are not in the repository): the relief
+/// command chooses three poses of its first clip and writes a relief. Skipped, with the reason, otherwise.
+#[test]
+fn a_real_sample_file() {
+    let Some(sample) = std::env::var_os("HOLLOWFACE_GLTF_SAMPLE").map(std::path::PathBuf::from) else {
+        eprintln!("skipping a_real_sample_file: HOLLOWFACE_GLTF_SAMPLE does not name a .gltf or .glb file");
+        return;
+    };
+    if !sample.is_file() {
+        eprintln!("skipping a_real_sample_file: {} is absent", sample.display());
+        return;
+    }
+    let tmp = TempDir::new("gltf-sample");
+    let mesh = sample.display().to_string();
+    let out = hollowface(tmp.path(), &["relief", "--mesh", &mesh, "--resolution", "128", "-o", "out"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: Value = serde_json::from_slice(&std::fs::read(tmp.join("out/report.json")).unwrap()).unwrap();
+    let times = report["inputs"]["clip"]["times_s"].as_array().unwrap().len();
+    assert!(times >= 1 && report["weights"]["poses"].as_array().unwrap().len() == times, "{report}");
+}
