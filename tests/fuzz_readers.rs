@@ -14,6 +14,9 @@ use hollowface::io::image::{ImageLimits, decode_grey_with, decode_picture_with};
 
 #[path = "alloc_counter.rs"]
 mod alloc_counter;
+#[path = "integration/gltf_writer.rs"]
+#[allow(dead_code)]
+mod gltf_writer;
 use alloc_counter::{Counting, MAX_ALLOC};
 
 #[global_allocator]
@@ -209,6 +212,58 @@ proptest! {
     }
 }
 
+/// A small skinned, morphed and animated glTF: two triangles (a strip) on a two-joint skin, one morph
+/// target, a clip turning the second joint (linear) and one setting the weight (cubic spline), as `.glb`
+/// and as `.gltf` with its buffer in a data URI.
+fn gltf_files() -> (Vec<u8>, Vec<u8>) {
+    let mut w = gltf_writer::GltfWriter::default();
+    let pos = w.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0], "VEC3");
+    let target = w.floats(&[0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], "VEC3");
+    let ind = w.indices(&[0, 1, 2, 3]);
+    let joints = w.u16s(&[0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 1, 0, 0], "VEC4");
+    let weights =
+        w.floats(&[0.5, 0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.7, 0.3, 0.0, 0.0], "VEC4");
+    let times = w.floats(&[0.0, 1.0], "SCALAR");
+    let turn = w.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.6, 0.8], "VEC4");
+    let spline = w.floats(&[0.0, 0.0, 1.0, 0.0, 1.0, 0.0], "SCALAR");
+    let doc = serde_json::json!({
+        "scenes": [{ "nodes": [0, 2] }],
+        "nodes": [{ "children": [1] }, { "translation": [0.0, 1.0, 0.0] }, { "mesh": 0, "skin": 0 }],
+        "meshes": [{ "primitives": [{ "attributes": { "POSITION": pos, "JOINTS_0": joints, "WEIGHTS_0": weights }, "indices": ind, "mode": 5, "targets": [{ "POSITION": target }] }] }],
+        "skins": [{ "joints": [0, 1] }],
+        "animations": [
+            { "samplers": [{ "input": times, "output": turn }], "channels": [{ "sampler": 0, "target": { "node": 1, "path": "rotation" } }] },
+            { "samplers": [{ "input": times, "output": spline, "interpolation": "CUBICSPLINE" }], "channels": [{ "sampler": 0, "target": { "node": 2, "path": "weights" } }] },
+        ],
+    });
+    (w.glb(doc.clone()), w.gltf_embedded(doc).into_bytes())
+}
+
+/// Decodes a glTF and, when it reads, evaluates every clip and builds the mesh.
+fn decode_and_evaluate(bytes: &[u8]) {
+    let none = |_: &str| -> std::io::Result<Vec<u8>> { Err(std::io::ErrorKind::NotFound.into()) };
+    if let Ok((scene, _)) = hollowface::io::gltf::decode_gltf(bytes, "fuzz.glb", &none) {
+        for t in [-1.0, 0.0, 0.3, 1.0, 5.0] {
+            for clip in &scene.rig.clips {
+                let _ = scene.mesh(scene.rig.evaluate(Some(clip), t));
+            }
+        }
+        let _ = scene.mesh(scene.rig.evaluate(None, 0.0));
+    }
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    #[test]
+    fn gltf_and_glb(e in edits()) {
+        let (glb, gltf) = gltf_files();
+        decode_and_evaluate(&mutate(&glb, &e));
+        decode_and_evaluate(&mutate(&gltf, &e));
+        assert_small_allocs();
+    }
+}
+
 /// The mutations reach the readers' error paths: a property that only ever saw valid inputs would prove
 /// nothing.
 #[test]
@@ -219,5 +274,16 @@ fn mutations_make_errors() {
     let lying = mutate(&png, &[Edit::Set(16, 0x7F)]);
     let err = decode_picture_with(&lying, &limits()).unwrap_err().to_string();
     assert!(err.contains("more than hollowface decodes") || err.contains("not a readable PNG"), "{err}");
+    // The glTF base reads, and cutting it is an error.
+    let (glb, gltf) = gltf_files();
+    let none = |_: &str| -> std::io::Result<Vec<u8>> { Err(std::io::ErrorKind::NotFound.into()) };
+    for bytes in [&glb, &gltf] {
+        let (scene, _) = hollowface::io::gltf::decode_gltf(bytes, "t.glb", &none).unwrap();
+        assert_eq!(scene.rig.clips.len(), 2);
+        assert!(
+            hollowface::io::gltf::decode_gltf(&mutate(bytes, &[Edit::Cut(bytes.len() - 40)]), "t", &none)
+                .is_err()
+        );
+    }
     assert_small_allocs();
 }

@@ -105,7 +105,9 @@ pub fn decode_gltf(
         )));
     }
     let gltf::Gltf { document, blob } = gltf;
-    let document = match gltf::Document::from_json(document.into_json()) {
+    let json = document.into_json();
+    check_unvalidated(&json).map_err(bad)?;
+    let document = match gltf::Document::from_json(json) {
         Ok(d) => d,
         Err(gltf::Error::Validation(errors)) => {
             let list: Vec<String> = errors.iter().take(3).map(|(path, e)| format!("{path}: {e}")).collect();
@@ -120,6 +122,40 @@ pub fn decode_gltf(
     let (rig, surface) = reader.read(read_resource)?;
     rig.check().map_err(bad)?;
     Ok((GltfScene { rig, surface, name: name.to_string() }, warnings))
+}
+
+/// What the `gltf-json` 1.4.1 validation relies on or leaves out, and `gltf` would panic on: every
+/// primitive attribute names an existing accessor (the validation indexes the accessors by POSITION before
+/// checking it), and every animation channel targets an existing node with a known path (not validated).
+fn check_unvalidated(root: &gltf::json::Root) -> std::result::Result<(), String> {
+    for (a, animation) in root.animations.iter().enumerate() {
+        for (c, channel) in animation.channels.iter().enumerate() {
+            let target = &channel.target;
+            if target.node.value() >= root.nodes.len() {
+                return Err(format!(
+                    "animation {a}, channel {c} targets node {}, which does not exist",
+                    target.node.value()
+                ));
+            }
+            if !matches!(target.path, gltf::json::validation::Checked::Valid(_)) {
+                return Err(format!(
+                    "animation {a}, channel {c} has a target path that is not translation, rotation, scale or weights"
+                ));
+            }
+        }
+    }
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            if let Some(index) = primitive.attributes.values().find(|i| i.value() >= root.accessors.len()) {
+                return Err(format!(
+                    "mesh {m}, primitive {p} names accessor {}, but the file has {} accessors",
+                    index.value(),
+                    root.accessors.len()
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A binary glTF's header: magic, version 2, and a length that the bytes hold.
