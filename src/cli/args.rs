@@ -124,8 +124,8 @@ pub struct ReliefTuning {
 /// `hollowface relief`.
 #[derive(Debug, Args)]
 pub struct ReliefArgs {
-    /// The rest mesh (OBJ), facing +Z with Y up.
-    #[arg(long, value_name = "REST.obj")]
+    /// The rest mesh (OBJ), facing +Z with Y up; or a glTF scene (.gltf, .glb) whose clip gives the poses.
+    #[arg(long, value_name = "REST.obj|.glb")]
     pub mesh: PathBuf,
     /// An example pose (OBJ with the rest mesh's vertices in the same order); repeat for several.
     #[arg(long = "pose", value_name = "POSE.obj")]
