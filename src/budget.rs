@@ -58,6 +58,10 @@ pub const ALBEDO_BYTES_PER_CELL: u64 = 12;
 pub const PRIOR_BYTES_PER_CELL: u64 = 40;
 /// Peak bytes per cell of the `print` command (the compression's solves on the cropped relief).
 pub const PRINT_BYTES_PER_CELL: u64 = 92;
+/// Peak bytes per vertex of a print's adaptive top (the Delaunay triangulation and its queue of faces, then
+/// the solid, its checks and its STL), counted from [`crate::solid::estimate_top_vertices`]: a top of pure
+/// noise has a vertex at nearly every cell, which the grid's bytes per cell do not cover.
+pub const PRINT_BYTES_PER_TOP_VERTEX: u64 = 250;
 /// Peak bytes per cell of the `preview` command of a relief (its render mesh, whose grid triangles are not
 /// stored, and one frame's transformed vertices and bins).
 pub const PREVIEW_BYTES_PER_CELL: u64 = 60;
@@ -82,9 +86,19 @@ pub fn relief_bytes(cells: usize, albedo: bool, prior: bool) -> u64 {
     grid_estimate(cells, per_cell, 0)
 }
 
-/// Peak of `print` on a relief or height map of `cells` cells.
-pub fn print_bytes(cells: usize, albedo: bool) -> u64 {
-    grid_estimate(cells, PRINT_BYTES_PER_CELL + if albedo { 2 * ALBEDO_BYTES_PER_CELL } else { 0 }, 0)
+/// Peak bytes per cell of `print` on a height map (no compression: the decoded picture, the relief made of
+/// it and the solid's padded grid of heights).
+pub const HEIGHT_MAP_PRINT_BYTES_PER_CELL: u64 = 20;
+
+/// Peak of `print` on a relief of `cells` cells whose top has about `top_vertices` vertices.
+pub fn print_bytes(cells: usize, albedo: bool, top_vertices: usize) -> u64 {
+    let per_cell = PRINT_BYTES_PER_CELL + if albedo { ALBEDO_BYTES_PER_CELL } else { 0 };
+    grid_estimate(cells, per_cell, PRINT_BYTES_PER_TOP_VERTEX * top_vertices as u64)
+}
+
+/// Peak of `print` on a height map of `cells` pixels whose top has about `top_vertices` vertices.
+pub fn height_map_print_bytes(cells: usize, top_vertices: usize) -> u64 {
+    grid_estimate(cells, HEIGHT_MAP_PRINT_BYTES_PER_CELL, PRINT_BYTES_PER_TOP_VERTEX * top_vertices as u64)
 }
 
 /// Peak of `preview` of a relief of `cells` cells, with frames of `samples` supersamples.
@@ -228,6 +242,8 @@ mod tests {
         assert!(relief_bytes(4 << 20, false, false) > 3 * relief_bytes(1 << 20, false, false));
         assert!(relief_bytes(1 << 20, true, true) > relief_bytes(1 << 20, false, false));
         assert!(preview_bytes(1 << 20, false, 1 << 20) > preview_bytes(1 << 20, false, 0));
+        // A top of noise, a vertex per cell, needs far more than the grid.
+        assert!(height_map_print_bytes(4 << 20, 4 << 20) > 5 * height_map_print_bytes(4 << 20, 10_000));
         assert_eq!(format_bytes(140 << 20), "140 MiB");
     }
 }

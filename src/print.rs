@@ -161,11 +161,10 @@ pub fn fit_to_printer_owned(
             .zip(&f.mask)
             .zip(&f.weight)
             .all(|((&l, &m), &w)| l == if m { relief.mode.lambda(w) } else { 0.0 });
-    let (scaled, scale, object_mm) = scaled_relief(&relief, printer, options, !derived)?;
-    drop(relief);
+    let (scaled, scale, object_mm) = scaled_relief_owned(relief, printer, options, !derived)?;
     let mut warnings = Vec::new();
     let target = target_depth(printer, options, object_mm, &mut warnings)?;
-    let (mut relief_mm, compression) = match target {
+    let (relief_mm, compression) = match target {
         Some(d) => {
             let mut solver = PoissonSolver::new();
             let (r, report) = compress_to_depth_owned(scaled, &CompressOptions::new(d), &mut solver)?;
@@ -173,21 +172,63 @@ pub fn fit_to_printer_owned(
         }
         None => (scaled, None),
     };
+    let mut print =
+        build_print(relief_mm, compression, (scale, object_mm, target, warnings), printer, options)?;
+    // λ again only now, so that it is not held beside the solid's triangulation.
     if derived {
-        relief_mm.lambda = lambda_field(&relief_mm.field, relief_mm.mode);
+        print.relief.lambda = lambda_field(&print.relief.field, print.relief.mode);
     }
-    build_print(relief_mm, compression, (scale, object_mm, target, warnings), printer, options)
+    Ok(print)
 }
 
-/// The relief cropped to its object and scaled to mm (λ left empty unless `keep_lambda`), with the scale
-/// and the object's width and height in mm.
-fn scaled_relief(
-    relief: &Relief,
+/// Keeps the box `(r0, c0)` + `w × h` of a row-major grid `width` cells wide, in place: each row moves to
+/// its place in the cropped grid, which never lies after where it comes from.
+fn crop_in_place<T: Copy>(v: &mut Vec<T>, width: usize, (r0, c0): (usize, usize), (w, h): (usize, usize)) {
+    if v.is_empty() || (r0, c0, w * h) == (0, 0, v.len()) {
+        return; // Nothing to crop (λ left out, or the box is the whole grid).
+    }
+    for i in 0..h {
+        let src = (r0 + i) * width + c0;
+        v.copy_within(src..src + w, i * w);
+    }
+    v.truncate(w * h);
+    v.shrink_to_fit();
+}
+
+/// [`scaled_relief`] on a relief it takes: its buffers are cropped and scaled in place, with no copy of the
+/// grid (λ dropped unless `keep_lambda`).
+fn scaled_relief_owned(
+    mut relief: Relief,
     printer: &PrinterProfile,
     options: &PrintOptions,
     keep_lambda: bool,
 ) -> Result<(Relief, Real, [Real; 2])> {
-    let field = &relief.field;
+    let ((r0, r1, c0, c1), scale, object_mm) = object_scale(&relief.field, printer, options)?;
+    let (size, corner) = ((c1 - c0 + 1, r1 - r0 + 1), (r0, c0));
+    let field = &mut relief.field;
+    let width = field.grid.width;
+    crop_in_place(&mut field.height, width, corner, size);
+    field.height.iter_mut().for_each(|h| *h *= scale);
+    crop_in_place(&mut field.mask, width, corner, size);
+    crop_in_place(&mut field.weight, width, corner, size);
+    if let Some(albedo) = field.albedo.as_mut() {
+        crop_in_place(albedo, width, corner, size);
+    }
+    if keep_lambda {
+        crop_in_place(&mut relief.lambda, width, corner, size);
+    } else {
+        relief.lambda = Vec::new();
+    }
+    field.grid = cropped_grid(&field.grid, corner, size, scale);
+    Ok((relief, scale, object_mm))
+}
+
+/// The object's box in cells `(row0, row1, col0, col1)`, the scale to mm and the object's width and height
+/// in mm.
+type Sizing0 = ((usize, usize, usize, usize), Real, [Real; 2]);
+
+/// Where the object is, and the scale that gives it the asked size on the printer's bed.
+fn object_scale(field: &HeightField, printer: &PrinterProfile, options: &PrintOptions) -> Result<Sizing0> {
     let (r0, r1, c0, c1) = mask_box(field).ok_or_else(|| {
         Error::new(ErrorKind::InvalidMesh, "the relief is empty (no cell inside the object)")
     })?;
@@ -231,14 +272,33 @@ fn scaled_relief(
             ),
         ));
     }
-    let object_mm = [width_src * scale, height_src * scale];
-    let mut cropped = HeightField::empty(Grid {
+    Ok(((r0, r1, c0, c1), scale, [width_src * scale, height_src * scale]))
+}
+
+/// The grid of the box `(r0, c0)` + `w × h` of `grid`, scaled by `scale`.
+fn cropped_grid(grid: &Grid, (r0, c0): (usize, usize), (w, h): (usize, usize), scale: Real) -> Grid {
+    let s = grid.cell_size;
+    Grid {
         width: w,
         height: h,
         cell_size: s * scale,
-        origin_x: (field.grid.origin_x + c0 as Real * s) * scale,
-        origin_y: (field.grid.origin_y - r0 as Real * s) * scale,
-    });
+        origin_x: (grid.origin_x + c0 as Real * s) * scale,
+        origin_y: (grid.origin_y - r0 as Real * s) * scale,
+    }
+}
+
+/// The relief cropped to its object and scaled to mm (λ left empty unless `keep_lambda`), with the scale
+/// and the object's width and height in mm.
+fn scaled_relief(
+    relief: &Relief,
+    printer: &PrinterProfile,
+    options: &PrintOptions,
+    keep_lambda: bool,
+) -> Result<(Relief, Real, [Real; 2])> {
+    let field = &relief.field;
+    let ((r0, r1, c0, c1), scale, object_mm) = object_scale(field, printer, options)?;
+    let (w, h) = (c1 - c0 + 1, r1 - r0 + 1);
+    let mut cropped = HeightField::empty(cropped_grid(&field.grid, (r0, c0), (w, h), scale));
     let mut lambda = vec![0.0; if keep_lambda { w * h } else { 0 }];
     cropped.albedo = field.albedo.as_ref().map(|_| vec![[0.0; 3]; w * h]);
     for i in 0..h {

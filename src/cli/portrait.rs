@@ -47,7 +47,7 @@ fn portrait_budget(
         * budget::MESH_BYTES_PER_ELEMENT;
     // The flat print is made while the portrait's raster, relief and eye relief are kept (about 240 bytes a cell), and
     // the picture is held as a picture and as a texture (16 bytes a pixel).
-    let solves = budget::relief_bytes(cells, true, true).max(budget::print_bytes(cells, true));
+    let solves = budget::relief_bytes(cells, true, true).max(budget::print_bytes(cells, true, 0));
     let bytes = solves.max(flat + 200 * cells as u64) + 42 * cells as u64 + 16 * picture_pixels as u64;
     let what = format!("a portrait relief of {} × {} cells", grid.width, grid.height);
     let advice = format!("lower --resolution (now {resolution})");

@@ -249,12 +249,30 @@ fn output_set(path: &Path) -> Result<(OutputSet, String, String)> {
     Ok((OutputSet::beside(dir, &format!("print {name}"))?, name, stem))
 }
 
-/// The memory budget of printing a relief, checked before its solves and its solid.
-pub fn print_budget(relief: &hollowface::relief::Relief) -> Result<Value> {
+/// The memory budget of printing a relief, checked before its solves and its solid. A height map (already
+/// in mm, with the top's error `height_map_error`) counts its top's vertices too; a relief folder, whose
+/// heights the compression still changes, its grid alone.
+pub fn print_budget(relief: &hollowface::relief::Relief, height_map_error: Option<f64>) -> Result<Value> {
+    use hollowface::budget::{height_map_print_bytes, print_bytes};
     let g = relief.field.grid;
-    let bytes = hollowface::budget::print_bytes(g.cell_count(), relief.field.albedo.is_some());
-    let what = format!("printing a relief of {} × {} cells", g.width, g.height);
-    let advice = "make the relief at a lower --resolution, or give a smaller height map".to_string();
+    let (bytes, what, advice) = match height_map_error {
+        Some(e) => {
+            let vertices = hollowface::solid::estimate_top_vertices(&relief.field, e);
+            (
+                height_map_print_bytes(g.cell_count(), vertices),
+                format!(
+                    "printing a height map of {} × {} pixels (about {vertices} top vertices at an error of {e:.4} mm)",
+                    g.width, g.height
+                ),
+                "give a smaller or smoother height map, or a larger --max-error-mm".to_string(),
+            )
+        }
+        None => (
+            print_bytes(g.cell_count(), relief.field.albedo.is_some(), 0),
+            format!("printing a relief of {} × {} cells", g.width, g.height),
+            "make the relief at a lower --resolution".to_string(),
+        ),
+    };
     super::memory::check_budget(hollowface::budget::Estimate { bytes, what, advice })
 }
 
@@ -415,7 +433,11 @@ pub fn run_print(args: &PrintArgs, ui: &Ui) -> Result<Value> {
         options.size = PrintSize::Width((relief.field.grid.width - 1) as f64 * relief.field.grid.cell_size);
         options.depth = PrintDepth::AsIs;
     }
-    let memory = print_budget(&relief)?;
+    let error = height_map.then(|| {
+        let cell = relief.field.grid.cell_size;
+        options.max_error_mm.unwrap_or_else(|| hollowface::print::default_max_error_mm(&printer, cell))
+    });
+    let memory = print_budget(&relief, error)?;
     let print = fit_to_printer_owned(relief, &printer, &options)?;
     stage.done(summary(&print));
     ui.warnings(&print.report.warnings);

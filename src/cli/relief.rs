@@ -403,7 +403,7 @@ fn relief_budget(animation: &Animation, tuning: &ReliefTuning, demo: bool) -> Re
         let relief = budget::relief_bytes(cells, rest.has_albedo(), tuning.face_space.is_some()) + mesh;
         // The demo keeps the raster for its flat print beside the relief, then prints and previews it.
         let bytes = if demo {
-            relief.max(budget::print_bytes(cells, rest.has_albedo())) + 42 * cells as u64
+            relief.max(budget::print_bytes(cells, rest.has_albedo(), 0)) + 42 * cells as u64
         } else {
             relief
         };

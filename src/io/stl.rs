@@ -3,24 +3,27 @@
 use crate::error::{Error, ErrorKind, Result};
 use crate::solid::Solid;
 
-/// Encodes a solid as binary STL (f32 coordinates, unit normals from the winding).
+/// Bytes of one triangle of a binary STL: its normal, three corners (f32 each) and a 2-byte attribute.
+const STL_TRIANGLE_BYTES: usize = 50;
+
+/// Encodes a solid as binary STL (f32 coordinates, unit normals from the winding): the 80-byte header of
+/// zeros, the triangle count, then each triangle as `stl_io` writes it. The triangles are encoded straight
+/// into the output, in parallel, with no list of `stl_io` triangles beside it.
 pub fn encode_stl(solid: &Solid) -> Result<Vec<u8>> {
-    let triangles: Vec<stl_io::Triangle> = solid
-        .triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| solid.positions[i as usize]);
-            let n = (b - a).cross(&(c - a)).try_normalize(0.0).unwrap_or_default();
-            let v = |p: crate::math::Vec3| stl_io::Vertex::new([p.x as f32, p.y as f32, p.z as f32]);
-            stl_io::Triangle {
-                normal: stl_io::Normal::new([n.x as f32, n.y as f32, n.z as f32]),
-                vertices: [v(a), v(b), v(c)],
-            }
-        })
-        .collect();
-    let mut out = Vec::with_capacity(84 + 50 * triangles.len());
-    stl_io::write_stl(&mut out, triangles.iter())
-        .map_err(|e| Error::with_source(ErrorKind::Internal, "stl encoding failed", e))?;
+    use rayon::prelude::*;
+    let count = u32::try_from(solid.triangles.len())
+        .map_err(|_| Error::new(ErrorKind::InvalidOptions, "too many triangles for a binary STL"))?;
+    let mut out = vec![0u8; 84 + STL_TRIANGLE_BYTES * solid.triangles.len()];
+    out[80..84].copy_from_slice(&count.to_le_bytes());
+    out[84..].par_chunks_mut(STL_TRIANGLE_BYTES).zip(&solid.triangles).for_each(|(bytes, t)| {
+        let [a, b, c] = t.map(|i| solid.positions[i as usize]);
+        let n = (b - a).cross(&(c - a)).try_normalize(0.0).unwrap_or_default();
+        let values = [n, a, b, c].into_iter().flat_map(|v| [v.x as f32, v.y as f32, v.z as f32]);
+        for (k, v) in values.enumerate() {
+            bytes[4 * k..4 * k + 4].copy_from_slice(&v.to_le_bytes());
+        }
+        // The attribute byte count (the last two bytes) stays 0.
+    });
     Ok(out)
 }
 
@@ -91,5 +94,20 @@ mod tests {
         let mesh = decode_stl(&bytes, "t.stl").unwrap();
         assert_eq!((mesh.vertex_count(), mesh.triangle_count()), (4, 4));
         assert!(decode_stl(b"solid x\nfacet nonsense", "bad.stl").is_err());
+        // The same bytes as `stl_io`'s writer.
+        let triangles: Vec<stl_io::Triangle> = solid
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| solid.positions[i as usize]);
+                let n = (b - a).cross(&(c - a)).normalize();
+                let v = |p: Vec3| stl_io::Vertex::new([p.x as f32, p.y as f32, p.z as f32]);
+                let normal = stl_io::Normal::new([n.x as f32, n.y as f32, n.z as f32]);
+                stl_io::Triangle { normal, vertices: [v(a), v(b), v(c)] }
+            })
+            .collect();
+        let mut expected = Vec::new();
+        stl_io::write_stl(&mut expected, triangles.iter()).unwrap();
+        assert_eq!(bytes, expected);
     }
 }

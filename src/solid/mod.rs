@@ -2,12 +2,14 @@
 //! backing plate under the lowest point, checked to be a closed, oriented 2-manifold.
 
 mod check;
+mod estimate;
 mod outline;
 mod scan;
 mod tin;
 mod walls;
 
 pub use check::{SolidChecks, check_solid};
+pub use estimate::estimate_top_vertices;
 pub use outline::{inside_cells, is_simple, plate_region, simplify, trace};
 pub use tin::{Tin, triangulate, triangulate_polygon, triangulate_seeded};
 pub use walls::min_angle_deg;

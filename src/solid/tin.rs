@@ -86,33 +86,20 @@ struct FaceQueue {
     heap: Vec<Entry>,
     /// Position of each face in `heap`, or [`ABSENT`].
     position: Vec<u32>,
-    /// A corner of each face: where the point location of an insertion starts.
-    hint: Vec<FixedVertexHandle>,
-    /// The corners of each face, for prefetching its samples before an insertion splits it.
-    corners: Vec<[Sample; 3]>,
 }
 
 impl FaceQueue {
     /// An empty queue that keeps faces with an error above `threshold`.
     fn new(threshold: f64) -> FaceQueue {
-        FaceQueue {
-            threshold,
-            error: Vec::new(),
-            heap: Vec::new(),
-            position: Vec::new(),
-            hint: Vec::new(),
-            corners: Vec::new(),
-        }
+        FaceQueue { threshold, error: Vec::new(), heap: Vec::new(), position: Vec::new() }
     }
 
     /// Sets face `f`'s candidate (`None`: it has no sample). It is queued if its error is above the
     /// threshold, and leaves the queue otherwise.
-    fn set(&mut self, f: usize, candidate: Option<Candidate>, hint: FixedVertexHandle, corners: [Sample; 3]) {
+    fn set(&mut self, f: usize, candidate: Option<Candidate>) {
         if self.position.len() <= f {
             self.error.resize(f + 1, f64::NEG_INFINITY);
             self.position.resize(f + 1, ABSENT);
-            self.hint.resize(f + 1, hint);
-            self.corners.resize(f + 1, corners);
         }
         self.error[f] = candidate.map_or(f64::NEG_INFINITY, |c| c.error);
         let at = self.position[f];
@@ -123,8 +110,6 @@ impl FaceQueue {
                 }
             }
             Some(c) => {
-                self.hint[f] = hint;
-                self.corners[f] = corners;
                 let entry = Entry { candidate: c, face: f as u32 };
                 if at == ABSENT {
                     self.heap.push(entry);
@@ -150,12 +135,9 @@ impl FaceQueue {
         self.error.get(f).copied().unwrap_or(f64::NEG_INFINITY)
     }
 
-    /// The face at the top of the queue, its candidate and its hint.
-    fn peek(&self) -> Option<(usize, Candidate, FixedVertexHandle, [Sample; 3])> {
-        self.heap.first().map(|e| {
-            let f = e.face as usize;
-            (f, e.candidate, self.hint[f], self.corners[f])
-        })
+    /// The face at the top of the queue and its candidate.
+    fn peek(&self) -> Option<(usize, Candidate)> {
+        self.heap.first().map(|e| (e.face as usize, e.candidate))
     }
 
     /// Removes the entry at heap position `i`.
@@ -292,7 +274,7 @@ where
         |e: spade::InsertionError| Error::new(ErrorKind::Internal, format!("triangulation failed: {e:?}"));
     let mut queue = FaceQueue::new(max_error);
     // Scratch buffers, reused by every rescan.
-    let mut jobs: Vec<(usize, [Sample; 3], FixedVertexHandle)> = Vec::new();
+    let mut jobs: Vec<(usize, [Sample; 3])> = Vec::new();
     let mut results: Vec<Option<(f64, u32, u32)>> = Vec::new();
     let mut bands: Vec<(usize, Rows)> = Vec::new();
     let mut band_results: Vec<Option<(f64, u32, u32)>> = Vec::new();
@@ -300,7 +282,7 @@ where
         jobs.clear();
         let mut push = |f: spade::handles::FixedFaceHandle<spade::handles::InnerTag>| {
             let corners = t.face(f).vertices();
-            jobs.push((f.index(), corners.map(|v| *v.data()), corners[0].fix()));
+            jobs.push((f.index(), corners.map(|v| *v.data())));
         };
         match v {
             Some(v) => t
@@ -312,12 +294,12 @@ where
             None => t.inner_faces().filter(|f| keep(f.data())).for_each(|f| push(f.fix())),
         }
         // Large stars (the first insertions, and long slivers later) are scanned in parallel.
-        let area: f64 = jobs.iter().map(|(_, tri, _)| area2(tri)).sum();
+        let area: f64 = jobs.iter().map(|(_, tri)| area2(tri)).sum();
         results.clear();
         if area > PARALLEL_AREA {
             // In bands of rows of about the same area, so that one large face does not keep a core alone.
             bands.clear();
-            for (j, (_, tri, _)) in jobs.iter().enumerate() {
+            for (j, (_, tri)) in jobs.iter().enumerate() {
                 let (lo, hi) = tri
                     .iter()
                     .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v.p.y), hi.max(v.p.y)));
@@ -336,21 +318,21 @@ where
                 results[j] = worse(results[j], r);
             }
         } else {
-            for (_, tri, _) in &jobs {
+            for (_, tri) in &jobs {
                 prefetch_triangle(tri, width, height, scan_z);
             }
             results.extend(
-                jobs.iter().map(|(_, tri, _)| worst_sample(corners_of(tri), ALL_ROWS, width, height, scan_z)),
+                jobs.iter().map(|(_, tri)| worst_sample(corners_of(tri), ALL_ROWS, width, height, scan_z)),
             );
         }
-        for (&(index, tri, hint), result) in jobs.iter().zip(&results) {
+        for (&(index, _), result) in jobs.iter().zip(&results) {
             let candidate = result.map(|(error, x, y)| Candidate { error, at: (x, y) });
-            queue.set(index, candidate, hint, tri);
+            queue.set(index, candidate);
         }
     };
     rescan(t, None, &mut queue);
     let mut skipped_error: f64 = 0.0;
-    while let Some((face, c, hint, corners)) = queue.peek() {
+    while let Some((face, c)) = queue.peek() {
         if t.num_inner_faces() >= max_triangles {
             return Err(Error::new(
                 ErrorKind::InvalidOptions,
@@ -360,6 +342,15 @@ where
             ));
         }
         let (x, y) = (c.at.0 as usize, c.at.1 as usize);
+        // A queued face is as it was scanned (every face an insertion changes is scanned again), so its
+        // corners are read from the triangulation rather than kept per face; the point location starts there.
+        // (Inner faces are numbered from 1, the outer face being 0: `nth` on this range is O(1).)
+        let handle = t
+            .fixed_inner_faces()
+            .nth(face - 1)
+            .ok_or_else(|| Error::new(ErrorKind::Internal, "a queued face is not in the triangulation"))?;
+        let face_vertices = t.face(handle).vertices();
+        let (hint, corners) = (face_vertices[0].fix(), face_vertices.map(|v| *v.data()));
         // The split face is most of the new star: its samples load while the insertion runs.
         prefetch_triangle(&corners, width, height, scan_z);
         let before = t.num_vertices();
@@ -369,7 +360,7 @@ where
         if t.num_vertices() == before {
             // Already a vertex (cannot happen with exact arithmetic): keep its error, never loop on it.
             skipped_error = skipped_error.max(c.error);
-            queue.set(face, None, hint, corners);
+            queue.set(face, None);
             continue;
         }
         rescan(t, Some(v), &mut queue);
@@ -535,8 +526,6 @@ mod tests {
         let threshold = 2.0;
         let mut queue = FaceQueue::new(threshold);
         let mut model: Vec<Option<Candidate>> = vec![None; 64];
-        let corner = Sample { p: Point2::new(0.0, 0.0), z: 0.0 };
-        let hint = FixedVertexHandle::from_index(0);
         let mut state = 0x9e37_79b9_7f4a_7c15u64;
         for step in 0..5000 {
             state ^= state << 13;
@@ -549,14 +538,14 @@ mod tests {
                 error: ((state >> 16) % 7) as f64,
                 at: (((state >> 24) % 3) as u32, ((state >> 32) % 3) as u32),
             });
-            queue.set(f, candidate, hint, [corner; 3]);
+            queue.set(f, candidate);
             model[f] = candidate;
             let above = || {
                 let queued = model.iter().enumerate().map(|(f, c)| (f, c.filter(|c| c.error > threshold)));
                 queued.filter_map(|(f, c)| c.map(|c| (f, c)))
             };
             let best = above().reduce(|a, b| if b.1.before(&a.1) { b } else { a });
-            let top = queue.peek().map(|(f, c, _, _)| (f, c));
+            let top = queue.peek();
             assert_eq!(top.map(|t| t.1), best.map(|b| b.1), "step {step}");
             assert_eq!(queue.heap.len(), above().count());
             for (f, c) in model.iter().enumerate() {
