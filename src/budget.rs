@@ -92,7 +92,7 @@ pub const HEIGHT_MAP_PRINT_BYTES_PER_CELL: u64 = 20;
 
 /// Peak of `print` on a relief of `cells` cells whose top has about `top_vertices` vertices.
 pub fn print_bytes(cells: usize, albedo: bool, top_vertices: usize) -> u64 {
-    let per_cell = PRINT_BYTES_PER_CELL + if albedo { ALBEDO_BYTES_PER_CELL } else { 0 };
+    let per_cell = PRINT_BYTES_PER_CELL + if albedo { 2 * ALBEDO_BYTES_PER_CELL } else { 0 };
     grid_estimate(cells, per_cell, PRINT_BYTES_PER_TOP_VERTEX * top_vertices as u64)
 }
 
