@@ -225,10 +225,10 @@ fn scaled_relief_owned(
 
 /// The object's box in cells `(row0, row1, col0, col1)`, the scale to mm and the object's width and height
 /// in mm.
-type Sizing0 = ((usize, usize, usize, usize), Real, [Real; 2]);
+type ObjectBox = ((usize, usize, usize, usize), Real, [Real; 2]);
 
 /// Where the object is, and the scale that gives it the asked size on the printer's bed.
-fn object_scale(field: &HeightField, printer: &PrinterProfile, options: &PrintOptions) -> Result<Sizing0> {
+fn object_scale(field: &HeightField, printer: &PrinterProfile, options: &PrintOptions) -> Result<ObjectBox> {
     let (r0, r1, c0, c1) = mask_box(field).ok_or_else(|| {
         Error::new(ErrorKind::InvalidMesh, "the relief is empty (no cell inside the object)")
     })?;
@@ -518,4 +518,58 @@ pub fn height_map_relief(
     }
     let lambda = vec![1.0; width * height];
     Ok(Relief { field, lambda, mode: crate::relief::ReliefMode::Object })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::relief::ReliefMode;
+
+    /// A relief whose object (a bumpy blob with colour) sits away from the grid's first row and column.
+    fn blob() -> Relief {
+        let grid = Grid { width: 40, height: 30, cell_size: 0.5, origin_x: -3.0, origin_y: 12.0 };
+        let mut field = HeightField::empty(grid);
+        field.albedo = Some(vec![[0.5; 3]; grid.cell_count()]);
+        for i in 0..grid.height {
+            for j in 0..grid.width {
+                let (k, (y, x)) = (grid.index(i, j), (i as Real - 16.0, j as Real - 22.0));
+                if x * x / 100.0 + y * y / 64.0 < 1.0 {
+                    field.mask[k] = true;
+                    field.height[k] = 3.0 + (x * 0.7).sin() * (y * 0.5).cos();
+                    field.weight[k] = (j as Real / 40.0).clamp(0.0, 1.0);
+                    field.albedo.as_mut().unwrap()[k] = [j as f32 / 40.0, i as f32 / 30.0, 0.2];
+                }
+            }
+        }
+        let lambda = lambda_field(&field, ReliefMode::Object);
+        Relief { field, lambda, mode: ReliefMode::Object }
+    }
+
+    #[test]
+    fn the_owned_print_crops_in_place_to_the_same_print() {
+        let printer = match crate::io::profile::find_profile("prusa-mk4").unwrap() {
+            crate::profile::Profile::Printer(p) => p,
+            _ => unreachable!("prusa-mk4 is a printer"),
+        };
+        let options = PrintOptions::new(PrintSize::Height(40.0), PrintDepth::Millimetres(1.5));
+        let mut edited = blob();
+        // λ that does not follow from the weights is cropped and kept as it is.
+        let k = edited.field.grid.index(16, 22);
+        edited.lambda[k] = 0.25;
+        for relief in [blob(), edited] {
+            let kept = fit_to_printer(&relief, &printer, &options, &mut PoissonSolver::new()).unwrap();
+            let owned = fit_to_printer_owned(relief, &printer, &options).unwrap();
+            let (a, b) = (&kept.relief, &owned.relief);
+            assert_eq!(a.field.grid, b.field.grid);
+            assert_eq!(
+                (&a.field.height, &a.field.mask, &a.field.weight),
+                (&b.field.height, &b.field.mask, &b.field.weight)
+            );
+            assert_eq!((&a.field.albedo, &a.lambda), (&b.field.albedo, &b.lambda));
+            assert_eq!(
+                (&kept.solid.positions, &kept.solid.triangles),
+                (&owned.solid.positions, &owned.solid.triangles)
+            );
+        }
+    }
 }
