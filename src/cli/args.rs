@@ -119,6 +119,20 @@ pub struct ReliefTuning {
     /// Samples along the longer side of the relief mesh written as OBJ (0 = every cell).
     #[arg(long, default_value_t = hollowface::heightfield::GridMeshOptions::DEFAULT_MAX_RESOLUTION)]
     pub mesh_resolution: usize,
+    /// Motion weight options.
+    #[command(flatten)]
+    pub weights: WeightsTuning,
+}
+
+/// How the motion weights are solved from the poses.
+#[derive(Debug, Args)]
+pub struct WeightsTuning {
+    /// The most rigid parts that move on their own (the still body not counted); 1 is the paper's single motion per pose.
+    #[arg(long, default_value_t = hollowface::weights::WeightsOptions::DEFAULT_MAX_PARTS)]
+    pub max_parts: usize,
+    /// Smoothness of the weights over the mesh, per unit of residual variance (noise-free poses are not smoothed; 0: off).
+    #[arg(long, default_value_t = hollowface::weights::WeightsOptions::DEFAULT_SMOOTHNESS)]
+    pub weight_smoothness: f64,
 }
 
 /// `hollowface relief`.
@@ -133,6 +147,9 @@ pub struct ReliefArgs {
     /// Per-vertex weights (one number in [0, 1] per line, in vertex order) instead of solving them from poses.
     #[arg(long, value_name = "FILE")]
     pub weights: Option<PathBuf>,
+    /// With --weights: the poses only serve the preview (without it, --weights and --pose together are an error).
+    #[arg(long, requires = "weights")]
+    pub poses_for_preview: bool,
     /// The output folder.
     #[arg(short, long, value_name = "DIR")]
     pub output: PathBuf,

@@ -38,6 +38,15 @@ pub fn run_relief(args: &ReliefArgs, ui: &Ui) -> Result<Value> {
     }
     let animation =
         Animation::new(mesh, poses).map_err(|e| Error::new(ErrorKind::PoseMismatch, e.to_string()))?;
+    if args.weights.is_some() && !args.poses.is_empty() && !args.poses_for_preview {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            "--weights and --pose together: the given weights are used and the poses would not be; leave out \
+             --weights to solve the weights from the poses, or add --poses-for-preview to keep the poses for the \
+             preview only",
+        )
+        .into());
+    }
     let source = match &args.weights {
         Some(path) => {
             let name = path.display().to_string();
@@ -126,25 +135,17 @@ fn build(
     let memory = relief_budget(animation, tuning, preview.is_some())?;
     let t = Instant::now();
     let stage = ui.stage("weights", "solving motion weights");
-    let (weights, weights_report) = match source {
+    let (weights, weights_report, residual) = match source {
         WeightSource::Given(values, name) => {
             stage.done(format!("{} weights read from {name}", values.len()));
-            (values, json!({ "given": name }))
+            (values, json!({ "given": name }), None)
         }
         WeightSource::Solve => {
-            let w = solve_weights(animation, &WeightsOptions::default())?;
-            let angles: Vec<String> =
-                w.report.poses.iter().map(|p| format!("{:.1}°", p.angle_degrees)).collect();
-            stage.done(format!(
-                "{} pose(s): rotations {}, relative residual {:.2e}, {} moving vertices ({} rounds)",
-                w.report.poses.len(),
-                angles.join(", "),
-                w.report.relative_residual,
-                w.report.moving_vertex_count,
-                w.report.iterations
-            ));
-            let report = serde_json::to_value(&w.report)?;
-            (w.values, report)
+            let w = solve_weights(animation, &weights_options(&tuning.weights))?;
+            stage.done(weights_summary(&w.report));
+            ui.warnings(&w.warnings);
+            all_warnings.extend(w.warnings);
+            (w.values, serde_json::to_value(&w.report)?, Some(w.residual))
         }
     };
     timings.insert("weights".into(), json!(t.elapsed().as_secs_f64()));
@@ -271,6 +272,12 @@ fn build(
     let heat_l = heat_map(&g, &relief.lambda, &relief.field.mask, ColorScale::Diverging, -1.0, 1.0);
     files.push(("heat_w.png".into(), encode_rgb8(&heat_w)?));
     files.push(("heat_lambda.png".into(), encode_rgb8(&heat_l)?));
+    if let Some(residual) = &residual {
+        // The per-vertex residual on the relief's grid, 0 to RESIDUAL_SCALE of the largest vertex motion.
+        let (field, _, _) = rasterize(animation.rest(), residual, &raster_options)?;
+        let heat = heat_map(&g, &field.weight, &field.mask, ColorScale::Sequential, 0.0, RESIDUAL_SCALE);
+        files.push(("heat_residual.png".into(), encode_rgb8(&heat)?));
+    }
     let mesh =
         grid_to_mesh(&relief.field, &GridMeshOptions::default().with_max_resolution(tuning.mesh_resolution))?;
     let textured = relief.field.albedo.is_some();
@@ -387,6 +394,54 @@ fn build(
     out.commit()?;
     stage.done(format!("{dir}: {} files", names.len()));
     Ok(report)
+}
+
+/// The residual at which `heat_residual.png` saturates, relative to the largest vertex motion.
+const RESIDUAL_SCALE: f64 = 0.2;
+
+fn weights_options(tuning: &super::args::WeightsTuning) -> WeightsOptions {
+    WeightsOptions::default().with_max_parts(tuning.max_parts).with_smoothness(tuning.weight_smoothness)
+}
+
+/// The weights stage's line: the parts (model, angles relative to their parent), the residual.
+fn weights_summary(report: &hollowface::weights::WeightsReport) -> String {
+    let parts: Vec<String> = report
+        .parts
+        .iter()
+        .enumerate()
+        .map(|(p, part)| {
+            let angles: Vec<String> =
+                part.relative_motions.iter().map(|m| format!("{:.1}°", m.angle_degrees)).collect();
+            let from = part.parent.map_or("the body".to_string(), |q| format!("part {}", q + 1));
+            match part.model {
+                hollowface::weights::RegionModel::Rigid => {
+                    format!(
+                        "part {} ({} moving, rotations {} from {from})",
+                        p + 1,
+                        part.moving_vertex_count,
+                        angles.join(", ")
+                    )
+                }
+                hollowface::weights::RegionModel::Displacement => {
+                    format!(
+                        "part {} ({} moving, not rigid: w from displacement)",
+                        p + 1,
+                        part.moving_vertex_count
+                    )
+                }
+            }
+        })
+        .collect();
+    let poses: Vec<String> = report.pose_residuals.iter().map(|r| format!("{r:.2e}")).collect();
+    format!(
+        "{} pose(s), {}; relative residual {:.2e} (per pose {}), {} moving vertices ({} rounds)",
+        report.pose_residuals.len(),
+        parts.join(", "),
+        report.relative_residual,
+        poses.join(", "),
+        report.moving_vertex_count,
+        report.iterations
+    )
 }
 
 /// The memory budget of a relief (or the demo) at the asked resolution, checked before the first grid is

@@ -3,8 +3,9 @@
 use super::util::shared_data;
 use hollowface::io::obj::{load_obj, load_obj_positions};
 use hollowface::io::weights::decode_weights;
+use hollowface::math::{Vec3, rotation, smoothstep};
 use hollowface::mesh::{Animation, Pose};
-use hollowface::weights::{WeightsOptions, solve_weights};
+use hollowface::weights::{PoseMotion, WeightsOptions, solve_weights};
 
 fn rms(a: &[f64], b: &[f64]) -> f64 {
     (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
@@ -55,4 +56,174 @@ fn built_in_demo_matches_the_shared_fixture() {
     let max = ours.iter().zip(&fixture).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
     // Same pivot, angle and kind of blend; the smooth weights differ slightly.
     assert!(max < 0.5, "largest vertex difference to the fixture's 30° pose: {max}");
+}
+
+/// A deterministic normal sampler (xorshift64* and Box–Muller), so the noisy cases are the same every run.
+struct Normal(u64);
+
+impl Normal {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    fn sample(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+/// The flapping ear of the two-part case: the bunny's back ear above its base, 0 elsewhere.
+fn ear_weight(v: &Vec3) -> f64 {
+    if v.x > -2.2 { smoothstep(7.6, 8.2, v.y) } else { 0.0 }
+}
+
+/// The ear's base, about which it flaps.
+const EAR_PIVOT: [f64; 3] = [-0.7, 7.9, -0.8];
+/// The ear's flap in each pose, degrees about its own axis, relative to the head.
+const EAR_DEGREES: [f64; 3] = [20.0, -15.0, 30.0];
+
+/// The two-part case: the bunny's head turns 10, 20 and 30° while one ear flaps with its own rigid motion
+/// (relative to the head, smooth at its base).
+fn two_part_bunny() -> (Animation, Vec<f64>, Vec<f64>) {
+    let bunny = hollowface::demo::bunny_animation().unwrap();
+    let rest = bunny.rest().positions();
+    let head: Vec<f64> = rest.iter().map(hollowface::demo::head_weight).collect();
+    let ear: Vec<f64> = rest.iter().map(ear_weight).collect();
+    let pivot = Vec3::from(EAR_PIVOT);
+    let poses = hollowface::demo::ANGLES_DEGREES
+        .iter()
+        .zip(EAR_DEGREES)
+        .map(|(&turn, flap)| {
+            let r = rotation(Vec3::new(1.0, 0.0, 0.3), flap.to_radians());
+            let flapped: Vec<Vec3> =
+                rest.iter().zip(&ear).map(|(v, &e)| v + (r * (v - pivot) + pivot - v) * e).collect();
+            let positions: Vec<Vec3> = flapped
+                .iter()
+                .zip(&head)
+                .map(|(q, &h)| hollowface::demo::head_turn(&[*q], &[h], turn)[0])
+                .collect();
+            Pose { name: format!("turn {turn}°, flap {flap}°"), positions }
+        })
+        .collect();
+    (Animation::new(bunny.rest().clone(), poses).unwrap(), head, ear)
+}
+
+/// The part most of `vertices` belong to.
+fn majority(parts: &[usize], vertices: impl Iterator<Item = usize>) -> usize {
+    let mut count = std::collections::HashMap::new();
+    for i in vertices {
+        *count.entry(parts[i]).or_insert(0) += 1;
+    }
+    count.into_iter().max_by_key(|&(_, c)| c).map(|(p, _)| p).unwrap()
+}
+
+/// A signed angle about a roughly known axis.
+fn signed(m: &PoseMotion, axis: Vec3) -> f64 {
+    m.angle_degrees * Vec3::from(m.axis).dot(&axis).signum()
+}
+
+#[test]
+fn two_parts_the_head_turns_and_an_ear_flaps() {
+    let (animation, head, ear) = two_part_bunny();
+    let w = solve_weights(&animation, &WeightsOptions::default()).unwrap();
+    let off_ear: Vec<usize> = (0..head.len()).filter(|&i| ear[i] == 0.0).collect();
+    let on_ear: Vec<usize> = (0..head.len()).filter(|&i| ear[i] >= 0.5).collect();
+    let error = rms(
+        &off_ear.iter().map(|&i| w.values[i]).collect::<Vec<_>>(),
+        &off_ear.iter().map(|&i| head[i]).collect::<Vec<_>>(),
+    );
+    let lowest_ear = on_ear.iter().map(|&i| w.values[i]).fold(1.0, f64::min);
+    for &i in on_ear.iter().filter(|&&i| w.values[i] < 0.9) {
+        println!(
+            "DEBUG ear vertex {i}: e {:.3} w {:.3} part {} residual {:.3}",
+            ear[i], w.values[i], w.parts[i], w.residual[i]
+        );
+    }
+    println!(
+        "DEBUG parts {:?}",
+        w.report
+            .parts
+            .iter()
+            .map(|p| (p.vertex_count, p.moving_vertex_count, p.parent, p.explained))
+            .collect::<Vec<_>>()
+    );
+    println!(
+        "two parts: {} parts, off the ear rms {error:.4}, ear min {lowest_ear:.3}, residual {:.2e}, pose residuals {:?}",
+        w.report.parts.len(),
+        w.report.relative_residual,
+        w.report.pose_residuals
+    );
+    assert!(error <= 0.05, "weights off the ear: rms {error}");
+    assert!(lowest_ear >= 0.9, "the ear's weights: lowest {lowest_ear}");
+    let head_part = majority(&w.parts, (0..head.len()).filter(|&i| head[i] > 0.99 && ear[i] == 0.0));
+    let ear_part = majority(&w.parts, on_ear.iter().copied());
+    assert_ne!(head_part, ear_part, "the ear is a part of its own");
+    let (head_report, ear_report) = (&w.report.parts[head_part], &w.report.parts[ear_part]);
+    assert_eq!(head_report.parent, None, "the head hangs from the still body");
+    assert_eq!(ear_report.parent, Some(head_part), "the ear hangs from the head");
+    for (k, (&turn, flap)) in hollowface::demo::ANGLES_DEGREES.iter().zip(EAR_DEGREES).enumerate() {
+        let head_angle = signed(&head_report.motions[k], Vec3::y());
+        let ear_angle = signed(&ear_report.relative_motions[k], Vec3::new(1.0, 0.0, 0.3));
+        println!(
+            "pose {k}: head {head_angle:.3}° (true {turn}°), ear relative {ear_angle:.3}° (true {flap}°)"
+        );
+        assert!((head_angle - turn).abs() < 1.0, "head {head_angle} vs {turn}");
+        assert!((ear_angle - flap).abs() < 1.0, "ear {ear_angle} vs {flap}");
+    }
+}
+
+/// The built-in bunny's head turn with Gaussian noise of `share` of the bounding-box diagonal on every pose
+/// coordinate.
+fn noisy_bunny(share: f64) -> (Animation, Vec<f64>) {
+    let bunny = hollowface::demo::bunny_animation().unwrap();
+    let (lo, hi) = bunny.rest().bounds();
+    let sigma = share * (hi - lo).norm();
+    let mut normal = Normal(0x9E37_79B9_7F4A_7C15);
+    let poses = bunny
+        .poses()
+        .iter()
+        .map(|p| Pose {
+            name: p.name.clone(),
+            positions: p
+                .positions
+                .iter()
+                .map(|q| q + Vec3::new(normal.sample(), normal.sample(), normal.sample()) * sigma)
+                .collect(),
+        })
+        .collect();
+    let truth = bunny.rest().positions().iter().map(hollowface::demo::head_weight).collect();
+    (Animation::new(bunny.rest().clone(), poses).unwrap(), truth)
+}
+
+#[test]
+fn noisy_poses_keep_still_vertices_still() {
+    let (animation, truth) = noisy_bunny(0.005);
+    for s in [50.0, 100.0, 200.0, 400.0, 1000.0] {
+        let w = solve_weights(&animation, &WeightsOptions::default().with_smoothness(s)).unwrap();
+        let error = rms(&w.values, &truth);
+        let still = (0..truth.len()).filter(|&i| truth[i] == 0.0).map(|i| w.values[i]).fold(0.0, f64::max);
+        println!(
+            "SWEEP {s}: parts {} rms {error:.4} still {still:.3} angles {:?}",
+            w.report.parts.len(),
+            w.report.poses.iter().map(|p| p.angle_degrees).collect::<Vec<_>>()
+        );
+    }
+    let w = solve_weights(&animation, &WeightsOptions::default()).unwrap();
+    let error = rms(&w.values, &truth);
+    let still = (0..truth.len()).filter(|&i| truth[i] == 0.0).map(|i| w.values[i]).fold(0.0, f64::max);
+    println!(
+        "noise 0.5 %: {} parts, rms {error:.4}, still max {still:.3}, smoothing {:.3}, residual {:.3}, angles {:?}",
+        w.report.parts.len(),
+        w.report.smoothing,
+        w.report.relative_residual,
+        w.report.poses.iter().map(|p| p.angle_degrees).collect::<Vec<_>>()
+    );
+    assert!(error <= 0.03, "weights rms {error}");
+    assert!(still <= 0.1, "a still vertex at w = {still}");
+    for (pose, &angle) in w.report.poses.iter().zip(&hollowface::demo::ANGLES_DEGREES) {
+        assert!((pose.angle_degrees - angle).abs() < 1.0, "{}: {} vs {angle}", pose.name, pose.angle_degrees);
+    }
 }

@@ -8,3 +8,4 @@ mod facespace;
 mod format;
 mod prior;
 mod project;
+mod smile_weights;
