@@ -58,8 +58,8 @@ impl WeightsOptions {
     pub const DEFAULT_TOLERANCE: Real = 1e-12;
     /// Default most moving parts.
     pub const DEFAULT_MAX_PARTS: usize = 4;
-    /// Default smoothness (a weight difference of about 0.05 expected across an edge).
-    pub const DEFAULT_SMOOTHNESS: Real = 400.0;
+    /// Default smoothness (a weight difference of about 0.1 expected across an edge).
+    pub const DEFAULT_SMOOTHNESS: Real = 100.0;
 
     /// Sets the maximum number of rounds.
     pub fn with_max_iterations(mut self, n: usize) -> Self {
@@ -309,11 +309,13 @@ const SMOOTH_ROUNDS: usize = 3;
 /// bias the still body up, the plateau of a part down and its motions up (the product `w · motion` is nearly
 /// scale-ambiguous). [`plateau_to_one`] then scales the plateau to 1 and clamps the weights to [0, 1].
 const SMOOTH_BOUNDS: [Real; 2] = [-1.0, 2.0];
-/// The share of a part's moving vertices at or above its plateau.
+/// The quantile of a part's weights taken as the top of its plateau.
 const PLATEAU_QUANTILE: Real = 0.98;
+/// The weights above this share of the top count as the plateau.
+const PLATEAU_SHARE: Real = 0.85;
 
-/// Scales each rigid part's weights so that its plateau (the [`PLATEAU_QUANTILE`] quantile of its own
-/// vertices' weights) is 1, and clamps them to [0, 1].
+/// Scales each rigid part's weights so that its plateau (the mean of its own vertices' weights above
+/// [`PLATEAU_SHARE`] of their [`PLATEAU_QUANTILE`] quantile) is 1, and clamps them to [0, 1].
 fn plateau_to_one(parts: &mut Parts, rigid: &[bool]) {
     for p in (0..rigid.len()).filter(|&p| rigid[p]) {
         let members = parts.own_members(p);
@@ -322,7 +324,10 @@ fn plateau_to_one(parts: &mut Parts, rigid: &[bool]) {
             continue;
         }
         let k = ((w.len() - 1) as Real * PLATEAU_QUANTILE).round() as usize;
-        let plateau = *w.select_nth_unstable_by(k, Real::total_cmp).1;
+        let top = *w.select_nth_unstable_by(k, Real::total_cmp).1;
+        // The plateau: the mean of the weights near the top, so its noise is spread about 1.
+        let near: Vec<Real> = w.iter().copied().filter(|&x| x >= PLATEAU_SHARE * top).collect();
+        let plateau = near.iter().sum::<Real>() / near.len().max(1) as Real;
         for &i in &members {
             parts.w[i] =
                 if plateau > 0.0 { (parts.w[i] / plateau).clamp(0.0, 1.0) } else { parts.w[i].min(1.0) };

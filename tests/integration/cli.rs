@@ -163,6 +163,7 @@ fn bad_input_is_reported_clearly() {
     write("empty.obj", b"");
     write("picture.obj", b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR");
     write("w.txt", b"0\n0.5\nfoo\n");
+    write("w4.txt", b"0\n0\n0\n1\n");
     write("a_file", b"x");
     fn relief(mesh: &str) -> Vec<&str> {
         vec!["relief", "--mesh", mesh, "--pose", "three.obj", "-o", "out"]
@@ -178,6 +179,24 @@ fn bad_input_is_reported_clearly() {
         (vec!["relief", "--mesh", "tri.obj", "--weights", "w.txt", "-o", "out"], "w.txt: line 3"),
         (vec!["relief", "--mesh", "tri.obj", "--pose", "tri.obj", "-o", "out"], "nothing moves"),
         (vec!["relief", "--mesh", "tri.obj", "--weights", "missing.txt", "-o", "out"], "missing.txt"),
+        (
+            vec![
+                "relief",
+                "--mesh",
+                "tri.obj",
+                "--weights",
+                "w4.txt",
+                "--pose",
+                "tri_moved.obj",
+                "-o",
+                "out",
+            ],
+            "add --poses-for-preview",
+        ),
+        (
+            vec!["relief", "--mesh", "tri.obj", "--pose", "tri_moved.obj", "--max-parts", "0", "-o", "out"],
+            "the most moving parts must be at least 1",
+        ),
         (
             vec!["relief", "--mesh", "tri.obj", "--resolution", "1", "--pose", "tri_moved.obj", "-o", "out"],
             "resolution 1",

@@ -136,26 +136,6 @@ fn two_parts_the_head_turns_and_an_ear_flaps() {
         &off_ear.iter().map(|&i| head[i]).collect::<Vec<_>>(),
     );
     let lowest_ear = on_ear.iter().map(|&i| w.values[i]).fold(1.0, f64::min);
-    for &i in on_ear.iter().filter(|&&i| w.values[i] < 0.9) {
-        println!(
-            "DEBUG ear vertex {i}: e {:.3} w {:.3} part {} residual {:.3}",
-            ear[i], w.values[i], w.parts[i], w.residual[i]
-        );
-    }
-    println!(
-        "DEBUG parts {:?}",
-        w.report
-            .parts
-            .iter()
-            .map(|p| (p.vertex_count, p.moving_vertex_count, p.parent, p.explained))
-            .collect::<Vec<_>>()
-    );
-    println!(
-        "two parts: {} parts, off the ear rms {error:.4}, ear min {lowest_ear:.3}, residual {:.2e}, pose residuals {:?}",
-        w.report.parts.len(),
-        w.report.relative_residual,
-        w.report.pose_residuals
-    );
     assert!(error <= 0.05, "weights off the ear: rms {error}");
     assert!(lowest_ear >= 0.9, "the ear's weights: lowest {lowest_ear}");
     let head_part = majority(&w.parts, (0..head.len()).filter(|&i| head[i] > 0.99 && ear[i] == 0.0));
@@ -201,16 +181,6 @@ fn noisy_bunny(share: f64) -> (Animation, Vec<f64>) {
 #[test]
 fn noisy_poses_keep_still_vertices_still() {
     let (animation, truth) = noisy_bunny(0.005);
-    for s in [50.0, 100.0, 200.0, 400.0, 1000.0] {
-        let w = solve_weights(&animation, &WeightsOptions::default().with_smoothness(s)).unwrap();
-        let error = rms(&w.values, &truth);
-        let still = (0..truth.len()).filter(|&i| truth[i] == 0.0).map(|i| w.values[i]).fold(0.0, f64::max);
-        println!(
-            "SWEEP {s}: parts {} rms {error:.4} still {still:.3} angles {:?}",
-            w.report.parts.len(),
-            w.report.poses.iter().map(|p| p.angle_degrees).collect::<Vec<_>>()
-        );
-    }
     let w = solve_weights(&animation, &WeightsOptions::default()).unwrap();
     let error = rms(&w.values, &truth);
     let still = (0..truth.len()).filter(|&i| truth[i] == 0.0).map(|i| w.values[i]).fold(0.0, f64::max);
@@ -226,4 +196,19 @@ fn noisy_poses_keep_still_vertices_still() {
     for (pose, &angle) in w.report.poses.iter().zip(&hollowface::demo::ANGLES_DEGREES) {
         assert!((pose.angle_degrees - angle).abs() < 1.0, "{}: {} vs {angle}", pose.name, pose.angle_degrees);
     }
+}
+
+#[test]
+fn a_high_residual_gives_a_warning_naming_what_to_try() {
+    // The two-part case with one part allowed: eq. 2's single motion cannot explain the ear.
+    let (animation, _, _) = two_part_bunny();
+    let w = solve_weights(&animation, &WeightsOptions::default().with_max_parts(1)).unwrap();
+    assert!(w.report.relative_residual > 0.1, "residual {}", w.report.relative_residual);
+    assert_eq!(w.warnings.len(), 1, "{:?}", w.warnings);
+    let message = &w.warnings[0].message;
+    assert!(message.contains("--max-parts") && message.contains("heat_residual.png"), "{message}");
+    assert!(w.report.poorly_explained_vertex_count > 0);
+    // The decomposition explains it: no warning.
+    let w = solve_weights(&animation, &WeightsOptions::default()).unwrap();
+    assert!(w.warnings.is_empty(), "{:?}", w.warnings);
 }
