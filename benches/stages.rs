@@ -5,6 +5,8 @@
 
 use hollowface::heightfield::{RasterOptions, rasterize};
 use hollowface::io::gif::encode_gif;
+use hollowface::math::{Vec3, rotation, smoothstep};
+use hollowface::mesh::{Animation, Mesh, MeshParts, Pose};
 use hollowface::preview::{PreviewOptions, preview_relief};
 use hollowface::relief::{ReliefOptions, make_relief};
 use hollowface::render::{Camera, RenderMesh, RenderOptions, render};
@@ -28,6 +30,64 @@ fn bench<T>(name: &str, runs: usize, mut f: impl FnMut() -> T) -> Duration {
         times[runs / 2].as_secs_f64()
     );
     best
+}
+
+/// A 224 × 224 grid sheet (50,176 vertices) whose right half turns about the vertical axis through its middle
+/// (a smooth band between) and whose top-right corner also flaps about its own axis: three poses.
+fn sheet_animation(two_parts: bool) -> Animation {
+    let n = 224;
+    let mut positions = Vec::with_capacity(n * n);
+    for j in 0..n {
+        for i in 0..n {
+            let (x, y) = (i as f64 / 22.4 - 5.0, j as f64 / 22.4 - 5.0);
+            positions.push(Vec3::new(x, y, 0.3 * (x * 0.7).sin() * (y * 0.5).cos()));
+        }
+    }
+    let mut triangles = Vec::with_capacity(2 * (n - 1) * (n - 1));
+    for j in 0..n - 1 {
+        for i in 0..n - 1 {
+            let k = (j * n + i) as u32;
+            triangles.push([k, k + 1, k + n as u32]);
+            triangles.push([k + 1, k + n as u32 + 1, k + n as u32]);
+        }
+    }
+    let rest = Mesh::new(MeshParts { positions: positions.clone(), triangles, ..MeshParts::default() })
+        .expect("sheet");
+    let poses = [10.0f64, 20.0, 30.0]
+        .iter()
+        .map(|&a| {
+            let turn = rotation(Vec3::y(), a.to_radians());
+            let flap = rotation(Vec3::x(), (a * 1.5).to_radians());
+            let corner = Vec3::new(3.0, 3.0, 0.0);
+            let moved = positions
+                .iter()
+                .map(|v| {
+                    let c =
+                        if two_parts { smoothstep(2.8, 3.2, v.y) * smoothstep(2.8, 3.2, v.x) } else { 0.0 };
+                    let q = v + (flap * (v - corner) + corner - v) * c;
+                    q + (turn * q - q) * smoothstep(-1.0, 1.0, v.x)
+                })
+                .collect();
+            Pose { name: format!("{a}°"), positions: moved }
+        })
+        .collect();
+    Animation::new(rest, poses).expect("poses")
+}
+
+/// The weights of a 50k-vertex mesh with 3 poses: one rigid motion, and two parts.
+fn weights_50k() {
+    println!("== weights of a 50,176-vertex sheet, 3 poses");
+    for (name, two_parts) in [("weights 50k, one part", false), ("weights 50k, two parts", true)] {
+        let animation = sheet_animation(two_parts);
+        let w = solve_weights(&animation, &WeightsOptions::default()).expect("weights");
+        println!(
+            "{name}: {} part(s), relative residual {:.2e}, {} rounds",
+            w.report.parts.len(),
+            w.report.relative_residual,
+            w.report.iterations
+        );
+        bench(name, 3, || solve_weights(&animation, &WeightsOptions::default()).expect("weights"));
+    }
 }
 
 /// The masked Poisson benchmark grid: a filled ellipse covering about 60 % of an `n × n` square, and the
@@ -114,7 +174,7 @@ fn poisson() {
 fn stages() {
     println!("== stages on the built-in bunny (1839 vertices, 3 poses)");
     let animation = hollowface::demo::bunny_animation().expect("bunny");
-    bench("weights (eq. 2, alternation + joint LM)", 5, || {
+    bench("weights (parts, eq. 2 per part, smoothing)", 5, || {
         solve_weights(&animation, &WeightsOptions::default()).expect("weights")
     });
     let w = solve_weights(&animation, &WeightsOptions::default()).expect("weights").values;
@@ -552,6 +612,9 @@ fn main() {
     }
     if wanted("stages") {
         stages();
+    }
+    if wanted("weights") {
+        weights_50k();
     }
     if wanted("solid") {
         solid();

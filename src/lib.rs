@@ -10,8 +10,10 @@
 //!
 //! 1. [`io::obj`] reads OBJ files into a validated [`mesh::Mesh`]; an [`mesh::Animation`] is the rest mesh
 //!    plus poses with the same vertices.
-//! 2. [`weights::solve_weights`] finds a motion weight `w ∈ [0, 1]` per vertex and one rigid motion per pose
-//!    (eq. 2). Tolerance: the relative residual of the unexplained displacement.
+//! 2. [`weights::solve_weights`] finds a motion weight `w ∈ [0, 1]` per vertex from the still body and a few
+//!    rigid parts, one rigid motion per part and pose (eq. 2 per part; displacement where no rigid part
+//!    explains a region). Tolerance: the relative residual of the unexplained displacement, per pose and
+//!    per vertex, with a warning when it is high.
 //! 3. [`heightfield::rasterize`] projects the mesh orthographically onto a grid (the viewer on +Z), with w and
 //!    the albedo per cell. The resolution (cells along the longer side) sets the detail and the cost.
 //! 4. [`relief::make_relief`] sets λ from w (eq. 3 for objects, eq. 9 for flat prints), removes silhouette

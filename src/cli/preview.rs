@@ -114,6 +114,18 @@ impl<'a> PreviewWriter<'a> {
     }
 }
 
+/// The relief folder's `heat_residual.png` (written when the weights were solved from poses) for the
+/// contact sheet, when there is one.
+fn with_residual_map(options: PreviewOptions, folder: &std::path::Path) -> Result<PreviewOptions> {
+    let path = folder.join("heat_residual.png");
+    if !path.is_file() {
+        return Ok(options);
+    }
+    let bytes = hollowface::io::fs::read_capped(&path, hollowface::io::fs::IMAGE_CAP)?;
+    let map = hollowface::io::image::decode_png_rgb8(&bytes).map_err(|e| e.context(path.display()))?;
+    Ok(options.with_residual_map(Some(map)))
+}
+
 pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
     let started = Instant::now();
     let options = options(&args.tuning)?;
@@ -130,6 +142,7 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
     // The frames are encoded and staged as they are rendered, within the render stage.
     let mut report = if input.is_dir() {
         let (relief, sidecar) = hollowface::io::relief_dir::load_relief(input)?;
+        let options = with_residual_map(options.clone(), input)?;
         let (animation, note) = super::relief::source_animation(&sidecar.source);
         if let Some(note) = &note {
             ui.warnings(&[hollowface::Warning::new("preview", note.clone())]);

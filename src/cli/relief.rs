@@ -272,11 +272,13 @@ fn build(
     let heat_l = heat_map(&g, &relief.lambda, &relief.field.mask, ColorScale::Diverging, -1.0, 1.0);
     files.push(("heat_w.png".into(), encode_rgb8(&heat_w)?));
     files.push(("heat_lambda.png".into(), encode_rgb8(&heat_l)?));
+    let mut residual_map = None;
     if let Some(residual) = &residual {
         // The per-vertex residual on the relief's grid, 0 to RESIDUAL_SCALE of the largest vertex motion.
         let (field, _, _) = rasterize(animation.rest(), residual, &raster_options)?;
         let heat = heat_map(&g, &field.weight, &field.mask, ColorScale::Sequential, 0.0, RESIDUAL_SCALE);
         files.push(("heat_residual.png".into(), encode_rgb8(&heat)?));
+        residual_map = Some(heat);
     }
     let mesh =
         grid_to_mesh(&relief.field, &GridMeshOptions::default().with_max_resolution(tuning.mesh_resolution))?;
@@ -300,8 +302,9 @@ fn build(
     if let (Some((options, frame_ms)), Some(field)) = (preview, demo_field) {
         let mut solver = PoissonSolver::new();
         let stage = ui.stage("preview", "rendering the preview");
+        let options = options.clone().with_residual_map(residual_map);
         let (more, report) =
-            super::preview::relief_preview_files(&relief, Some(animation), options, frame_ms, "preview/")?;
+            super::preview::relief_preview_files(&relief, Some(animation), &options, frame_ms, "preview/")?;
         stage.done(format!("{} files in preview/", more.len()));
         files.extend(more);
         preview_report = report;

@@ -34,6 +34,9 @@ pub struct PreviewOptions {
     pub light: Light,
     /// Anti-aliasing samples per pixel along each axis. Default value: 2.
     pub supersampling: usize,
+    /// A heat map of the motion model's residual per cell (a relief folder's `heat_residual.png`), shown
+    /// beside the heat maps of w and λ on a relief's contact sheet. Default value: `None`.
+    pub residual_map: Option<RgbImage>,
 }
 
 impl PreviewOptions {
@@ -54,7 +57,13 @@ impl PreviewOptions {
         self
     }
 
-    /// Sets the contact-sheet cell size.
+    /// Sets the residual heat map shown on a relief's contact sheet.
+    pub fn with_residual_map(mut self, map: Option<RgbImage>) -> Self {
+        self.residual_map = map;
+        self
+    }
+
+    /// Sets the contact sheet's cell size.
     pub fn with_sheet_cell(mut self, size: usize) -> Self {
         self.sheet_cell = size;
         self
@@ -71,6 +80,7 @@ impl Default for PreviewOptions {
             projection: Projection::Orthographic,
             light: Light::default_preview(),
             supersampling: 2,
+            residual_map: None,
         }
     }
 }
@@ -321,6 +331,9 @@ fn preview_grid_mesh(
         ("w (0 to 1)".to_string(), figures.heat_w),
         ("λ (-1 to 1)".to_string(), figures.heat_lambda),
     ]);
+    if let (Some(map), Some(row)) = (&options.residual_map, rows.last_mut()) {
+        row.push(("residual (0 to 0.2)".to_string(), fit(map, cell)));
+    }
     let report = PreviewReport {
         angles: options.angles.clone(),
         size: options.size,

@@ -357,7 +357,7 @@ fn regularise(
     let data = data_terms(rest, displacement, parts);
     let mean_a = (0..rest.len()).filter(|&i| in_rigid[i]).map(|i| data[i].a).sum::<Real>() / count as Real;
     // Poses the parts explain exactly are left as they are.
-    if !(mu > 1e-9 * mean_a) {
+    if mu.is_nan() || mu <= 1e-9 * mean_a {
         return 0.0;
     }
     let fixed: Vec<bool> = (0..rest.len()).map(|i| !in_rigid[i] || parts.chain[i].is_some()).collect();

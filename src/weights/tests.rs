@@ -79,3 +79,41 @@ fn given_weights_are_checked() {
     assert!(check_weights(&[0.0], 2, "w.txt").unwrap_err().to_string().contains("1 weights for a mesh of 2"));
     assert!(check_weights(&[0.0, 1.5], 2, "w.txt").unwrap_err().to_string().contains("vertex 2"));
 }
+
+// A 5-vertex strip (a path of triangles' edges): data only at the ends, 0 and 1; the Laplacian term fills the
+// middle with the straight ramp between them, and the bounds hold.
+#[test]
+fn smoothing_fills_where_the_data_says_nothing() {
+    let triangles = [[0, 1, 1], [1, 2, 2], [2, 3, 3], [3, 4, 4]];
+    let adjacency = smooth::Adjacency::new(5, &triangles);
+    assert_eq!(adjacency.of(2), &[1, 3]);
+    let mut data = vec![smooth::DataTerm::default(); 5];
+    data[0] = smooth::DataTerm { a: 1e6, b: 0.0 };
+    data[4] = smooth::DataTerm { a: 1e6, b: 1e6 };
+    let mut w = vec![0.5; 5];
+    smooth::smooth_weights(&adjacency, &data, (1.0, [0.0, 1.0]), &[false; 5], &mut w);
+    for (k, x) in w.iter().enumerate() {
+        assert!((x - k as Real / 4.0).abs() < 1e-4, "vertex {k}: {x}");
+    }
+    // Data beyond the bounds is held at them.
+    data[4] = smooth::DataTerm { a: 1e6, b: 3e6 };
+    smooth::smooth_weights(&adjacency, &data, (1e-3, [0.0, 1.0]), &[false; 5], &mut w);
+    assert!(w.iter().all(|x| (0.0..=1.0).contains(x)) && w[4] == 1.0, "{w:?}");
+}
+
+#[test]
+fn bad_options_are_errors() {
+    let (rest, truth) = block();
+    let mesh =
+        Mesh::new(MeshParts { positions: rest.clone(), triangles: vec![[0, 1, 18]], ..Default::default() })
+            .unwrap();
+    let pose = Pose {
+        name: "p".into(),
+        positions: rest.iter().zip(&truth).map(|(v, w)| v + Vec3::x() * *w).collect(),
+    };
+    let anim = Animation::new(mesh, vec![pose]).unwrap();
+    let err = solve_weights(&anim, &WeightsOptions::default().with_max_parts(0)).unwrap_err();
+    assert!(err.to_string().contains("at least 1"), "{err}");
+    let err = solve_weights(&anim, &WeightsOptions::default().with_smoothness(-1.0)).unwrap_err();
+    assert!(err.to_string().contains("smoothness -1"), "{err}");
+}
