@@ -188,8 +188,9 @@ fn refine_jointly(
             for i in 0..n {
                 if free(i) {
                     let d = dw[i] * (1.0 + mu) + 1e-300;
-                    s -= &b_rows[i] * b_rows[i].transpose() / d;
-                    rhs += &b_rows[i] * (gw[i] / d);
+                    // The Schur complement's rank-one updates, in place (no matrix per vertex).
+                    s.ger(-1.0 / d, &b_rows[i], &b_rows[i], 1.0);
+                    rhs.axpy(gw[i] / d, &b_rows[i], 1.0);
                 }
             }
             let Some(delta) = s.clone().cholesky().map(|ch| ch.solve(&rhs)) else {
