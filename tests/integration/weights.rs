@@ -212,3 +212,53 @@ fn a_high_residual_gives_a_warning_naming_what_to_try() {
     let w = solve_weights(&animation, &WeightsOptions::default()).unwrap();
     assert!(w.warnings.is_empty(), "{:?}", w.warnings);
 }
+
+#[test]
+fn one_clean_rigid_motion_stays_exact() {
+    // The built-in head turn is one rigid motion blended by smooth weights, without noise: the part model
+    // must give eq. 2's exact solution (no part added, no smoothing).
+    let animation = hollowface::demo::bunny_animation().unwrap();
+    let truth: Vec<f64> = animation.rest().positions().iter().map(hollowface::demo::head_weight).collect();
+    let w = solve_weights(&animation, &WeightsOptions::default()).unwrap();
+    let worst = w.values.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(worst <= 1e-5, "largest weight error {worst}");
+    assert_eq!((w.report.parts.len(), w.report.smoothing), (1, 0.0));
+    for (pose, &angle) in w.report.poses.iter().zip(&hollowface::demo::ANGLES_DEGREES) {
+        assert!((pose.angle_degrees - angle).abs() <= 1e-4, "{}: {}", pose.name, pose.angle_degrees);
+    }
+    assert!(w.warnings.is_empty());
+}
+
+#[test]
+fn the_relief_command_warns_in_report_json_and_writes_the_residual_map() {
+    // The two-part case as OBJ files, with one part allowed: the command warns and says what to try.
+    let (animation, _, _) = two_part_bunny();
+    let tmp = super::util::TempDir::new("weights-warning");
+    let rest = animation.rest();
+    std::fs::write(tmp.join("rest.obj"), hollowface::io::obj::encode_obj(rest, "rest", None)).unwrap();
+    let mut args: Vec<String> =
+        ["relief", "--mesh", "rest.obj", "--max-parts", "1", "--resolution", "64", "-o", "out"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+    for (k, pose) in animation.poses().iter().enumerate() {
+        let mesh = rest.with_positions(pose.positions.clone()).unwrap();
+        std::fs::write(
+            tmp.join(&format!("pose{k}.obj")),
+            hollowface::io::obj::encode_obj(&mesh, "pose", None),
+        )
+        .unwrap();
+        args.extend(["--pose".to_string(), format!("pose{k}.obj")]);
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = super::util::hollowface(tmp.path(), &args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("warning: ") && stderr.contains("--max-parts"), "{stderr}");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tmp.join("out/report.json")).unwrap()).unwrap();
+    let warnings = report["warnings"].as_array().unwrap();
+    assert!(warnings.iter().any(|w| w["message"].as_str().unwrap().contains("--max-parts")), "{warnings:?}");
+    assert_eq!(report["weights"]["pose_residuals"].as_array().unwrap().len(), 3);
+    assert!(tmp.join("out/heat_residual.png").is_file());
+}
