@@ -165,6 +165,10 @@ fn refine_jointly(
                 let res = displacement[k][i] - u * w[i];
                 dw[i] += u.norm_squared();
                 gw[i] -= u.dot(&res);
+                if w[i] == 0.0 {
+                    // J_θ and b vanish: a still vertex adds nothing to the motions' system.
+                    continue;
+                }
                 // J_θ = [w [a]×, −w I] for the residual's three components.
                 let mut j = nalgebra::Matrix3x6::<Real>::zeros();
                 j.fixed_view_mut::<3, 3>(0, 0).copy_from(&(skew(&a) * w[i]));
@@ -186,7 +190,7 @@ fn refine_jointly(
             }
             let free = |i: usize| !((w[i] <= 0.0 && gw[i] > 0.0) || (w[i] >= 1.0 && gw[i] < 0.0));
             for i in 0..n {
-                if free(i) {
+                if free(i) && w[i] != 0.0 {
                     let d = dw[i] * (1.0 + mu) + 1e-300;
                     // The Schur complement's rank-one updates, in place (no matrix per vertex).
                     s.ger(-1.0 / d, &b_rows[i], &b_rows[i], 1.0);
