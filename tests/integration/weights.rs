@@ -136,6 +136,12 @@ fn two_parts_the_head_turns_and_an_ear_flaps() {
         &off_ear.iter().map(|&i| head[i]).collect::<Vec<_>>(),
     );
     let lowest_ear = on_ear.iter().map(|&i| w.values[i]).fold(1.0, f64::min);
+    println!(
+        "two parts: {} parts, off the ear rms {error:.4}, ear min {lowest_ear:.3}, residual {:.2e}, pose residuals {:?}",
+        w.report.parts.len(),
+        w.report.relative_residual,
+        w.report.pose_residuals
+    );
     assert!(error <= 0.05, "weights off the ear: rms {error}");
     assert!(lowest_ear >= 0.9, "the ear's weights: lowest {lowest_ear}");
     let head_part = majority(&w.parts, (0..head.len()).filter(|&i| head[i] > 0.99 && ear[i] == 0.0));
