@@ -50,9 +50,11 @@
 //! are in the mesh's own units until a relief is fitted to a printer profile, then in millimetres.
 #![deny(missing_docs)]
 
+pub mod blur;
 pub mod budget;
 pub mod compress;
 pub mod demo;
+pub mod detail;
 mod error;
 pub mod face;
 pub mod flat;

@@ -1,7 +1,9 @@
 //! Fitting a relief to a printer: physical size, thickness compression to a target depth, the solid, and
 //! the checks against the build volume (DESIGN §4.5, §4.6).
 
-use crate::compress::{CompressOptions, CompressReport, compress_to_depth_owned};
+use crate::compress::{
+    CompressOptions, CompressReport, CompressionMethod, DetailOptions, compress_to_depth_owned,
+};
 use crate::error::{Error, ErrorKind, Result};
 use crate::heightfield::{Grid, HeightField};
 use crate::math::Real;
@@ -49,6 +51,10 @@ pub struct PrintOptions {
     pub margin_mm: Real,
     /// The plate's outline. Default value: [`PlateOutline::Rectangle`].
     pub outline: PlateOutline,
+    /// How the relief is made shallower. Default value: [`CompressionMethod::Detail`].
+    pub compression: CompressionMethod,
+    /// The detail method's parameters.
+    pub detail: DetailOptions,
 }
 
 impl PrintOptions {
@@ -56,6 +62,11 @@ impl PrintOptions {
     pub const DEFAULT_MARGIN_MM: Real = 3.0;
     /// The paper's thin face: a depth of 1/40 of the object's height.
     pub const DEFAULT_DEPTH_RATIO: Real = 1.0 / 40.0;
+
+    /// The compression's options for a depth.
+    pub fn compress_options(&self, depth: Real) -> CompressOptions {
+        CompressOptions::new(depth).with_method(self.compression).with_detail(self.detail)
+    }
 
     /// Options with a size and a depth, the rest from the profile.
     pub fn new(size: PrintSize, depth: PrintDepth) -> PrintOptions {
@@ -66,6 +77,8 @@ impl PrintOptions {
             plate_mm: None,
             margin_mm: Self::DEFAULT_MARGIN_MM,
             outline: PlateOutline::Rectangle,
+            compression: CompressionMethod::default(),
+            detail: DetailOptions::default(),
         }
     }
 }
@@ -137,7 +150,7 @@ pub fn fit_to_printer(
     let target = target_depth(printer, options, object_mm, &mut warnings)?;
     let (relief_mm, compression) = match target {
         Some(d) => {
-            let (r, report) = compress_to_depth_owned(scaled, &CompressOptions::new(d), solver)?;
+            let (r, report) = compress_to_depth_owned(scaled, &options.compress_options(d), solver)?;
             (r, Some(report))
         }
         None => (scaled, None),
@@ -168,7 +181,7 @@ pub fn fit_to_printer_owned(
     let (mut relief_mm, compression) = match target {
         Some(d) => {
             let mut solver = PoissonSolver::new();
-            let (r, report) = compress_to_depth_owned(scaled, &CompressOptions::new(d), &mut solver)?;
+            let (r, report) = compress_to_depth_owned(scaled, &options.compress_options(d), &mut solver)?;
             (r, Some(report))
         }
         None => (scaled, None),

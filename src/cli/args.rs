@@ -208,6 +208,43 @@ pub struct PrintTuning {
     /// The plate's outline: the grid's rectangle, or the object's silhouette grown by the margin.
     #[arg(long, value_enum, default_value = "rectangle")]
     pub outline: OutlineArg,
+    /// How the relief is made shallower.
+    #[command(flatten)]
+    pub compression: CompressionTuning,
+}
+
+/// How a relief is made shallower to its depth.
+#[derive(Clone, Debug, Args)]
+pub struct CompressionTuning {
+    /// Depth compression: `detail` keeps the fine relief (the large shape compressed by the paper's eq. 8,
+    /// the detail finer than --detail-width-mm scaled by --detail-gain times what linear scaling gives it),
+    /// `log` the paper's eq. 8 alone, `linear` every height alike.
+    #[arg(long, value_enum, default_value = "detail")]
+    pub compression: CompressionArg,
+    /// The detail method's gain: the fine relief keeps about this many times the height linear scaling would
+    /// leave it (lowered where the detail alone would take more than 85 % of the depth).
+    #[arg(long, value_name = "K", default_value_t = 2.5)]
+    pub detail_gain: f64,
+    /// The detail method's base width (a Gaussian's σ) in mm: relief finer than this is detail.
+    #[arg(long, value_name = "MM", default_value_t = 4.0)]
+    pub detail_width_mm: f64,
+}
+
+impl Default for CompressionTuning {
+    fn default() -> Self {
+        CompressionTuning { compression: CompressionArg::Detail, detail_gain: 2.5, detail_width_mm: 4.0 }
+    }
+}
+
+/// A depth compression method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum CompressionArg {
+    /// Base and detail apart: the most fine detail at a given depth.
+    Detail,
+    /// The paper's eq. 8.
+    Log,
+    /// Every height scaled alike.
+    Linear,
 }
 
 /// The plate's outline.
@@ -297,6 +334,9 @@ pub struct FlatTuning {
     /// Overlap between the sheets of a tiled poster, mm.
     #[arg(long, value_name = "MM", default_value_t = 10.0)]
     pub overlap_mm: f64,
+    /// How the raised regions are made shallower.
+    #[command(flatten)]
+    pub compression: CompressionTuning,
 }
 
 impl FlatTuning {
@@ -312,6 +352,7 @@ impl FlatTuning {
             flange_mm: 5.0,
             plate_mm: None,
             overlap_mm: 10.0,
+            compression: CompressionTuning::default(),
         }
     }
 }

@@ -65,6 +65,7 @@ pub fn options(tuning: &FlatTuning) -> FlatOptions {
     options.flange_mm = tuning.flange_mm;
     options.plate_mm = tuning.plate_mm;
     options.overlap_mm = tuning.overlap_mm;
+    (options.compression, options.detail) = super::print::compression(&tuning.compression);
     options
 }
 

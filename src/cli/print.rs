@@ -3,6 +3,7 @@
 use super::args::{PrintArgs, PrintFormat, PrintTuning};
 use super::ui::Ui;
 use anyhow::Result;
+use hollowface::compress::{CompressionMethod, DetailOptions};
 use hollowface::io::image::{RgbImage, decode_grey, encode_rgb8};
 use hollowface::io::obj::{encode_mtl, encode_obj};
 use hollowface::io::output::OutputSet;
@@ -75,6 +76,7 @@ pub fn options(tuning: &PrintTuning, depth_ratio: Option<f64>, height_map: bool)
         super::args::OutlineArg::Rectangle => hollowface::solid::PlateOutline::Rectangle,
         super::args::OutlineArg::Silhouette => hollowface::solid::PlateOutline::Silhouette,
     };
+    (options.compression, options.detail) = compression(&tuning.compression);
     options.margin_mm =
         tuning.margin_mm.unwrap_or(if height_map { 0.0 } else { PrintOptions::DEFAULT_MARGIN_MM });
     for (name, v) in [
@@ -93,6 +95,18 @@ pub fn options(tuning: &PrintTuning, depth_ratio: Option<f64>, height_map: bool)
         }
     }
     Ok(options)
+}
+
+/// The compression method and its parameters of the flags.
+pub fn compression(tuning: &super::args::CompressionTuning) -> (CompressionMethod, DetailOptions) {
+    let method = match tuning.compression {
+        super::args::CompressionArg::Detail => CompressionMethod::Detail,
+        super::args::CompressionArg::Log => CompressionMethod::Log,
+        super::args::CompressionArg::Linear => CompressionMethod::Linear,
+    };
+    let mut detail = DetailOptions::default();
+    (detail.gain, detail.base_sigma) = (tuning.detail_gain, tuning.detail_width_mm);
+    (method, detail)
 }
 
 /// The texture of a print's solid: the relief's albedo inside the object (clay where it has none), the
@@ -216,7 +230,14 @@ pub fn three_mf(
 /// The one-line summary of a print.
 pub fn summary(print: &Print) -> String {
     let r = &print.report;
-    let beta = r.compression.as_ref().map_or(String::new(), |c| format!(", β = {:.3}", c.beta));
+    let beta = r.compression.as_ref().map_or(String::new(), |c| {
+        format!(
+            ", {} compression (β = {:.3}, fine detail {:.2}× linear scaling's)",
+            c.method.name(),
+            c.beta,
+            c.detail_retained
+        )
+    });
     format!(
         "{:.1} × {:.1} mm object, depth {:.2} mm{beta}; solid {:.1} × {:.1} × {:.1} mm, {} triangles ({} on top, error ≤ {:.3} mm){}",
         r.object_mm[0],

@@ -13,7 +13,7 @@ mod poster;
 pub use crate::heightfield::{RegionCells, find_regions, polygon_area, region_label};
 pub use poster::{Sheet, crop_mm, draw_poster, draw_sheet, plan_sheets, sample_rect};
 
-use crate::compress::{CompressOptions, CompressReport, compress_to_depth};
+use crate::compress::{CompressOptions, CompressReport, CompressionMethod, DetailOptions, compress_to_depth};
 use crate::error::{Error, ErrorKind, Result};
 use crate::heightfield::{Grid, HeightField};
 use crate::math::{Real, Vec3};
@@ -41,7 +41,7 @@ pub struct FlatOptions {
     /// The poster's size. Default value: [`PosterSize::FitPaper`].
     pub size: PosterSize,
     /// Depth of the raised regions (max − min height over the poster). Default value: 1/40 of the object's
-    /// height, the paper's thin face. Shallower regions are deepened, deeper ones compressed (eq. 8).
+    /// height, the paper's thin face. Shallower regions are deepened, deeper ones compressed ([`FlatOptions::compression`]).
     pub depth: PrintDepth,
     /// Width of each insert's flange beyond its hole, for gluing, mm. Default value: 5.
     pub flange_mm: Real,
@@ -53,6 +53,10 @@ pub struct FlatOptions {
     pub overlap_mm: Real,
     /// Regions smaller than this are flattened into the poster (noise), mm². Default value: 1.
     pub min_region_mm2: Real,
+    /// How regions deeper than the depth are made shallower. Default value: [`CompressionMethod::Detail`].
+    pub compression: CompressionMethod,
+    /// The detail method's parameters.
+    pub detail: DetailOptions,
 }
 
 impl Default for FlatOptions {
@@ -65,6 +69,8 @@ impl Default for FlatOptions {
             max_error_mm: None,
             overlap_mm: 10.0,
             min_region_mm2: 1.0,
+            compression: CompressionMethod::default(),
+            detail: DetailOptions::default(),
         }
     }
 }
@@ -274,7 +280,11 @@ pub fn make_flat(
             }
             deepened_by = Some(k);
         } else {
-            let (r, report) = compress_to_depth(&mm_relief, &CompressOptions::new(d), solver)?;
+            let (r, report) = compress_to_depth(
+                &mm_relief,
+                &CompressOptions::new(d).with_method(options.compression).with_detail(options.detail),
+                solver,
+            )?;
             mm_relief = r;
             compression = Some(report);
         }

@@ -1,6 +1,7 @@
 //! One integration test binary, one module per stage (see tests/README.md).
 
 mod cli;
+mod compress;
 mod face;
 mod flat;
 mod golden;
