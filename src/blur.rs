@@ -190,9 +190,17 @@ mod tests {
         for sigma in [0.5, 1.0, 2.0, 2.5, 3.0, 7.3, 20.0, 40.0] {
             let (total, var) = variance_of_impulse(sigma);
             assert!((total - 1.0).abs() < 1e-5, "σ = {sigma}: mass {total}");
-            // Whole box radii: within 12 % of σ (the sampled kernel within 2 %).
+            // Whole box radii: within 12 % of σ; the sampled kernel within 2 % (10 % under a cell, where its
+            // truncation at 3σ shows).
             let rel = (var.sqrt() - sigma).abs() / sigma;
-            assert!(rel < if sigma <= BOX_SIGMA { 0.02 } else { 0.12 }, "σ = {sigma}: {}", var.sqrt());
+            let bound = if sigma < 1.0 {
+                0.1
+            } else if sigma <= BOX_SIGMA {
+                0.02
+            } else {
+                0.12
+            };
+            assert!(rel < bound, "σ = {sigma}: {}", var.sqrt());
         }
     }
 
