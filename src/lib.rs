@@ -53,9 +53,11 @@
 #![deny(missing_docs)]
 
 pub mod animation;
+pub mod blur;
 pub mod budget;
 pub mod compress;
 pub mod demo;
+pub mod detail;
 mod error;
 pub mod face;
 pub mod flat;
