@@ -17,7 +17,7 @@ const NARROW_COLUMNS: usize = 16;
 ///
 /// The methods are tiny and always inlined into a function compiled for the instruction set, so they
 /// become single instructions. A lane mask is a `Mask`; linear sample indices ride in `Index` lanes.
-trait Lanes: Copy {
+pub(super) trait Lanes: Copy {
     /// Number of lanes.
     const N: usize;
     /// One flag per lane.
@@ -43,6 +43,11 @@ trait Lanes: Copy {
     /// # Safety
     /// Each lane `i` of `m` must be readable at `ptr + i`; the other lanes are never read.
     unsafe fn load(ptr: *const f64, m: Self::Mask) -> Self;
+    /// The lanes of `m` read from `ptr` as f32 and widened (exactly) to f64, the others 0.
+    ///
+    /// # Safety
+    /// Each lane `i` of `m` must be readable at `ptr + i`; the other lanes are never read.
+    unsafe fn load32(ptr: *const f32, m: Self::Mask) -> Self;
     /// `m ? a : b` lane by lane.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
     /// `i, i + 1, …, i + N − 1`.
@@ -52,6 +57,32 @@ trait Lanes: Copy {
     /// The lanes' largest error (−∞ when none was taken), and the smallest index among the lanes that have
     /// it.
     fn worst(error: Self, index: Self::Index) -> Option<(f64, usize)>;
+}
+
+/// A stored height: f64, or f32 (a compact copy of the grid, half the memory traffic), read into f64 lanes.
+/// The scan's arithmetic is the same for both: an f32 sample is widened exactly before it is measured.
+pub(super) trait Height: Copy + Send + Sync {
+    /// The lanes of `m` read from `ptr`, the others 0.
+    ///
+    /// # Safety
+    /// Each lane `i` of `m` must be readable at `ptr + i`; the other lanes are never read.
+    unsafe fn load<L: Lanes>(ptr: *const Self, m: L::Mask) -> L;
+}
+
+impl Height for f64 {
+    #[inline(always)]
+    unsafe fn load<L: Lanes>(ptr: *const f64, m: L::Mask) -> L {
+        // SAFETY: the caller's guarantee, passed on.
+        unsafe { L::load(ptr, m) }
+    }
+}
+
+impl Height for f32 {
+    #[inline(always)]
+    unsafe fn load<L: Lanes>(ptr: *const f32, m: L::Mask) -> L {
+        // SAFETY: the caller's guarantee, passed on.
+        unsafe { L::load32(ptr, m) }
+    }
 }
 
 /// One lane, for processors without the vector instruction sets below.
@@ -106,6 +137,11 @@ impl Lanes for Scalar {
     unsafe fn load(ptr: *const f64, m: bool) -> Self {
         // SAFETY: the caller guarantees that a live lane is readable.
         Scalar(if m { unsafe { *ptr } } else { 0.0 })
+    }
+    #[inline(always)]
+    unsafe fn load32(ptr: *const f32, m: bool) -> Self {
+        // SAFETY: the caller guarantees that a live lane is readable.
+        Scalar(if m { f64::from(unsafe { *ptr }) } else { 0.0 })
     }
     #[inline(always)]
     fn select(m: bool, a: Self, b: Self) -> Self {
@@ -202,6 +238,19 @@ impl Lanes for Avx2 {
         Avx2(unsafe { _mm256_maskload_pd(ptr, _mm256_castpd_si256(m)) })
     }
     #[inline(always)]
+    unsafe fn load32(ptr: *const f32, m: Self::Mask) -> Self {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller guarantees that the live lanes are readable; masked lanes are never read. The
+        // 64-bit lane masks are narrowed to 32 bits (their low halves, all ones or all zeros).
+        unsafe {
+            let narrow = _mm256_permutevar8x32_epi32(
+                _mm256_castpd_si256(m),
+                _mm256_setr_epi32(0, 2, 4, 6, 0, 0, 0, 0),
+            );
+            Avx2(_mm256_cvtps_pd(_mm_maskload_ps(ptr, _mm256_castsi256_si128(narrow))))
+        }
+    }
+    #[inline(always)]
     fn select(m: Self::Mask, a: Self, b: Self) -> Self {
         Avx2(unsafe { std::arch::x86_64::_mm256_blendv_pd(b.0, a.0, m) })
     }
@@ -288,6 +337,16 @@ impl Lanes for Avx512 {
         Avx512(unsafe { std::arch::x86_64::_mm512_maskz_loadu_pd(m, ptr) })
     }
     #[inline(always)]
+    unsafe fn load32(ptr: *const f32, m: Self::Mask) -> Self {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller guarantees that the live lanes are readable; masked lanes (including the upper
+        // eight of the sixteen) are never read.
+        unsafe {
+            let v = _mm512_maskz_loadu_ps(__mmask16::from(m), ptr);
+            Avx512(_mm512_cvtps_pd(_mm512_castps512_ps256(v)))
+        }
+    }
+    #[inline(always)]
     fn select(m: Self::Mask, a: Self, b: Self) -> Self {
         Avx512(unsafe { std::arch::x86_64::_mm512_mask_mov_pd(b.0, m, a.0) })
     }
@@ -342,6 +401,18 @@ impl<L: Lanes> Worst<L> {
         let (error, index) = L::worst(self.error, self.index)?;
         Some((error, (index % width) as u32, (index / width) as u32))
     }
+
+    /// `(error, column, row)` of the worst sample of `self` and `other` (kept from other samples): the
+    /// larger error, then the smaller index, so the split into two changes nothing.
+    #[inline(always)]
+    fn get_with(&self, other: &Self, width: usize) -> Option<(f64, u32, u32)> {
+        let best = match (L::worst(self.error, self.index), L::worst(other.error, other.index)) {
+            (Some(a), Some(b)) => Some(if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) { b } else { a }),
+            (a, None) => a,
+            (None, b) => b,
+        };
+        best.map(|(error, index)| (error, (index % width) as u32, (index / width) as u32))
+    }
 }
 
 /// `ceil(v)` as an index, 0 for negative values.
@@ -370,12 +441,12 @@ pub(super) const ALL_ROWS: Rows = (0, usize::MAX);
 /// The worst sample of the triangle with corners `(column, row, height)` in the band `rows`: `(error,
 /// column, row)`, or `None` if no sample lies there (or all that do are NaN, not samples). `z` is the
 /// `width × height` grid, row-major. The worst sample of a triangle is the [`worse`] of its bands'.
-pub(super) fn worst_sample(
+pub(super) fn worst_sample<S: Height>(
     tri: [[f64; 3]; 3],
     rows: Rows,
     width: usize,
     height: usize,
-    z: &[f64],
+    z: &[S],
 ) -> Option<(f64, u32, u32)> {
     #[cfg(target_arch = "x86_64")]
     {
@@ -388,7 +459,7 @@ pub(super) fn worst_sample(
             return unsafe { scan_avx2(tri, rows, width, height, z) };
         }
     }
-    scan::<Scalar>(tri, rows, width, height, z)
+    scan::<Scalar, S>(tri, rows, width, height, z)
 }
 
 /// The worse of two samples `(error, column, row)`: the larger error, then the first in row-major order.
@@ -403,37 +474,37 @@ pub(super) fn worse(a: Option<(f64, u32, u32)>, b: Option<(f64, u32, u32)>) -> O
 /// [`worst_sample`] in AVX2 lanes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn scan_avx2(
+fn scan_avx2<S: Height>(
     tri: [[f64; 3]; 3],
     rows: Rows,
     width: usize,
     height: usize,
-    z: &[f64],
+    z: &[S],
 ) -> Option<(f64, u32, u32)> {
-    scan::<Avx2>(tri, rows, width, height, z)
+    scan::<Avx2, S>(tri, rows, width, height, z)
 }
 
 /// [`worst_sample`] in AVX-512 lanes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn scan_avx512(
+fn scan_avx512<S: Height>(
     tri: [[f64; 3]; 3],
     rows: Rows,
     width: usize,
     height: usize,
-    z: &[f64],
+    z: &[S],
 ) -> Option<(f64, u32, u32)> {
-    scan::<Avx512>(tri, rows, width, height, z)
+    scan::<Avx512, S>(tri, rows, width, height, z)
 }
 
 /// The body of [`worst_sample`], inlined into each of its versions.
 #[inline(always)]
-fn scan<L: Lanes>(
+fn scan<L: Lanes, S: Height>(
     tri: [[f64; 3]; 3],
     rows: Rows,
     width: usize,
     height: usize,
-    z: &[f64],
+    z: &[S],
 ) -> Option<(f64, u32, u32)> {
     // The rows `first..end` of the band that are in the grid.
     let (first, end) = (rows.0, height.min(rows.1.saturating_add(1)));
@@ -464,9 +535,9 @@ fn scan<L: Lanes>(
     if L::N > 1 && x1 - x0 < NARROW_COLUMNS {
         // Counter-clockwise corners, so that inside is where all three edge functions are ≥ 0.
         let corners = if det > 0.0 { [a, b, c] } else { [a, c, b] };
-        scan_box::<L>(corners, plane, x0, x1 - x0 + 1, (first, end), width, z)
+        scan_box::<L, S>(corners, plane, x0, x1 - x0 + 1, (first, end), width, z)
     } else {
-        scan_rows::<L>([a, b, c], plane, (first, end), width, z)
+        scan_rows::<L, S>([a, b, c], plane, (first, end), width, z)
     }
 }
 
@@ -484,14 +555,14 @@ const BOX_CHUNKS: usize = NARROW_COLUMNS;
 /// [`scan`] of a narrow triangle (counter-clockwise corners): the rows `first..end` of its box from column
 /// `x0`, `n` columns wide, with the edge functions as lane masks.
 #[inline(always)]
-fn scan_box<L: Lanes>(
+fn scan_box<L: Lanes, S: Height>(
     corners: [[f64; 3]; 3],
     plane: Plane,
     x0: usize,
     n: usize,
     (first, end): (usize, usize),
     width: usize,
-    z: &[f64],
+    z: &[S],
 ) -> Option<(f64, u32, u32)> {
     let lo_y = corners[0][1].min(corners[1][1]).min(corners[2][1]);
     let hi_y = corners[0][1].max(corners[1][1]).max(corners[2][1]);
@@ -540,7 +611,7 @@ fn scan_box<L: Lanes>(
             let at = row + ch * L::N;
             // SAFETY: a live lane is a column of the box, `x0 ≤ x ≤ x1 < width`, in row `y < height`, so
             // inside `z` (checked by the slice below).
-            let samples = unsafe { L::load(z[at..row + n].as_ptr(), live) };
+            let samples = unsafe { S::load::<L>(z[at..row + n].as_ptr(), live) };
             worst.take(samples, base.add(px[ch]), live, at);
         }
     }
@@ -549,12 +620,12 @@ fn scan_box<L: Lanes>(
 
 /// [`scan`] of any triangle: each of the rows `first..end` between its two edges.
 #[inline(always)]
-fn scan_rows<L: Lanes>(
+fn scan_rows<L: Lanes, S: Height>(
     corners: [[f64; 3]; 3],
     plane: Plane,
     (first, end): (usize, usize),
     width: usize,
-    z: &[f64],
+    z: &[S],
 ) -> Option<(f64, u32, u32)> {
     // Walk the rows between the long edge (top to bottom vertex) and the two short ones.
     let mut v = corners.map(|c| (c[0], c[1]));
@@ -573,7 +644,7 @@ fn scan_rows<L: Lanes>(
     }
     let y1 = (y1 as usize).min(end - 1);
     let p = L::splat(plane.p);
-    let mut worst = Worst::<L>::new();
+    let (mut worst, mut other) = (Worst::<L>::new(), Worst::<L>::new());
     for y in y0..=y1 {
         let yf = y as f64;
         let xl = v0.0 + (yf - v0.1) * inv_long;
@@ -591,16 +662,30 @@ fn scan_rows<L: Lanes>(
         let row = &z[y * width + x0..=y * width + x1];
         let base = L::splat(plane.q * yf + plane.r);
         let mut i = 0;
+        // Two vectors at a time, into two running worsts, so that a vector's comparison does not wait on
+        // the previous one's (the whole rows of large triangles are most of a smooth map's scan).
+        let all = L::first(L::N);
+        while i + 2 * L::N <= row.len() {
+            let xa = L::splat((x0 + i) as f64).add(L::iota());
+            let xb = xa.add(L::splat(L::N as f64));
+            // SAFETY: both vectors' lanes are `i ≤ k < i + 2 N ≤ row.len()`, inside `row`.
+            let (sa, sb) = unsafe {
+                (S::load::<L>(row.as_ptr().add(i), all), S::load::<L>(row.as_ptr().add(i + L::N), all))
+            };
+            worst.take(sa, base.add(p.mul(xa)), all, y * width + x0 + i);
+            other.take(sb, base.add(p.mul(xb)), all, y * width + x0 + i + L::N);
+            i += 2 * L::N;
+        }
         while i < row.len() {
             let live = L::first(row.len() - i);
             let x = L::splat((x0 + i) as f64).add(L::iota());
             // SAFETY: the live lanes are `i ≤ k < row.len()`, inside `row`.
-            let samples = unsafe { L::load(row.as_ptr().add(i), live) };
+            let samples = unsafe { S::load::<L>(row.as_ptr().add(i), live) };
             worst.take(samples, base.add(p.mul(x)), live, y * width + x0 + i);
             i += L::N;
         }
     }
-    worst.get(width)
+    worst.get_with(&other, width)
 }
 
 #[cfg(test)]
@@ -682,7 +767,11 @@ mod tests {
             } else {
                 wide += 1
             }
-            assert_eq!(scan::<Scalar>(tri, ALL_ROWS, w, h, &z), expected, "scalar, case {case}: {tri:?}");
+            assert_eq!(
+                scan::<Scalar, f64>(tri, ALL_ROWS, w, h, &z),
+                expected,
+                "scalar, case {case}: {tri:?}"
+            );
             assert_eq!(worst_sample(tri, ALL_ROWS, w, h, &z), expected, "case {case}");
             #[cfg(target_arch = "x86_64")]
             if std::is_x86_feature_detected!("avx2") {
@@ -708,6 +797,47 @@ mod tests {
         assert!(bands_checked > 1000, "{bands_checked} banded scans");
         assert!(narrow > 1000 && wide > 500, "{narrow} narrow and {wide} wide triangles");
         println!("{narrow} narrow, {wide} wide triangles; {vector_runs} vector runs");
+    }
+
+    #[test]
+    fn a_compact_copy_gives_the_worst_sample_of_its_widened_heights() {
+        // Heights that f32 rounds, some NaN: the f32 scan (every version) is the f64 scan of the copy widened.
+        let (w, h) = (83, 57);
+        let z: Vec<f32> = (0..w * h)
+            .map(|k| {
+                if k % 29 == 3 { f32::NAN } else { (((k * 7919) % 17) as f64 * 0.1 + k as f64 * 1e-3) as f32 }
+            })
+            .collect();
+        let wide: Vec<f64> = z.iter().map(|&v| f64::from(v)).collect();
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = |n: usize| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % n as u64) as f64
+        };
+        for case in 0..2000 {
+            let span = if case % 2 == 0 { w } else { 10 };
+            let (cx, cy) = (next(w), next(h));
+            let tri = [(); 3].map(|_| {
+                let x = (cx + next(span) - (span / 2) as f64).clamp(0.0, (w - 1) as f64);
+                let y = (cy + next(span) - (span / 2) as f64).clamp(0.0, (h - 1) as f64);
+                [x, y, next(7) * 0.3]
+            });
+            let expected = reference(tri, w, h, &wide);
+            assert_eq!(worst_sample(tri, ALL_ROWS, w, h, &z), expected, "case {case}");
+            assert_eq!(scan::<Scalar, f32>(tri, ALL_ROWS, w, h, &z), expected, "scalar, case {case}");
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor has AVX2.
+                assert_eq!(unsafe { scan_avx2(tri, ALL_ROWS, w, h, &z) }, expected, "AVX2, case {case}");
+            }
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the processor has AVX-512F.
+                assert_eq!(unsafe { scan_avx512(tri, ALL_ROWS, w, h, &z) }, expected, "AVX-512, case {case}");
+            }
+        }
     }
 
     #[test]

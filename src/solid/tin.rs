@@ -7,7 +7,7 @@
 //! worst sample (by [`super::scan`]); an indexed heap of the faces still above the tolerance, updated in
 //! place, picks the next point.
 
-use super::scan::{ALL_ROWS, Rows, ceil_index, floor_index, worse, worst_sample};
+use super::scan::{ALL_ROWS, Height, Rows, ceil_index, floor_index, worse, worst_sample};
 use crate::error::{Error, ErrorKind, Result};
 use crate::math::Real;
 use rayon::prelude::*;
@@ -212,7 +212,7 @@ const PREFETCH_CELLS: f64 = 4096.0;
 /// The insertion order jumps across the grid, so almost every row a scan reads is a cache miss, and the
 /// scan waits on them one after the other. Prefetching a whole star of triangles before scanning it (and
 /// the face about to be split before the insertion) lets those misses overlap.
-fn prefetch_triangle(tri: &[Sample; 3], width: usize, height: usize, z: &[f64]) {
+fn prefetch_triangle<S>(tri: &[Sample; 3], width: usize, height: usize, z: &[S]) {
     let (mut lo, mut hi) = (tri[0].p, tri[0].p);
     for v in &tri[1..] {
         lo = Point2::new(lo.x.min(v.p.x), lo.y.min(v.p.y));
@@ -223,13 +223,14 @@ fn prefetch_triangle(tri: &[Sample; 3], width: usize, height: usize, z: &[f64]) 
     }
     let (x0, x1) = (ceil_index(lo.x), (floor_index(hi.x).max(0) as usize).min(width - 1));
     let (y0, y1) = (ceil_index(lo.y), (floor_index(hi.y).max(0) as usize).min(height - 1));
-    // Eight f64 samples per 64-byte line.
+    // Eight f64 (sixteen f32) samples per 64-byte line.
+    let step = (64 / std::mem::size_of::<S>()).max(1);
     for y in y0..=y1 {
         let row = y * width;
         let mut x = x0;
         while x <= x1 {
             prefetch(&z[row + x]);
-            x += 8;
+            x += step;
         }
         prefetch(&z[row + x1]);
     }
@@ -237,11 +238,11 @@ fn prefetch_triangle(tri: &[Sample; 3], width: usize, height: usize, z: &[f64]) 
 
 /// A prefetch hint for the cache line holding `v`; it changes no value and never faults.
 #[inline(always)]
-fn prefetch(v: &f64) {
+fn prefetch<S>(v: &S) {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: `_mm_prefetch` is a hint: it reads no memory architecturally, and `v` is a valid reference.
     unsafe {
-        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>((v as *const f64).cast());
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>((v as *const S).cast());
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = v;
@@ -253,15 +254,64 @@ const PARALLEL_AREA: f64 = 2.0e4;
 /// Twice the area (in cells) of a band of rows scanned as one parallel task.
 const BAND_AREA: f64 = 1.0e4;
 
+/// The compact copy is used when its rounding is at most this fraction of the tolerance.
+const COMPACT_ROUNDING: f64 = 1e-2;
+
+/// `z` rounded to f32 (NaN stays NaN), and the largest rounding `|z − f64(z32)|` over the samples (∞ if a
+/// finite height is out of f32's range).
+fn compact(z: &[f64]) -> (Vec<f32>, f64) {
+    let mut rounding: f64 = 0.0;
+    let compact = z
+        .iter()
+        .map(|&h| {
+            let c = h as f32;
+            // NaN (no sample, or ∞ − ∞) is ignored by `max`.
+            rounding = rounding.max((h - f64::from(c)).abs());
+            c
+        })
+        .collect();
+    (compact, rounding)
+}
+
 /// The greedy refinement shared by both triangulations: insert the worst sample until every sample of the
 /// kept faces is within `max_error`. `scan_z` holds the samples to measure (NaN: not a sample), `z` the
-/// heights given to inserted vertices. Returns the largest error left.
+/// heights given to inserted vertices. Returns the largest error left (a bound on it: see below).
+///
+/// The scan is bound by memory traffic, so it reads an f32 copy of `scan_z` (half the bytes) when that
+/// copy's rounding δ (the largest `|z − z32|`, found exactly while copying) is small against the
+/// tolerance: a sample's error measured on the copy is then within δ of its true error, so the refinement
+/// runs to `max_error − δ` and reports the error left plus δ, which keeps the bound conservative.
 #[allow(clippy::too_many_arguments)]
 fn refine<T>(
     t: &mut T,
     width: usize,
     height: usize,
     scan_z: &[f64],
+    z: &[f64],
+    max_error: Real,
+    max_triangles: usize,
+    keep: impl Fn(&T::Face) -> bool,
+) -> Result<Real>
+where
+    T: Triangulation<Vertex = Sample>,
+{
+    let (copy, rounding) = compact(scan_z);
+    if rounding <= max_error * COMPACT_ROUNDING {
+        let left = refine_on(t, width, height, &copy, z, max_error - rounding, max_triangles, keep)?;
+        Ok(left + rounding)
+    } else {
+        drop(copy);
+        refine_on(t, width, height, scan_z, z, max_error, max_triangles, keep)
+    }
+}
+
+/// [`refine`] measuring the samples `scan_z` (f64, or a compact f32 copy) against `max_error`.
+#[allow(clippy::too_many_arguments)]
+fn refine_on<T, S: Height>(
+    t: &mut T,
+    width: usize,
+    height: usize,
+    scan_z: &[S],
     z: &[f64],
     max_error: Real,
     max_triangles: usize,
