@@ -1,16 +1,16 @@
 //! Motion weights from example poses (DESIGN §4.1; the paper's §4.2, eq. 2), for motions of several parts.
 //!
 //! Tong, Liu, Zhou and Pan, *Mona Lisa alive: create self-moving objects using hollow-face illusion*.
-//! The paper reads each pose as a blend between the rest mesh and one rigid motion (eq. 2, [`rigid`]).
+//! The paper reads each pose as a blend between the rest mesh and one rigid motion (eq. 2, `rigid.rs`).
 //! Real animations move several parts at once, are noisy, and are not always rigid, so the stage:
 //!
 //! 1. splits the motion into the still body plus at most [`WeightsOptions::max_parts`] rigid parts
-//!    ([`parts`], after Le and Deng's skinning decomposition with rigid bones), each vertex in one part with
+//!    (`parts.rs`, after Le and Deng's skinning decomposition with rigid bones), each vertex in one part with
 //!    `v_ik ≈ v_i + w_i (T_{p(i),k}(v_i) − v_i)`: its `w` is the share of its part's full motion it makes;
 //! 2. reads a part whose rigid motion leaves most of its region's displacement unexplained (a facial
 //!    expression) by displacement instead: `w_i` is the vertex's largest displacement over the poses,
 //!    normalised to the region's largest ([`RegionModel::Displacement`]);
-//! 3. regularises the rigid parts' weights on the mesh ([`smooth`]): a Laplacian term over the edges whose
+//! 3. regularises the rigid parts' weights on the mesh (`smooth.rs`): a Laplacian term over the edges whose
 //!    weight grows with the residual's variance, so noise-free poses stay exact and noisy ones do not make
 //!    still vertices move;
 //! 4. normalises each rigid part so its most-moving vertices have `w = 1`, and reports the residual per
