@@ -10,7 +10,7 @@
 //! dropped. Each part is finally solved exactly by eq. 2 on its own vertices.
 
 use super::WeightsOptions;
-use super::rigid::{Motion, best_weight, fit_motions, fit_rigid, moved, solve_single};
+use super::rigid::{Motion, Single, alternate, best_weight, fit_motions, fit_rigid, moved, refine_single};
 use super::smooth::Adjacency;
 use crate::math::{Real, Vec3};
 
@@ -36,6 +36,8 @@ pub(crate) struct Parts {
 pub(crate) const MIN_GAIN: Real = 0.2;
 /// Parts are added only while the relative residual is above this.
 pub(crate) const ADD_RESIDUAL: Real = 1e-3;
+/// The whole mesh's alternation, before its joint refinement, seeds parts only above this relative residual.
+const SEED_RESIDUAL: Real = 0.02;
 /// A new part must explain its own region to this relative RMS residual.
 pub(crate) const NEW_PART_RESIDUAL: Real = 0.2;
 /// Re-assignment rounds of a candidate decomposition, at most.
@@ -92,32 +94,59 @@ pub(crate) fn segment(
     adjacency: &Adjacency,
     options: &WeightsOptions,
 ) -> Parts {
-    let single = solve_single(rest, displacement, options);
-    let mut parts = Parts {
-        motions: vec![single.motions],
+    // The whole mesh's alternation seeds the decomposition; its joint refinement is done only if the mesh
+    // stays one part (the parts are each solved exactly afterwards).
+    let one_part = |s: Single| Parts {
+        motions: vec![s.motions],
         label: vec![0; rest.len()],
-        w: single.w,
+        w: s.w,
         chain: vec![None; rest.len()],
         parent: vec![None],
-        iterations: single.iterations,
+        iterations: s.iterations,
+    };
+    let single = alternate(rest, displacement, options);
+    let (mut parts, mut unrefined) = if options.max_parts == 1 {
+        (one_part(refine_single(rest, displacement, single, options)), None)
+    } else {
+        let copy =
+            Single { w: single.w.clone(), motions: single.motions.clone(), iterations: single.iterations };
+        (one_part(copy), Some(single))
     };
     let total: Real = displacement.iter().flatten().map(|d| d.norm_squared()).sum();
     let mut energy: Real = parts.residuals(rest, displacement).iter().sum();
-    while parts.motions.len() < options.max_parts && energy > ADD_RESIDUAL * ADD_RESIDUAL * total {
-        let residual = parts.residuals(rest, displacement);
-        let Some(seed) = seed_motions(rest, displacement, adjacency, &residual) else { break };
-        let mut candidate = parts.clone();
-        candidate.motions.push(seed);
-        settle(rest, displacement, &mut candidate);
-        let candidate_energy: Real = candidate.residuals(rest, displacement).iter().sum();
-        if candidate.motions.len() <= parts.motions.len()
-            || candidate_energy > (1.0 - MIN_GAIN) * energy
-            || !newest_is_rigid(&candidate, rest, displacement)
-        {
-            break;
+    loop {
+        let mut added = false;
+        // The alternation alone seeds a part only where it leaves much unexplained (not its slow drift).
+        let limit = if unrefined.is_some() { SEED_RESIDUAL } else { ADD_RESIDUAL };
+        if parts.motions.len() < options.max_parts && energy > limit * limit * total {
+            let residual = parts.residuals(rest, displacement);
+            if let Some(seed) = seed_motions(rest, displacement, adjacency, &residual) {
+                let mut candidate = parts.clone();
+                candidate.motions.push(seed);
+                settle(rest, displacement, &mut candidate);
+                let candidate_energy: Real = candidate.residuals(rest, displacement).iter().sum();
+                if candidate.motions.len() > parts.motions.len()
+                    && candidate_energy <= (1.0 - MIN_GAIN) * energy
+                    && newest_is_rigid(&candidate, rest, displacement)
+                {
+                    parts = candidate;
+                    energy = candidate_energy;
+                    unrefined = None;
+                    added = true;
+                }
+            }
         }
-        parts = candidate;
-        energy = candidate_energy;
+        if added {
+            continue;
+        }
+        // No part added to the whole mesh's alternation: refine it jointly (eq. 2 exactly) and try again.
+        match unrefined.take() {
+            Some(s) => {
+                parts = one_part(refine_single(rest, displacement, s, options));
+                energy = parts.residuals(rest, displacement).iter().sum();
+            }
+            None => break,
+        }
     }
     parts.parent = vec![None; parts.motions.len()];
     if parts.motions.len() > 1 {
@@ -283,7 +312,8 @@ fn seed_motions(
         .collect()
 }
 
-/// Solves each part exactly by eq. 2 on its own vertices (alternation and the joint refinement).
+/// Solves each part exactly by eq. 2 on its own vertices: the joint refinement from the decomposition's
+/// weights and motions.
 fn refine_parts(rest: &[Vec3], displacement: &[Vec<Vec3>], parts: &mut Parts, options: &WeightsOptions) {
     for p in 0..parts.motions.len() {
         let members = parts.members(p);
@@ -291,7 +321,13 @@ fn refine_parts(rest: &[Vec3], displacement: &[Vec<Vec3>], parts: &mut Parts, op
         if sub_displacement.iter().flatten().all(|d| d.norm_squared() == 0.0) {
             continue;
         }
-        let single = solve_single(&sub_rest, &sub_displacement, options);
+        // Warm-started from the decomposition's weights and motions (settled by the alternation's steps).
+        let start = Single {
+            w: members.iter().map(|&i| parts.w[i]).collect(),
+            motions: parts.motions[p].clone(),
+            iterations: 0,
+        };
+        let single = refine_single(&sub_rest, &sub_displacement, start, options);
         for (&i, &w) in members.iter().zip(&single.w) {
             parts.w[i] = w;
         }

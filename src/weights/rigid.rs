@@ -11,6 +11,11 @@
 
 use super::WeightsOptions;
 use crate::math::{Mat3, Real, Vec3};
+use rayon::prelude::*;
+
+/// Vertices per parallel chunk of the per-vertex work (fixed, so sums are reduced in the same order on any
+/// thread count).
+const CHUNK: usize = 4096;
 
 /// A rigid motion `x ↦ R x + t`.
 pub(crate) type Motion = (Mat3, Vec3);
@@ -60,8 +65,9 @@ pub(crate) struct Single {
     pub iterations: usize,
 }
 
-/// Solves eq. 2 with one rigid motion per pose for the given points (at least one must move).
-pub(crate) fn solve_single(rest: &[Vec3], displacement: &[Vec<Vec3>], options: &WeightsOptions) -> Single {
+/// The alternation alone (no joint refinement, the weights not normalised): the seed of the decomposition,
+/// and the start of [`refine_single`].
+pub(crate) fn alternate(rest: &[Vec3], displacement: &[Vec<Vec3>], options: &WeightsOptions) -> Single {
     let n = rest.len();
     // Start from the displacement magnitude, normalised.
     let mut w: Vec<Real> =
@@ -77,17 +83,28 @@ pub(crate) fn solve_single(rest: &[Vec3], displacement: &[Vec<Vec3>], options: &
     for round in 0..ALTERNATION_ROUNDS.min(options.max_iterations).max(1) {
         iterations = round + 1;
         fit_motions(rest, displacement, &w, &mut motions);
-        for (i, wi) in w.iter_mut().enumerate() {
+        w.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, wi)| {
             *wi = best_weight(rest[i], displacement.iter().map(|d| d[i]), &motions).0;
-        }
+        });
         let residual = (energy(rest, displacement, &motions, &w) / total).sqrt();
         if previous - residual <= options.tolerance * previous.min(1.0) {
             break;
         }
         previous = residual;
     }
+    Single { w, motions, iterations }
+}
+
+/// The joint refinement of an alternation's result, then the weights normalised so that the most-moving
+/// points have `w = 1`.
+pub(crate) fn refine_single(
+    rest: &[Vec3],
+    displacement: &[Vec<Vec3>],
+    single: Single,
+    options: &WeightsOptions,
+) -> Single {
+    let Single { mut w, mut motions, mut iterations } = single;
     iterations += refine_jointly(rest, displacement, &mut w, &mut motions, options);
-    // Normalise: the most-moving points have w = 1.
     let max = w.iter().copied().fold(0.0, Real::max);
     if max > 0.0 && max < 1.0 {
         w.iter_mut().for_each(|x| *x /= max);
@@ -128,82 +145,99 @@ fn refine_jointly(
     motions: &mut [(Mat3, Vec3)],
     options: &WeightsOptions,
 ) -> usize {
-    use nalgebra::{DMatrix, DVector, Vector6};
+    use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
     let n = rest.len();
     let k_count = motions.len();
     let m = 6 * k_count;
-    let energy = |w: &[Real], motions: &[(Mat3, Vec3)]| -> Real {
-        let mut e = 0.0;
-        for (d, (r, t)) in displacement.iter().zip(motions) {
-            for i in 0..n {
-                e += (d[i] - (r * rest[i] + t - rest[i]) * w[i]).norm_squared();
-            }
-        }
-        e
-    };
-    let mut e = energy(w, motions);
+    let mut e = energy(rest, displacement, motions, w);
     let mut mu = 1e-6;
     let mut iterations = 0;
     let mut gw = vec![0.0; n];
     let mut dw = vec![0.0; n];
     let mut b_rows = vec![DVector::<Real>::zeros(m); n];
+    // A weight at a bound that the gradient pushes outward is held.
+    let free = |w: Real, gw: Real| !((w <= 0.0 && gw > 0.0) || (w >= 1.0 && gw < 0.0));
     for _ in 0..options.max_iterations {
         iterations += 1;
+        // The per-vertex terms in parallel chunks: the motions' diagonal blocks and gradient, and the Schur
+        // complement's rank-one terms `b bᵀ / dw` and `gw b / dw` over the free vertices. The damping scales
+        // every `dw` by `1 + μ`, so these are assembled once per iteration and scaled by `1 / (1 + μ)`.
+        let w_now: &[Real] = w;
+        let partials: Vec<(Vec<Matrix6<Real>>, Vec<Vector6<Real>>, DMatrix<Real>, DVector<Real>)> = b_rows
+            .par_chunks_mut(CHUNK)
+            .zip(dw.par_chunks_mut(CHUNK))
+            .zip(gw.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, ((b_chunk, dw_chunk), gw_chunk))| {
+                let mut ck = vec![Matrix6::<Real>::zeros(); k_count];
+                let mut gk = vec![Vector6::<Real>::zeros(); k_count];
+                let mut schur = DMatrix::<Real>::zeros(m, m);
+                let mut r0 = DVector::<Real>::zeros(m);
+                for (o, ((b, dwi), gwi)) in b_chunk.iter_mut().zip(dw_chunk).zip(gw_chunk).enumerate() {
+                    let i = c * CHUNK + o;
+                    let (v, wi) = (rest[i], w_now[i]);
+                    *dwi = 0.0;
+                    *gwi = 0.0;
+                    b.fill(0.0);
+                    for (k, (r, t)) in motions.iter().enumerate() {
+                        let a = r * v;
+                        let u = a + t - v;
+                        let res = displacement[k][i] - u * wi;
+                        *dwi += u.norm_squared();
+                        *gwi -= u.dot(&res);
+                        if wi == 0.0 {
+                            // J_θ and b vanish: a still vertex adds nothing to the motions' system.
+                            continue;
+                        }
+                        // J_θ = [w [a]×, −w I] for the residual's three components.
+                        let mut j = nalgebra::Matrix3x6::<Real>::zeros();
+                        j.fixed_view_mut::<3, 3>(0, 0).copy_from(&(skew(&a) * wi));
+                        j.fixed_view_mut::<3, 3>(0, 3).copy_from(&(Mat3::identity() * -wi));
+                        ck[k] += j.transpose() * j;
+                        gk[k] += j.transpose() * res;
+                        b.fixed_rows_mut::<6>(6 * k).copy_from(&(j.transpose() * (-u)));
+                    }
+                    if free(wi, *gwi) && wi != 0.0 {
+                        let d = *dwi + 1e-300;
+                        let b: &DVector<Real> = b;
+                        schur.ger(-1.0 / d, b, b, 1.0);
+                        r0.axpy(*gwi / d, b, 1.0);
+                    }
+                }
+                (ck, gk, schur, r0)
+            })
+            .collect();
         let mut c = DMatrix::<Real>::zeros(m, m);
         let mut g_theta = DVector::<Real>::zeros(m);
-        for i in 0..n {
-            gw[i] = 0.0;
-            dw[i] = 0.0;
-            b_rows[i].fill(0.0);
-        }
-        for (k, (r, t)) in motions.iter().enumerate() {
-            let mut ck = nalgebra::Matrix6::<Real>::zeros();
-            let mut gk = Vector6::<Real>::zeros();
-            for i in 0..n {
-                let a = r * rest[i];
-                let u = a + t - rest[i];
-                let res = displacement[k][i] - u * w[i];
-                dw[i] += u.norm_squared();
-                gw[i] -= u.dot(&res);
-                if w[i] == 0.0 {
-                    // J_θ and b vanish: a still vertex adds nothing to the motions' system.
-                    continue;
-                }
-                // J_θ = [w [a]×, −w I] for the residual's three components.
-                let mut j = nalgebra::Matrix3x6::<Real>::zeros();
-                j.fixed_view_mut::<3, 3>(0, 0).copy_from(&(skew(&a) * w[i]));
-                j.fixed_view_mut::<3, 3>(0, 3).copy_from(&(Mat3::identity() * -w[i]));
-                ck += j.transpose() * j;
-                gk += j.transpose() * res;
-                let b = j.transpose() * (-u);
-                b_rows[i].fixed_rows_mut::<6>(6 * k).copy_from(&b);
+        let mut schur = DMatrix::<Real>::zeros(m, m);
+        let mut r0 = DVector::<Real>::zeros(m);
+        for (ck, gk, s, r) in &partials {
+            for k in 0..k_count {
+                let mut block = c.fixed_view_mut::<6, 6>(6 * k, 6 * k);
+                block += ck[k];
+                let mut rows = g_theta.fixed_rows_mut::<6>(6 * k);
+                rows += gk[k];
             }
-            c.fixed_view_mut::<6, 6>(6 * k, 6 * k).copy_from(&ck);
-            g_theta.fixed_rows_mut::<6>(6 * k).copy_from(&gk);
+            schur += s;
+            r0 += r;
         }
         let mut improved = false;
         while mu < 1e12 {
-            let mut s = c.clone();
-            let mut rhs = -g_theta.clone();
+            let scale = 1.0 / (1.0 + mu);
+            let mut s = &c + &schur * scale;
+            let rhs = -&g_theta + &r0 * scale;
             for i in 0..m {
                 s[(i, i)] += mu * (1.0 + c[(i, i)]);
             }
-            let free = |i: usize| !((w[i] <= 0.0 && gw[i] > 0.0) || (w[i] >= 1.0 && gw[i] < 0.0));
-            for i in 0..n {
-                if free(i) && w[i] != 0.0 {
-                    let d = dw[i] * (1.0 + mu) + 1e-300;
-                    // The Schur complement's rank-one updates, in place (no matrix per vertex).
-                    s.ger(-1.0 / d, &b_rows[i], &b_rows[i], 1.0);
-                    rhs.axpy(gw[i] / d, &b_rows[i], 1.0);
-                }
-            }
-            let Some(delta) = s.clone().cholesky().map(|ch| ch.solve(&rhs)) else {
+            let Some(delta) = s.cholesky().map(|ch| ch.solve(&rhs)) else {
                 mu *= 10.0;
                 continue;
             };
             let new_w: Vec<Real> = (0..n)
+                .into_par_iter()
+                .with_min_len(CHUNK)
                 .map(|i| {
-                    if free(i) && dw[i] > 0.0 {
+                    if free(w[i], gw[i]) && dw[i] > 0.0 {
                         let d = dw[i] * (1.0 + mu);
                         (w[i] - (gw[i] + b_rows[i].dot(&delta)) / d).clamp(0.0, 1.0)
                     } else {
@@ -220,7 +254,7 @@ fn refine_jointly(
                     (step.matrix() * r, t + Vec3::new(delta[6 * k + 3], delta[6 * k + 4], delta[6 * k + 5]))
                 })
                 .collect();
-            let new_e = energy(&new_w, &new_motions);
+            let new_e = energy(rest, displacement, &new_motions, &new_w);
             if new_e < e {
                 let gain = (e - new_e) / e.max(Real::MIN_POSITIVE);
                 w.copy_from_slice(&new_w);
@@ -254,11 +288,17 @@ pub(crate) fn fit_motions(rest: &[Vec3], displacement: &[Vec<Vec3>], w: &[Real],
 
 /// `Σ_ik |d_ik − w_i (T_k(v_i) − v_i)|²`.
 pub(crate) fn energy(rest: &[Vec3], displacement: &[Vec<Vec3>], motions: &[Motion], w: &[Real]) -> Real {
-    let mut e = 0.0;
-    for (d, m) in displacement.iter().zip(motions) {
-        for i in 0..rest.len() {
-            e += (d[i] - moved(m, &rest[i]) * w[i]).norm_squared();
-        }
-    }
-    e
+    let sums: Vec<Real> = (0..rest.len().div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut e = 0.0;
+            for (d, m) in displacement.iter().zip(motions) {
+                for i in c * CHUNK..((c + 1) * CHUNK).min(rest.len()) {
+                    e += (d[i] - moved(m, &rest[i]) * w[i]).norm_squared();
+                }
+            }
+            e
+        })
+        .collect();
+    sums.iter().sum()
 }
