@@ -130,6 +130,15 @@ pub(crate) fn best_weight(v: Vec3, d: impl Iterator<Item = Vec3>, motions: &[Mot
 /// Alternation rounds before the joint refinement.
 const ALTERNATION_ROUNDS: usize = 30;
 
+/// One chunk's share of the joint refinement's system: the motions' diagonal blocks and gradients per pose,
+/// and the Schur complement's terms.
+type ChunkTerms = (
+    Vec<nalgebra::Matrix6<Real>>,
+    Vec<nalgebra::Vector6<Real>>,
+    nalgebra::DMatrix<Real>,
+    nalgebra::DVector<Real>,
+);
+
 fn skew(a: &Vec3) -> Mat3 {
     Mat3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
 }
@@ -163,7 +172,7 @@ fn refine_jointly(
         // complement's rank-one terms `b bᵀ / dw` and `gw b / dw` over the free vertices. The damping scales
         // every `dw` by `1 + μ`, so these are assembled once per iteration and scaled by `1 / (1 + μ)`.
         let w_now: &[Real] = w;
-        let partials: Vec<(Vec<Matrix6<Real>>, Vec<Vector6<Real>>, DMatrix<Real>, DVector<Real>)> = b_rows
+        let partials: Vec<ChunkTerms> = b_rows
             .par_chunks_mut(CHUNK)
             .zip(dw.par_chunks_mut(CHUNK))
             .zip(gw.par_chunks_mut(CHUNK))
