@@ -141,9 +141,11 @@ fn inserts_are_watertight_and_sit_on_their_cut_lines() {
                 }
             }
         }
+        // Within one cell: the top is error-bounded, so its deepest vertex may be a neighbour of the deepest
+        // cell whose depth is within the error of it.
         let d = ((deepest.x - at[0]).powi(2) + (deepest.y - at[1]).powi(2)).sqrt();
         assert!(
-            d <= 0.1,
+            d <= g.cell_size + 1e-9,
             "insert {}: deepest vertex ({}, {}) is {d} mm from the deepest cell {at:?}",
             insert.label,
             deepest.x,
