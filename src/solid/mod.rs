@@ -5,6 +5,7 @@ mod check;
 mod estimate;
 mod outline;
 mod scan;
+mod tiles;
 mod tin;
 mod walls;
 

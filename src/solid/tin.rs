@@ -17,9 +17,9 @@ use std::cmp::Ordering;
 
 /// A sample of the grid: position in cell coordinates (x = column, y = row) and height.
 #[derive(Clone, Copy, Debug)]
-struct Sample {
-    p: Point2<f64>,
-    z: f64,
+pub(super) struct Sample {
+    pub(super) p: Point2<f64>,
+    pub(super) z: f64,
 }
 
 impl HasPosition for Sample {
@@ -41,16 +41,18 @@ pub struct Tin {
     pub max_error: Real,
 }
 
-/// The worst sample of a face: its error and where it is (column, row).
+/// The worst sample of a face: its error and where it is (its row-major index in the grid).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Candidate {
     error: f64,
-    at: (u32, u32),
+    at: u32,
 }
 
 impl Candidate {
-    /// Whether `self` comes before `other`: the larger error first, then the smaller `(column, row)`, so
-    /// that the order, and with it the triangulation, never depends on how faces are numbered.
+    /// Whether `self` comes before `other`: the larger error first, then the first sample in row-major
+    /// order (as in the scan), so that the order, and with it the triangulation, never depends on how faces
+    /// are numbered.
+    #[inline(always)]
     fn before(&self, other: &Candidate) -> bool {
         match self.error.total_cmp(&other.error) {
             Ordering::Greater => true,
@@ -63,16 +65,21 @@ impl Candidate {
 /// Sentinel position of a face that is not in the queue.
 const ABSENT: u32 = u32::MAX;
 
-/// One queued face: its candidate and its index (kept together so that sifting reads contiguous memory).
+/// One queued face: its candidate and its index, 16 bytes, so that a node's four children share about one
+/// cache line.
 #[derive(Clone, Copy, Debug)]
 struct Entry {
     candidate: Candidate,
     face: u32,
 }
 
+/// Children per node of the heap: four halve the depth of a binary heap, and a sift-down reads each level's
+/// children from one or two cache lines.
+const ARITY: usize = 4;
+
 /// A priority queue of faces keyed by their worst sample, which can change or remove a face's entry in
-/// place: a binary heap plus each face's position in it (as in fogleman/hmm). Unlike a heap with stale
-/// entries, it never holds more entries than faces, and every pop is a live face.
+/// place: a 4-ary heap plus each face's position in it (as fogleman/hmm keeps a binary one). Unlike a heap
+/// with stale entries, it never holds more entries than faces, and every pop is a live face.
 ///
 /// Only faces whose worst error is above the threshold (the tolerance) are in the heap: the others need no
 /// split, and late in a fine refinement they are most faces. Every face's last error is kept aside, so the
@@ -113,9 +120,7 @@ impl FaceQueue {
                 let entry = Entry { candidate: c, face: f as u32 };
                 if at == ABSENT {
                     self.heap.push(entry);
-                    let i = self.heap.len() - 1;
-                    self.position[f] = i as u32;
-                    self.up(i);
+                    self.up(self.heap.len() - 1);
                 } else {
                     let i = at as usize;
                     let old = self.heap[i].candidate;
@@ -157,7 +162,7 @@ impl FaceQueue {
     fn up(&mut self, mut i: usize) {
         let entry = self.heap[i];
         while i > 0 {
-            let parent = (i - 1) / 2;
+            let parent = (i - 1) / ARITY;
             if !entry.candidate.before(&self.heap[parent].candidate) {
                 break;
             }
@@ -168,6 +173,7 @@ impl FaceQueue {
     }
 
     /// Writes `entry` at heap position `i` and records its position.
+    #[inline(always)]
     fn put(&mut self, i: usize, entry: Entry) {
         self.heap[i] = entry;
         self.position[entry.face as usize] = i as u32;
@@ -178,12 +184,16 @@ impl FaceQueue {
         let n = self.heap.len();
         let entry = self.heap[i];
         loop {
-            let l = 2 * i + 1;
-            if l >= n {
+            let first = ARITY * i + 1;
+            if first >= n {
                 break;
             }
-            let r = l + 1;
-            let child = if r < n && self.heap[r].candidate.before(&self.heap[l].candidate) { r } else { l };
+            let mut child = first;
+            for c in first + 1..(first + ARITY).min(n) {
+                if self.heap[c].candidate.before(&self.heap[child].candidate) {
+                    child = c;
+                }
+            }
             if !self.heap[child].candidate.before(&entry.candidate) {
                 break;
             }
@@ -255,7 +265,7 @@ const PARALLEL_AREA: f64 = 2.0e4;
 const BAND_AREA: f64 = 1.0e4;
 
 /// The compact copy is used when its rounding is at most this fraction of the tolerance.
-const COMPACT_ROUNDING: f64 = 1e-2;
+pub(super) const COMPACT_ROUNDING: f64 = 1e-2;
 
 /// `z` rounded to f32 (NaN stays NaN), and the largest rounding `|z − f64(z32)|` over the samples (∞ if a
 /// finite height is out of f32's range).
@@ -296,25 +306,57 @@ where
     T: Triangulation<Vertex = Sample>,
 {
     let (copy, rounding) = compact(scan_z);
+    let budget = Budget::new(max_triangles, t.num_inner_faces());
     if rounding <= max_error * COMPACT_ROUNDING {
-        let left = refine_on(t, width, height, &copy, z, max_error - rounding, max_triangles, keep)?;
+        let left = refine_on(t, width, height, &copy, z, max_error - rounding, &budget, keep)?;
         Ok(left + rounding)
     } else {
         drop(copy);
-        refine_on(t, width, height, scan_z, z, max_error, max_triangles, keep)
+        refine_on(t, width, height, scan_z, z, max_error, &budget, keep)
     }
 }
 
-/// [`refine`] measuring the samples `scan_z` (f64, or a compact f32 copy) against `max_error`.
+/// The triangle budget of a refinement, shared by the tiles of one top refined in parallel: the faces
+/// made so far (an insertion makes two more) against the most allowed. The count only grows, so whether
+/// it ends above the limit does not depend on the order in which the tiles ran.
+pub(super) struct Budget {
+    max_triangles: usize,
+    faces: std::sync::atomic::AtomicUsize,
+}
+
+impl Budget {
+    /// A budget of `max_triangles`, of which `faces` are already made.
+    pub(super) fn new(max_triangles: usize, faces: usize) -> Budget {
+        Budget { max_triangles, faces: std::sync::atomic::AtomicUsize::new(faces) }
+    }
+
+    /// Counts the two faces of one more insertion; an error once the budget is spent.
+    fn take(&self) -> Result<()> {
+        use std::sync::atomic::Ordering::Relaxed;
+        if self.faces.fetch_add(2, Relaxed) + 2 > self.max_triangles {
+            let max = self.max_triangles;
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!(
+                    "the surface needs more than {max} triangles at this error; allow a larger maximum error"
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// [`refine`] measuring the samples `scan_z` (f64, or a compact f32 copy) against `max_error`, counting
+/// its insertions against `budget`.
 #[allow(clippy::too_many_arguments)]
-fn refine_on<T, S: Height>(
+pub(super) fn refine_on<T, S: Height>(
     t: &mut T,
     width: usize,
     height: usize,
     scan_z: &[S],
     z: &[f64],
     max_error: Real,
-    max_triangles: usize,
+    budget: &Budget,
     keep: impl Fn(&T::Face) -> bool,
 ) -> Result<Real>
 where
@@ -322,6 +364,12 @@ where
 {
     let internal =
         |e: spade::InsertionError| Error::new(ErrorKind::Internal, format!("triangulation failed: {e:?}"));
+    if u32::try_from(width * height).is_err() {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            "a grid of more than 2³² samples cannot be triangulated",
+        ));
+    }
     let mut queue = FaceQueue::new(max_error);
     // Scratch buffers, reused by every rescan.
     let mut jobs: Vec<(usize, [Sample; 3])> = Vec::new();
@@ -376,22 +424,15 @@ where
             );
         }
         for (&(index, _), result) in jobs.iter().zip(&results) {
-            let candidate = result.map(|(error, x, y)| Candidate { error, at: (x, y) });
+            let candidate = result.map(|(error, x, y)| Candidate { error, at: y * width as u32 + x });
             queue.set(index, candidate);
         }
     };
     rescan(t, None, &mut queue);
     let mut skipped_error: f64 = 0.0;
     while let Some((face, c)) = queue.peek() {
-        if t.num_inner_faces() >= max_triangles {
-            return Err(Error::new(
-                ErrorKind::InvalidOptions,
-                format!(
-                    "the surface needs more than {max_triangles} triangles at this error; allow a larger maximum error"
-                ),
-            ));
-        }
-        let (x, y) = (c.at.0 as usize, c.at.1 as usize);
+        budget.take()?;
+        let (x, y) = (c.at as usize % width, c.at as usize / width);
         // A queued face is as it was scanned (every face an insertion changes is scanned again), so its
         // corners are read from the triangulation rather than kept per face; the point location starts there.
         // (Inner faces are numbered from 1, the outer face being 0: `nth` on this range is O(1).)
@@ -450,6 +491,9 @@ pub fn triangulate_seeded(
             ErrorKind::InvalidOptions,
             format!("the maximum error {max_error} must be positive"),
         ));
+    }
+    if super::tiles::tiled(width, height) {
+        return super::tiles::triangulate_tiled(width, height, z, seeds, max_error, max_triangles);
     }
     let mut dt: DelaunayTriangulation<Sample> = DelaunayTriangulation::new();
     let sample = |x: usize, y: usize| Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] };
@@ -584,10 +628,8 @@ mod tests {
             let f = (state % 64) as usize;
             // Few distinct errors, so ties on the error are common and the position decides.
             let c = !(state >> 8).is_multiple_of(5);
-            let candidate = c.then_some(Candidate {
-                error: ((state >> 16) % 7) as f64,
-                at: (((state >> 24) % 3) as u32, ((state >> 32) % 3) as u32),
-            });
+            let candidate =
+                c.then_some(Candidate { error: ((state >> 16) % 7) as f64, at: ((state >> 24) % 9) as u32 });
             queue.set(f, candidate);
             model[f] = candidate;
             let above = || {
