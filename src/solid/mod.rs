@@ -2,6 +2,7 @@
 //! backing plate under the lowest point, checked to be a closed, oriented 2-manifold.
 
 mod check;
+mod delaunay;
 mod estimate;
 mod outline;
 mod scan;

@@ -13,12 +13,13 @@
 //! The price is the boundary: its lines keep the vertices a 1-D fit needs, a little more than the 2-D
 //! refinement would have placed near them (0.1 to 1 % more triangles on the shared height maps).
 
+use super::delaunay::Lean;
 use super::scan::Height;
 use super::tin::{Budget, COMPACT_ROUNDING, Sample, Tin, refine_on};
 use crate::error::{Error, ErrorKind, Result};
 use crate::math::Real;
 use rayon::prelude::*;
-use spade::{DelaunayTriangulation, Point2, Triangulation};
+use spade::Point2;
 use std::collections::HashMap;
 
 /// The side of a tile, in cells: the grid is cut into tiles when it is wider or taller than one and a half.
@@ -169,7 +170,7 @@ fn masked<S: Copy + Send + Sync>(
     out
 }
 
-/// One refined tile: its vertices (`(column, row, height)`, its boundary points first in the order given)
+/// One refined tile: its vertices (`(column, row, height)`)
 /// and triangles (indices into them, counter-clockwise), and the largest error left.
 struct TileTin {
     vertices: Vec<[f64; 3]>,
@@ -195,18 +196,18 @@ fn refine_tile<S: Height>(
     let (x0, x1, y0, y1) = (lines.xs[i], lines.xs[i + 1], lines.ys[j], lines.ys[j + 1]);
     let inside = seeds.iter().filter(|&&(x, y)| x0 < x && x < x1 && y0 < y && y < y1 && !lines.on_line(x, y));
     let points: Vec<(usize, usize)> = lines.boundary(i, j).into_iter().chain(inside.copied()).collect();
-    let mut dt: DelaunayTriangulation<Sample> = DelaunayTriangulation::new();
+    let sample = |x: usize, y: usize| Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] };
+    let mut dt = Lean::rectangle([sample(x0, y0), sample(x1, y0), sample(x1, y1), sample(x0, y1)])?;
     for &(x, y) in &points {
-        let sample = Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] };
-        dt.insert(sample).map_err(|e| internal(format!("{e:?}")))?;
+        dt.insert(sample(x, y))?;
     }
-    if dt.num_vertices() != points.len() {
-        return Err(internal("a boundary point was repeated".into()));
+    if dt.points.len() != points.len() {
+        return Err(internal("a boundary point was repeated or missed".into()));
     }
-    let error = refine_on(&mut dt, width, height, scan_z, z, max_error, budget, |_| true)?;
+    let error = refine_on(&mut dt, width, height, scan_z, z, max_error, budget)?;
     Ok(TileTin {
-        vertices: dt.vertices().map(|v| [v.data().p.x, v.data().p.y, v.data().z]).collect(),
-        triangles: dt.inner_faces().map(|f| f.vertices().map(|v| v.fix().index() as u32)).collect(),
+        vertices: dt.points.iter().map(|s| [s.p.x, s.p.y, s.z]).collect(),
+        triangles: dt.triangles().collect(),
         error,
     })
 }
@@ -253,16 +254,18 @@ fn stitch(lines: &Lines, tiles: &[(usize, usize)], refined: Vec<TileTin>) -> Tin
     let mut triangles = Vec::with_capacity(refined.iter().map(|t| t.triangles.len()).sum());
     let mut max_error = lines.error;
     for (&(i, j), tile) in tiles.iter().zip(refined) {
-        let boundary = lines.boundary(i, j);
+        let (x0, x1, y0, y1) = (lines.xs[i], lines.xs[i + 1], lines.ys[j], lines.ys[j + 1]);
         let mut index: Vec<u32> = Vec::with_capacity(tile.vertices.len());
-        for (k, v) in tile.vertices.iter().enumerate() {
+        for v in &tile.vertices {
             let fresh = |vertices: &mut Vec<[f64; 3]>| {
                 vertices.push(*v);
                 (vertices.len() - 1) as u32
             };
-            let id = match boundary.get(k) {
-                Some(&p) => *shared.entry(p).or_insert_with(|| fresh(&mut vertices)),
-                None => fresh(&mut vertices),
+            let (x, y) = (v[0] as usize, v[1] as usize);
+            let id = if x == x0 || x == x1 || y == y0 || y == y1 {
+                *shared.entry((x, y)).or_insert_with(|| fresh(&mut vertices))
+            } else {
+                fresh(&mut vertices)
             };
             index.push(id);
         }

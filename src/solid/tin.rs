@@ -7,12 +7,13 @@
 //! worst sample (by [`super::scan`]); an indexed heap of the faces still above the tolerance, updated in
 //! place, picks the next point.
 
+use super::delaunay::Lean;
 use super::scan::{ALL_ROWS, Height, Rows, ceil_index, floor_index, worse, worst_sample};
 use crate::error::{Error, ErrorKind, Result};
 use crate::math::Real;
 use rayon::prelude::*;
 use spade::handles::FixedVertexHandle;
-use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
+use spade::{HasPosition, Point2, Triangulation};
 use std::cmp::Ordering;
 
 /// A sample of the grid: position in cell coordinates (x = column, y = row) and height.
@@ -292,27 +293,25 @@ fn compact(z: &[f64]) -> (Vec<f32>, f64) {
 /// tolerance: a sample's error measured on the copy is then within δ of its true error, so the refinement
 /// runs to `max_error − δ` and reports the error left plus δ, which keeps the bound conservative.
 #[allow(clippy::too_many_arguments)]
-fn refine<T>(
-    t: &mut T,
+#[allow(clippy::too_many_arguments)]
+fn refine(
+    t: &mut impl Refinable,
+    faces: usize,
     width: usize,
     height: usize,
     scan_z: &[f64],
     z: &[f64],
     max_error: Real,
     max_triangles: usize,
-    keep: impl Fn(&T::Face) -> bool,
-) -> Result<Real>
-where
-    T: Triangulation<Vertex = Sample>,
-{
+) -> Result<Real> {
     let (copy, rounding) = compact(scan_z);
-    let budget = Budget::new(max_triangles, t.num_inner_faces());
+    let budget = Budget::new(max_triangles, faces);
     if rounding <= max_error * COMPACT_ROUNDING {
-        let left = refine_on(t, width, height, &copy, z, max_error - rounding, &budget, keep)?;
+        let left = refine_on(t, width, height, &copy, z, max_error - rounding, &budget)?;
         Ok(left + rounding)
     } else {
         drop(copy);
-        refine_on(t, width, height, scan_z, z, max_error, &budget, keep)
+        refine_on(t, width, height, scan_z, z, max_error, &budget)
     }
 }
 
@@ -346,24 +345,96 @@ impl Budget {
     }
 }
 
+/// A triangulation the greedy refinement can work on: its faces to refine (by index) and their corners,
+/// and the insertion of a sample into the face that holds it, which hands back the faces around the new
+/// point (every face the insertion changed).
+pub(super) trait Refinable {
+    /// Every face to refine, with its corners.
+    fn faces(&self, out: &mut Vec<(usize, [Sample; 3])>);
+    /// The corners of face `face`.
+    fn corners(&self, face: usize) -> Result<[Sample; 3]>;
+    /// Inserts `s` into `face`, which holds it, and puts the faces to refine around the new point into `out`;
+    /// `false`, with nothing changed, if `s` is already a point.
+    fn insert_in(&mut self, face: usize, s: Sample, out: &mut Vec<(usize, [Sample; 3])>) -> Result<bool>;
+}
+
+/// A `spade` triangulation and which of its faces to refine (the inside of a constrained polygon).
+pub(super) struct Spade<T, K> {
+    pub(super) t: T,
+    pub(super) keep: K,
+}
+
+impl<T, K> Refinable for Spade<T, K>
+where
+    T: Triangulation<Vertex = Sample>,
+    K: Fn(&T::Face) -> bool,
+{
+    fn faces(&self, out: &mut Vec<(usize, [Sample; 3])>) {
+        let kept = self.t.inner_faces().filter(|f| (self.keep)(f.data()));
+        out.extend(kept.map(|f| (f.fix().index(), f.vertices().map(|v| *v.data()))));
+    }
+
+    fn corners(&self, face: usize) -> Result<[Sample; 3]> {
+        // Inner faces are numbered from 1, the outer face being 0: `nth` on this range is O(1).
+        let handle = self.t.fixed_inner_faces().nth(face.wrapping_sub(1));
+        let handle = handle
+            .ok_or_else(|| Error::new(ErrorKind::Internal, "a queued face is not in the triangulation"))?;
+        Ok(self.t.face(handle).vertices().map(|v| *v.data()))
+    }
+
+    fn insert_in(&mut self, face: usize, s: Sample, out: &mut Vec<(usize, [Sample; 3])>) -> Result<bool> {
+        let handle = self.t.fixed_inner_faces().nth(face.wrapping_sub(1));
+        let handle = handle
+            .ok_or_else(|| Error::new(ErrorKind::Internal, "a queued face is not in the triangulation"))?;
+        // The point location starts at one of the face's corners.
+        let hint = self.t.face(handle).vertices()[0].fix();
+        let before = self.t.num_vertices();
+        let v = self
+            .t
+            .insert_with_hint(s, hint)
+            .map_err(|e| Error::new(ErrorKind::Internal, format!("triangulation failed: {e:?}")))?;
+        if self.t.num_vertices() == before {
+            return Ok(false);
+        }
+        let star = self.t.vertex(v).out_edges().filter_map(|e| e.face().as_inner());
+        let kept = star.filter(|f| (self.keep)(f.data()));
+        out.extend(kept.map(|f| (f.fix().index(), f.vertices().map(|v| *v.data()))));
+        Ok(true)
+    }
+}
+
+impl Refinable for super::delaunay::Lean {
+    fn faces(&self, out: &mut Vec<(usize, [Sample; 3])>) {
+        out.extend(self.triangles().enumerate().map(|(f, c)| (f, c.map(|v| self.points[v as usize]))));
+    }
+
+    fn corners(&self, face: usize) -> Result<[Sample; 3]> {
+        let c = self.corners_of(face);
+        let c =
+            c.ok_or_else(|| Error::new(ErrorKind::Internal, "a queued face is not in the triangulation"))?;
+        Ok(c.map(|v| self.points[v as usize]))
+    }
+
+    fn insert_in(&mut self, face: usize, s: Sample, out: &mut Vec<(usize, [Sample; 3])>) -> Result<bool> {
+        if !super::delaunay::Lean::insert_in(self, face, s)? {
+            return Ok(false);
+        }
+        self.star_into(out);
+        Ok(true)
+    }
+}
+
 /// [`refine`] measuring the samples `scan_z` (f64, or a compact f32 copy) against `max_error`, counting
 /// its insertions against `budget`.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn refine_on<T, S: Height>(
-    t: &mut T,
+pub(super) fn refine_on<S: Height>(
+    t: &mut impl Refinable,
     width: usize,
     height: usize,
     scan_z: &[S],
     z: &[f64],
     max_error: Real,
     budget: &Budget,
-    keep: impl Fn(&T::Face) -> bool,
-) -> Result<Real>
-where
-    T: Triangulation<Vertex = Sample>,
-{
-    let internal =
-        |e: spade::InsertionError| Error::new(ErrorKind::Internal, format!("triangulation failed: {e:?}"));
+) -> Result<Real> {
     if u32::try_from(width * height).is_err() {
         return Err(Error::new(
             ErrorKind::InvalidOptions,
@@ -376,21 +447,7 @@ where
     let mut results: Vec<Option<(f64, u32, u32)>> = Vec::new();
     let mut bands: Vec<(usize, Rows)> = Vec::new();
     let mut band_results: Vec<Option<(f64, u32, u32)>> = Vec::new();
-    let mut rescan = |t: &T, v: Option<FixedVertexHandle>, queue: &mut FaceQueue| {
-        jobs.clear();
-        let mut push = |f: spade::handles::FixedFaceHandle<spade::handles::InnerTag>| {
-            let corners = t.face(f).vertices();
-            jobs.push((f.index(), corners.map(|v| *v.data())));
-        };
-        match v {
-            Some(v) => t
-                .vertex(v)
-                .out_edges()
-                .filter_map(|e| e.face().as_inner())
-                .filter(|f| keep(f.data()))
-                .for_each(|f| push(f.fix())),
-            None => t.inner_faces().filter(|f| keep(f.data())).for_each(|f| push(f.fix())),
-        }
+    let mut rescan = |jobs: &[(usize, [Sample; 3])], queue: &mut FaceQueue| {
         // Large stars (the first insertions, and long slivers later) are scanned in parallel.
         let area: f64 = jobs.iter().map(|(_, tri)| area2(tri)).sum();
         results.clear();
@@ -416,7 +473,7 @@ where
                 results[j] = worse(results[j], r);
             }
         } else {
-            for (_, tri) in &jobs {
+            for (_, tri) in jobs {
                 prefetch_triangle(tri, width, height, scan_z);
             }
             results.extend(
@@ -428,37 +485,33 @@ where
             queue.set(index, candidate);
         }
     };
-    rescan(t, None, &mut queue);
+    t.faces(&mut jobs);
+    rescan(&jobs, &mut queue);
     let mut skipped_error: f64 = 0.0;
     while let Some((face, c)) = queue.peek() {
         budget.take()?;
         let (x, y) = (c.at as usize % width, c.at as usize / width);
         // A queued face is as it was scanned (every face an insertion changes is scanned again), so its
-        // corners are read from the triangulation rather than kept per face; the point location starts there.
-        // (Inner faces are numbered from 1, the outer face being 0: `nth` on this range is O(1).)
-        let handle = t
-            .fixed_inner_faces()
-            .nth(face - 1)
-            .ok_or_else(|| Error::new(ErrorKind::Internal, "a queued face is not in the triangulation"))?;
-        let face_vertices = t.face(handle).vertices();
-        let (hint, corners) = (face_vertices[0].fix(), face_vertices.map(|v| *v.data()));
+        // corners are read from the triangulation rather than kept per face.
         // The split face is most of the new star: its samples load while the insertion runs.
-        prefetch_triangle(&corners, width, height, scan_z);
-        let before = t.num_vertices();
-        let v = t
-            .insert_with_hint(Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] }, hint)
-            .map_err(internal)?;
-        if t.num_vertices() == before {
+        prefetch_triangle(&t.corners(face)?, width, height, scan_z);
+        jobs.clear();
+        if !t.insert_in(
+            face,
+            Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] },
+            &mut jobs,
+        )? {
             // Already a vertex (cannot happen with exact arithmetic): keep its error, never loop on it.
             skipped_error = skipped_error.max(c.error);
             queue.set(face, None);
             continue;
         }
-        rescan(t, Some(v), &mut queue);
+        rescan(&jobs, &mut queue);
     }
     // Every face is settled: the largest error left is the largest of the kept faces' last errors.
-    let left = t.inner_faces().filter(|f| keep(f.data())).map(|f| queue.error_of(f.fix().index()));
-    Ok(left.fold(skipped_error, f64::max))
+    jobs.clear();
+    t.faces(&mut jobs);
+    Ok(jobs.iter().map(|&(f, _)| queue.error_of(f)).fold(skipped_error, f64::max))
 }
 
 /// Triangulates a `width × height` grid of heights (row-major) so that every sample lies within `max_error`
@@ -495,26 +548,18 @@ pub fn triangulate_seeded(
     if super::tiles::tiled(width, height) {
         return super::tiles::triangulate_tiled(width, height, z, seeds, max_error, max_triangles);
     }
-    let mut dt: DelaunayTriangulation<Sample> = DelaunayTriangulation::new();
     let sample = |x: usize, y: usize| Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] };
-    let internal =
-        |e: spade::InsertionError| Error::new(ErrorKind::Internal, format!("triangulation failed: {e:?}"));
-    for (x, y) in [(0, 0), (width - 1, 0), (width - 1, height - 1), (0, height - 1)] {
-        dt.insert(sample(x, y)).map_err(internal)?;
-    }
+    let (r, b) = (width - 1, height - 1);
+    let mut dt = Lean::rectangle([sample(0, 0), sample(r, 0), sample(r, b), sample(0, b)])?;
     for &(x, y) in seeds.iter().filter(|&&(x, y)| x < width && y < height) {
-        dt.insert(sample(x, y)).map_err(internal)?;
+        dt.insert(sample(x, y))?;
     }
     // Run inside the thread pool, so that the parallel scans of large stars are cheap to hand out.
+    let faces = dt.triangles().len();
     let max_error_left =
-        rayon::scope(|_| refine(&mut dt, width, height, z, z, max_error, max_triangles, |_| true))?;
-    let vertices = dt.vertices().map(|v| {
-        let s = v.data();
-        [s.p.x, s.p.y, s.z]
-    });
-    let vertices: Vec<[f64; 3]> = vertices.collect();
-    let triangles = dt.inner_faces().map(|f| f.vertices().map(|v| v.fix().index() as u32)).collect();
-    Ok(Tin { vertices, triangles, max_error: max_error_left })
+        rayon::scope(|_| refine(&mut dt, faces, width, height, z, z, max_error, max_triangles))?;
+    let vertices = dt.points.iter().map(|s| [s.p.x, s.p.y, s.z]).collect();
+    Ok(Tin { vertices, triangles: dt.triangles().collect(), max_error: max_error_left })
 }
 
 /// A TIN restricted to a simple polygon (cell coordinates, either orientation) whose vertices all have
@@ -586,9 +631,11 @@ pub fn triangulate_polygon(
     let back: Vec<[u32; 3]> =
         cdt.inner_faces().filter(|f| !*f.data()).map(|f| f.vertices().map(|v| index_of(v.fix()))).collect();
     let masked: Vec<f64> = z.iter().zip(eligible).map(|(&v, &e)| if e { v } else { f64::NAN }).collect();
-    let max_error_left = rayon::scope(|_| {
-        refine(&mut cdt, width, height, &masked, z, max_error, max_triangles, |outside| !*outside)
-    })?;
+    let faces = cdt.num_inner_faces();
+    let mut refinable = Spade { t: cdt, keep: |outside: &bool| !*outside };
+    let max_error_left =
+        rayon::scope(|_| refine(&mut refinable, faces, width, height, &masked, z, max_error, max_triangles))?;
+    let cdt = refinable.t;
     let vertices: Vec<[f64; 3]> = cdt.vertices().map(|v| [v.data().p.x, v.data().p.y, v.data().z]).collect();
     let triangles =
         cdt.inner_faces().filter(|f| !*f.data()).map(|f| f.vertices().map(|v| index_of(v.fix()))).collect();
