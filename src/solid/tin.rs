@@ -293,7 +293,6 @@ fn compact(z: &[f64]) -> (Vec<f32>, f64) {
 /// tolerance: a sample's error measured on the copy is then within δ of its true error, so the refinement
 /// runs to `max_error − δ` and reports the error left plus δ, which keeps the bound conservative.
 #[allow(clippy::too_many_arguments)]
-#[allow(clippy::too_many_arguments)]
 fn refine(
     t: &mut impl Refinable,
     faces: usize,
