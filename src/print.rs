@@ -90,8 +90,12 @@ pub struct PrintReport {
     pub profile: String,
     /// Scale from the relief's units to mm.
     pub scale: Real,
-    /// The object's width and height in mm (without the margin).
+    /// The object's width and height in mm (without the margin): its outline's, the cells of the mask.
     pub object_mm: [Real; 2],
+    /// The raised part's extent along the asked side, mm (cells more than the maximum error off the plane),
+    /// when a height or width was asked: the object is grown by up to [`VISIBLE_GROWTH_MAX`] so that this is
+    /// the asked size (the relief's rim, within the error of the plane, is not seen).
+    pub visible_mm: Option<Real>,
     /// The thickness compression (absent for height maps kept as they are).
     pub compression: Option<CompressReport>,
     /// The relief's depth in mm.
@@ -117,6 +121,77 @@ pub struct Print {
     pub solid: Solid,
     /// The figures.
     pub report: PrintReport,
+}
+
+/// The most the object is grown so that its raised part has the asked size (a rim a few cells wide); a
+/// raised part smaller than that is left as it is, with a warning.
+pub const VISIBLE_GROWTH_MAX: Real = 0.05;
+
+/// For an asked height or width, the growth `k` that makes the raised part (the surface more than
+/// `tolerance` off the plane, its edge interpolated between a raised cell and the next one out, as the top
+/// interpolates them) as long as the object's outline along that side (between the mask's cell centres, as
+/// the size is measured), and the raised part's length now, mm.
+fn visible_growth(field: &HeightField, tolerance: Real, size: PrintSize) -> Option<(Real, Real)> {
+    let g = &field.grid;
+    let along_rows = match size {
+        PrintSize::Height(_) => true,
+        PrintSize::Width(_) => false,
+        PrintSize::FitBed => return None,
+    };
+    let off = |i: usize, j: usize| {
+        let k = g.index(i, j);
+        if field.mask[k] { field.height[k].abs() - tolerance } else { -tolerance }
+    };
+    let (mut lo, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
+    let (mut mlo, mut mhi) = (usize::MAX, 0);
+    for i in 0..g.height {
+        for j in 0..g.width {
+            let at = if along_rows { i } else { j };
+            if field.mask[g.index(i, j)] {
+                (mlo, mhi) = (mlo.min(at), mhi.max(at));
+            }
+            let d = off(i, j);
+            if d <= 0.0 {
+                continue;
+            }
+            // Where the surface comes down to the tolerance towards each neighbour along the side.
+            let crossing = |n: Option<(usize, usize)>| {
+                n.map_or(1.0, |(a, b)| {
+                    let e = off(a, b);
+                    if e > 0.0 { 0.0 } else { d / (d - e) }
+                })
+            };
+            let (before, after) = if along_rows {
+                (i.checked_sub(1).map(|a| (a, j)), (i + 1 < g.height).then_some((i + 1, j)))
+            } else {
+                (j.checked_sub(1).map(|b| (i, b)), (j + 1 < g.width).then_some((i, j + 1)))
+            };
+            lo = lo.min(at as Real - crossing(before));
+            hi = hi.max(at as Real + crossing(after));
+        }
+    }
+    if !(hi > lo) || mlo >= mhi {
+        return None;
+    }
+    Some(((mhi - mlo) as Real / (hi - lo), (hi - lo) * g.cell_size))
+}
+
+/// The largest growth of the object (`object_mm` without the margin, cells of `cell` mm) that still fits
+/// the bed with the margin, in either orientation (a silhouette plate reaches 1.5 cells beyond the mask).
+fn growth_that_fits(
+    object_mm: [Real; 2],
+    cell: Real,
+    printer: &PrinterProfile,
+    options: &PrintOptions,
+) -> Real {
+    let [bed_x, bed_y, _] = printer.build_volume_mm;
+    let margin = options.margin_mm;
+    let cells = if options.outline == PlateOutline::Silhouette { 3.0 * cell } else { 0.0 };
+    let [w, h] = object_mm;
+    let fit = |bx: Real, by: Real| {
+        ((bx - 2.0 * margin) / w).min((by - 2.0 * margin) / h).min(bx / (w + cells)).min(by / (h + cells))
+    };
+    fit(bed_x, bed_y).max(fit(bed_y, bed_x)) * (1.0 - 1e-9)
 }
 
 /// The bounding box of the mask in cells: `(row0, row1, col0, col1)` inclusive.
@@ -430,6 +505,28 @@ fn build_print(
     }
     let max_error =
         options.max_error_mm.unwrap_or_else(|| default_max_error_mm(printer, relief_mm.field.grid.cell_size));
+    // A height map kept as it is keeps its size too (its black border is part of the picture).
+    let sized = if matches!(options.depth, PrintDepth::AsIs) { PrintSize::FitBed } else { options.size };
+    let (object_mm, visible_mm) = match visible_growth(&relief_mm.field, max_error, sized) {
+        Some((k, visible)) => {
+            let k = k.min(growth_that_fits(object_mm, relief_mm.field.grid.cell_size, printer, options));
+            if k > 1.0 + VISIBLE_GROWTH_MAX {
+                warnings.push(crate::Warning::new(
+                    "print",
+                    format!(
+                        "the raised part is only {visible:.1} mm of the {:.1} mm asked: the rest of the relief is within the maximum error of the plane",
+                        visible * k
+                    ),
+                ));
+            } else if k > 1.0 {
+                let g = &mut relief_mm.field.grid;
+                (g.cell_size, g.origin_x, g.origin_y) = (g.cell_size * k, g.origin_x * k, g.origin_y * k);
+            }
+            let k = if k > 1.0 + VISIBLE_GROWTH_MAX { 1.0 } else { k.max(1.0) };
+            (object_mm.map(|v| v * k), Some(visible * k))
+        }
+        None => (object_mm, None),
+    };
     let plate = options.plate_mm.unwrap_or(printer.plate_thickness_mm);
     if !(plate.is_finite() && plate > 0.0) {
         return Err(Error::new(ErrorKind::InvalidOptions, "the plate must be thicker than 0 mm"));
@@ -499,6 +596,7 @@ fn build_print(
         profile: printer.id.clone(),
         scale,
         object_mm,
+        visible_mm,
         compression,
         depth_mm,
         max_error_mm: max_error,

@@ -238,8 +238,9 @@ pub fn summary(print: &Print) -> String {
             c.detail_retained
         )
     });
+    let visible = r.visible_mm.map_or(String::new(), |v| format!(" (raised part {v:.1} mm)"));
     format!(
-        "{:.1} × {:.1} mm object, depth {:.2} mm{beta}; solid {:.1} × {:.1} × {:.1} mm, {} triangles ({} on top, error ≤ {:.3} mm){}",
+        "{:.1} × {:.1} mm object{visible}, depth {:.2} mm{beta}; solid {:.1} × {:.1} × {:.1} mm, {} triangles ({} on top, error ≤ {:.3} mm){}",
         r.object_mm[0],
         r.object_mm[1],
         r.depth_mm,

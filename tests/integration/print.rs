@@ -56,6 +56,39 @@ fn depth_lands_on_target_and_the_solid_fits_the_bed() {
     }
 }
 
+/// The height (extent along y) of a printed relief's raised part: where its top (the triangles facing up)
+/// is more than `tolerance` off the plane around the object (the most common height of the top's
+/// vertices), the crossings of that level interpolated along the top's edges.
+fn raised_height(stl: &Path, tolerance: f64) -> f64 {
+    let mesh = hollowface::io::stl::decode_stl(&std::fs::read(stl).unwrap(), "print").unwrap();
+    let p = mesh.positions();
+    let top: Vec<[hollowface::math::Vec3; 3]> = mesh
+        .triangles()
+        .iter()
+        .map(|t| t.map(|i| p[i as usize]))
+        .filter(|[a, b, c]| (b - a).cross(&(c - a)).normalize().z > 1e-3)
+        .collect();
+    let mut counts = std::collections::HashMap::new();
+    top.iter().flatten().for_each(|v| *counts.entry((v.z * 1e5).round() as i64).or_insert(0) += 1);
+    let plane = *counts.iter().max_by_key(|(_, n)| **n).unwrap().0 as f64 * 1e-5;
+    let off = |v: &hollowface::math::Vec3| (v.z - plane).abs() - tolerance;
+    let (mut y0, mut y1) = (f64::MAX, f64::MIN);
+    for v in &top {
+        for k in 0..3 {
+            let (a, b) = (v[k], v[(k + 1) % 3]);
+            let (da, db) = (off(&a), off(&b));
+            let mut extend = |y: f64| (y0, y1) = (y0.min(y), y1.max(y));
+            if da > 0.0 {
+                extend(a.y);
+            }
+            if (da > 0.0) != (db > 0.0) {
+                extend(a.y + (b.y - a.y) * da / (da - db));
+            }
+        }
+    }
+    y1 - y0
+}
+
 #[test]
 fn printed_stls_pass_admesh() {
     let tmp = TempDir::new("print");
@@ -103,9 +136,25 @@ fn printed_stls_pass_admesh() {
     );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     check_admesh(&tmp.join("silhouette.stl"));
-    let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(tmp.join("resin").join("bunny.json")).unwrap()).unwrap();
-    assert!((report["print"]["object_mm"][1].as_f64().unwrap() - 60.0).abs() < 1e-6);
+    // The raised part (the top off the plane by more than the tolerance) has the asked size, on the
+    // written STLs; the outline (the mask, whose rim is within the tolerance of the plane) is a little larger.
+    for (stl, json, asked) in
+        [("resin/bunny.stl", "resin/bunny.json", 60.0), ("silhouette.stl", "silhouette.json", 90.0)]
+    {
+        let report: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(tmp.join(json)).unwrap()).unwrap();
+        let r = &report["print"];
+        let tolerance = r["max_error_mm"].as_f64().unwrap();
+        let (raised, cell) =
+            (raised_height(&tmp.join(stl), tolerance), r["object_mm"][1].as_f64().unwrap() / 159.0);
+        assert!((r["visible_mm"].as_f64().unwrap() - asked).abs() < 1e-6, "{stl}: {r}");
+        let object = r["object_mm"][1].as_f64().unwrap();
+        assert!((asked..=asked * 1.05).contains(&object), "{stl}: outline {object} mm for {asked} mm asked");
+        assert!(
+            (raised - asked).abs() <= cell,
+            "{stl}: the raised part is {raised:.3} mm tall for {asked} mm asked"
+        );
+    }
     let out = hollowface(
         tmp.path(),
         &["print", "d", "--profile", "hp-jet-fusion-580", "--height-mm", "80", "-o", "colour.stl", "-q"],
