@@ -208,6 +208,16 @@ pub struct PreviewTuning {
     /// Milliseconds per GIF frame.
     #[arg(long, default_value_t = 120)]
     pub frame_ms: u32,
+    /// Also write `viewer.html`: one self-contained page to walk past the relief in a browser (the demo
+    /// always writes it).
+    #[arg(long)]
+    pub html: bool,
+    /// The print's height in mm, for the viewer and the viewing guide (default 100, the demo's print).
+    #[arg(long, value_name = "MM", conflicts_with = "width_mm")]
+    pub height_mm: Option<f64>,
+    /// The print's width in mm, for the viewer and the viewing guide.
+    #[arg(long, value_name = "MM")]
+    pub width_mm: Option<f64>,
 }
 
 /// `hollowface preview`.

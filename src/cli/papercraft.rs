@@ -170,6 +170,19 @@ pub fn page_name(page: usize, pages: usize, ext: &str) -> String {
 /// The files of a papercraft: the overview (the assembled model with the pieces' ids) and one SVG and one
 /// DXF per page, the overview and all pages in one PDF, the net as JSON; `title`
 /// names the model on every page; `print_and_cut` adds the registration marks to the SVG and PDF pages.
+/// Puts the viewing guide's card on a relief's overview page (from the net's mesh in mm).
+pub fn with_guide_card(craft: &mut hollowface::papercraft::Papercraft) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in &craft.positions {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let guide = hollowface::preview::guide::guide_of_extent(lo, hi);
+    craft.net.options.card = hollowface::preview::guide::card_lines(&guide);
+}
+
 pub fn papercraft_files(
     p: &Papercraft,
     texture: Option<&RgbImage>,
@@ -262,8 +275,11 @@ pub fn run_papercraft(args: &PapercraftArgs, ui: &Ui) -> Result<Value> {
         };
         stage.step(step.index(), &doing);
     };
-    let craft = make_papercraft_with(&positions, &triangles, &mapping, &options, &mut progress)
+    let mut craft = make_papercraft_with(&positions, &triangles, &mapping, &options, &mut progress)
         .map_err(|e| e.context(input.display()))?;
+    if is_relief {
+        with_guide_card(&mut craft);
+    }
     stage.done(summary(&craft));
     if let Some(faces) = craft.report.auto_faces.filter(|_| !ui.quiet) {
         super::ui::errln!(

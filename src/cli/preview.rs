@@ -11,6 +11,7 @@ use hollowface::preview::{
     Frame, PreviewOptions, PreviewReport, PreviewSheet, angle_label, parse_angles, preview_mesh_each,
     preview_relief_each, preview_relief_owned,
 };
+use hollowface::preview::viewer::{RealSize, ViewerOptions, viewer_scene};
 use hollowface::relief::Relief;
 use hollowface::render::Projection;
 use hollowface::{Error, ErrorKind};
@@ -49,7 +50,33 @@ pub fn options(tuning: &PreviewTuning) -> Result<PreviewOptions> {
         }
         options.projection = Projection::Perspective { fov_degrees: fov };
     }
+    options.real_size = real_size(tuning)?;
     Ok(options)
+}
+
+/// The print's real size from `--height-mm` or `--width-mm` (100 mm tall by default).
+fn real_size(tuning: &PreviewTuning) -> Result<RealSize> {
+    let (size, mm) = match (tuning.height_mm, tuning.width_mm) {
+        (_, Some(mm)) => (RealSize::WidthMm(mm), mm),
+        (Some(mm), None) => (RealSize::HeightMm(mm), mm),
+        (None, None) => (RealSize::HeightMm(100.0), 100.0),
+    };
+    if !(mm.is_finite() && mm > 0.0 && mm <= 100_000.0) {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!("--height-mm or --width-mm {mm} must be a length in mm, above 0 and at most 100000"),
+        )
+        .into());
+    }
+    Ok(size)
+}
+
+/// The viewer page of a relief (before the preview takes it).
+pub fn viewer_file(relief: &Relief, animation: Option<&Animation>, options: &PreviewOptions) -> Result<Vec<u8>> {
+    let occlusion = hollowface::preview::occlusion_onset(&relief.field);
+    let viewer_options = ViewerOptions::default().with_size(options.real_size);
+    let scene = viewer_scene(relief, animation, Some(&occlusion), &viewer_options)?;
+    Ok(hollowface::io::viewer_html::encode_viewer(&scene, "hollowface: walk past the relief")?)
 }
 
 /// Renders a relief's preview and returns the files to write (names under `prefix`) and the report.
@@ -65,9 +92,14 @@ pub fn relief_preview_files(
         files.push((name, bytes));
         Ok(())
     };
+    let viewer = viewer_file(relief, animation, options)?;
+    let viewer_bytes = viewer.len();
+    put(format!("{prefix}viewer.html"), viewer)?;
     let mut writer = PreviewWriter::new(prefix, "relief", frame_ms, &mut put);
     let sheet = preview_relief_each(relief, animation, options, &mut |f| writer.frame(f))?;
-    let report = writer.finish(sheet)?;
+    let mut report = writer.finish(sheet)?;
+    report["viewer"] = json!({ "file": format!("{prefix}viewer.html"), "bytes": viewer_bytes });
+    files.push((format!("{prefix}preview.json"), serde_json::to_vec_pretty(&report)?));
     Ok((files, report))
 }
 
@@ -161,12 +193,32 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
             what: format!("a preview of a relief of {} × {} cells", g.width, g.height),
             advice: "lower --size, or make the relief at a lower --resolution".into(),
         })?;
+        let mut viewer = Value::Null;
+        if args.tuning.html {
+            let stage = ui.stage("viewer", "making the viewer page");
+            let page = viewer_file(&relief, animation.as_ref(), &options)?;
+            stage.done(format!("viewer.html: {:.1} MB", page.len() as f64 / 1e6));
+            viewer = json!({ "file": "viewer.html", "bytes": page.len() });
+            put("viewer.html".into(), page)?;
+        }
         let stage = ui.stage("render", "rendering and encoding the sweep");
         let mut writer = PreviewWriter::new("", "relief", args.tuning.frame_ms, &mut put);
         let sheet = preview_relief_owned(relief, animation.as_ref(), &options, &mut |f| writer.frame(f))?;
         stage.done(render_summary(&sheet.report));
-        writer.finish(sheet)?
+        let mut report = writer.finish(sheet)?;
+        report["viewer"] = viewer;
+        report
     } else if input.exists() {
+        if args.tuning.html {
+            return Err(Error::new(
+                ErrorKind::InvalidOptions,
+                format!(
+                    "--html needs a relief folder (made by `hollowface relief`), not the mesh {}",
+                    input.display()
+                ),
+            )
+            .into());
+        }
         let is_stl = input.extension().is_some_and(|e| e.eq_ignore_ascii_case("stl"));
         let mesh = if is_stl {
             {

@@ -341,12 +341,13 @@ fn build(
             min_feature_mm: hollowface::papercraft::MIN_FEATURE_MM,
         };
         let (positions, triangles, mapping, texture) = super::papercraft::relief_mesh(&relief)?;
-        let craft = hollowface::papercraft::make_papercraft(
+        let mut craft = hollowface::papercraft::make_papercraft(
             &positions,
             &triangles,
             &mapping,
             &super::papercraft::options(&tuning, &paper, true)?,
         )?;
+        super::papercraft::with_guide_card(&mut craft);
         stage.done(super::papercraft::summary(&craft));
         for (name, bytes) in
             super::papercraft::papercraft_files(&craft, texture.as_ref(), "hollowface bunny", false)?

@@ -20,4 +20,5 @@ pub mod profile;
 pub mod relief_dir;
 pub mod stl;
 pub mod threemf;
+pub mod viewer_html;
 pub mod weights;

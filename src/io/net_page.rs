@@ -163,7 +163,36 @@ pub fn overview_frame(net: &Net) -> [f64; 4] {
     let [pw, ph] = o.page_mm;
     let footer = if o.footer_mm >= 8.0 { o.footer_mm } else { 0.0 };
     let top = o.margin_mm + OVERVIEW_HEADER_MM;
-    [o.margin_mm, top, pw - 2.0 * o.margin_mm, (ph - o.margin_mm - footer - 2.0 - top).max(10.0)]
+    let card = card_height_mm(net);
+    [o.margin_mm, top, pw - 2.0 * o.margin_mm, (ph - o.margin_mm - footer - 2.0 - top - card).max(10.0)]
+}
+
+/// The card's text size on the overview, mm (about 8 pt: readable at arm's length).
+pub const CARD_TEXT_MM: f64 = 2.8;
+
+/// The height the overview's card takes above the footer (0 without one), mm.
+fn card_height_mm(net: &Net) -> f64 {
+    let n = net.options.card.len();
+    if n == 0 { 0.0 } else { 1.45 * CARD_TEXT_MM * n as f64 + 3.0 }
+}
+
+/// The card's lines as overview text, below the drawing and above the footer, shrunk to the page's width.
+fn card_items(net: &Net) -> Vec<FooterItem> {
+    let o = &net.options;
+    let footer = if o.footer_mm >= 8.0 { o.footer_mm } else { 0.0 };
+    let bottom = o.page_mm[1] - o.margin_mm - footer - 2.0;
+    let top = bottom - card_height_mm(net) + 2.0;
+    let longest = o.card.iter().map(|l| l.chars().count()).max().unwrap_or(1) as f64;
+    let size = ((o.page_mm[0] - 2.0 * o.margin_mm) / (0.5 * longest)).min(CARD_TEXT_MM);
+    let lines = o.card.iter().enumerate();
+    lines
+        .map(|(k, line)| FooterItem::Text {
+            text: line.clone(),
+            at: [o.margin_mm, top + size + 1.45 * size * k as f64],
+            size,
+            end: false,
+        })
+        .collect()
 }
 
 /// The overview page's text: the model's name, the instructions (shrunk to the page's width) and the
@@ -185,6 +214,7 @@ pub fn overview_items(net: &Net, title: &str) -> Vec<FooterItem> {
         let at = [x0, y + OVERVIEW_TITLE_MM + 5.0 + 1.45 * size * k as f64];
         items.push(FooterItem::Text { text: line.to_string(), at, size, end: false });
     }
+    items.extend(card_items(net));
     items.extend(overview_footer_items(net, title));
     items
 }

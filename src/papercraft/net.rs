@@ -43,6 +43,10 @@ pub struct NetOptions {
     /// leaves as possible. `None` = default (10°), `Some(0.0)` = off.
     #[serde(default)]
     pub slit_leaf_deg: Option<f64>,
+    /// Lines of a small card printed on the overview page below the drawing (a relief's viewing guide,
+    /// `preview::guide`); empty: none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub card: Vec<String>,
 }
 
 impl Default for NetOptions {
@@ -57,6 +61,7 @@ impl Default for NetOptions {
             spacing_mm: 1.0,
             slit_guard_deg: 0.0,
             slit_leaf_deg: None,
+            card: Vec::new(),
         }
     }
 }

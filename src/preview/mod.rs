@@ -3,7 +3,9 @@
 //! and the self-occlusion diagnostics (DESIGN §4.9).
 
 pub mod font;
+pub mod guide;
 mod occlusion;
+pub mod viewer;
 
 pub use font::{draw_text, text_height, text_width};
 pub use occlusion::{OcclusionReport, occlusion_onset};
@@ -14,7 +16,11 @@ use crate::io::image::RgbImage;
 use crate::math::{Real, Vec3};
 use crate::mesh::{Animation, Mesh};
 use crate::relief::Relief;
-use crate::render::{Camera, Light, Projection, RenderMesh, RenderOptions, render};
+use crate::heightfield::HeightField;
+use crate::render::{
+    Camera, DecimateOptions, Decimation, Light, Projection, RenderMesh, RenderOptions, decimate_height_field,
+    render,
+};
 
 /// Options of [`preview_relief`] and [`preview_mesh`].
 #[non_exhaustive]
@@ -37,9 +43,25 @@ pub struct PreviewOptions {
     /// A heat map of the motion model's residual per cell (a relief folder's `heat_residual.png`), shown
     /// beside the heat maps of w and λ on a relief's contact sheet. Default value: `None`.
     pub residual_map: Option<RgbImage>,
+    /// A relief is rendered from a decimation of its grid ([`decimate_height_field`]) within this
+    /// fraction of a frame's pixel (its height at the target), shaded from the grid; `None` renders every
+    /// cell. Default value: [`PreviewOptions::DECIMATION_ERROR_PX`].
+    pub decimation_error_px: Option<Real>,
+    /// The print's real size, for a relief's viewing guide. Default value: 100 mm tall.
+    pub real_size: viewer::RealSize,
 }
 
 impl PreviewOptions {
+    /// The default decimation error, in pixels of the frame: a quarter (a surface point moves less than a
+    /// quarter of a pixel on the screen, at any angle of the sweep, where its height moves by that much).
+    pub const DECIMATION_ERROR_PX: Real = 0.25;
+
+    /// Sets the decimation error in pixels (`None`: every cell is rendered).
+    pub fn with_decimation(mut self, error_px: Option<Real>) -> Self {
+        self.decimation_error_px = error_px;
+        self
+    }
+
     /// The default sweep: −30° to 30° by 5°.
     pub fn default_angles() -> Vec<Real> {
         (-6..=6).map(|k| 5.0 * k as Real).collect()
@@ -81,6 +103,8 @@ impl Default for PreviewOptions {
             light: Light::default_preview(),
             supersampling: 2,
             residual_map: None,
+            decimation_error_px: Some(Self::DECIMATION_ERROR_PX),
+            real_size: viewer::RealSize::HeightMm(100.0),
         }
     }
 }
@@ -141,8 +165,25 @@ pub struct PreviewReport {
     pub size: usize,
     /// Triangles rendered per frame.
     pub triangle_count: usize,
+    /// The decimation of a relief's grid that was rendered (`None`: every cell, or a mesh).
+    pub decimation: Option<DecimationReport>,
     /// Self-occlusion onsets (reliefs only).
     pub occlusion: Option<OcclusionReport>,
+    /// How to show the piece at its real size (reliefs only).
+    pub guide: Option<guide::ViewingGuide>,
+}
+
+/// The decimation a relief's preview rendered.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct DecimationReport {
+    /// The error asked for, in pixels of a frame.
+    pub error_px: Real,
+    /// The error asked for, in the relief's units.
+    pub asked_error: Real,
+    /// The largest vertical distance left between a cell centre and the rendered surface.
+    pub max_error: Real,
+    /// Triangles of the full grid (two per cell), for comparison.
+    pub grid_triangle_count: usize,
 }
 
 /// A preview: the sweep's frames, the contact sheet and the report.
@@ -262,15 +303,14 @@ pub fn preview_relief_each(
     on_frame: &mut dyn FnMut(Frame) -> Result<()>,
 ) -> Result<PreviewSheet> {
     check(options)?;
-    let figures = relief_figures(relief, options.sheet_cell);
-    let mesh = RenderMesh::from_height_field(&relief.field);
-    preview_grid_mesh(mesh, figures, animation, options, on_frame)
+    let figures = relief_figures(relief, options)?;
+    preview_field(&relief.field, figures, animation, options, on_frame)
 }
 
 /// [`preview_relief_each`] on a relief it takes.
 ///
-/// The heat maps and the occlusion onsets are formed first, then the relief is dropped (its weights and λ
-/// before its render mesh is built), so that the renders hold only the mesh and one frame.
+/// The heat maps and the occlusion onsets are formed first, then the relief's weights and λ are dropped, so
+/// that the renders hold only the heights, the mask, the albedo, the decimation and one frame.
 pub fn preview_relief_owned(
     relief: Relief,
     animation: Option<&Animation>,
@@ -278,12 +318,52 @@ pub fn preview_relief_owned(
     on_frame: &mut dyn FnMut(Frame) -> Result<()>,
 ) -> Result<PreviewSheet> {
     check(options)?;
-    let figures = relief_figures(&relief, options.sheet_cell);
+    let figures = relief_figures(&relief, options)?;
     let Relief { mut field, .. } = relief;
     field.weight = Vec::new();
-    let mesh = RenderMesh::from_height_field(&field);
-    drop(field);
-    preview_grid_mesh(mesh, figures, animation, options, on_frame)
+    preview_field(&field, figures, animation, options, on_frame)
+}
+
+/// The bounds of a height field's surface over its whole grid (the cell centres, heights and the plane), as
+/// [`RenderMesh::bounds`] gives them for [`RenderMesh::from_height_field`].
+pub fn field_bounds(field: &HeightField) -> (Vec3, Vec3) {
+    let g = field.grid;
+    let (x0, y0) = g.center(g.height.saturating_sub(1), 0);
+    let (x1, y1) = g.center(0, g.width.saturating_sub(1));
+    let f = |v: Real| v as f32 as Real;
+    let (mut zlo, mut zhi) = (Real::INFINITY, Real::NEG_INFINITY);
+    for &z in &field.height {
+        zlo = zlo.min(f(z));
+        zhi = zhi.max(f(z));
+    }
+    (Vec3::new(f(x0), f(y0), zlo), Vec3::new(f(x1), f(y1), zhi))
+}
+
+/// The decimation of a relief's grid for frames of `size` pixels seen by `camera`, within `error_px` of a
+/// pixel; `None` where every cell is cheaper to draw (a grid under 2 × 2, or a surface that needs a vertex
+/// at most cells).
+pub fn decimate_for_view(
+    field: &HeightField,
+    camera: &Camera,
+    size: usize,
+    error_px: Real,
+) -> Result<Option<(Decimation, DecimationReport)>> {
+    let g = field.grid;
+    let error = error_px * 2.0 * camera.half_height / size.max(1) as Real;
+    if g.width < 2 || g.height < 2 || !(error.is_finite() && error > 0.0) {
+        return Ok(None);
+    }
+    if crate::solid::estimate_top_vertices(field, error) > g.cell_count() / 4 {
+        return Ok(None);
+    }
+    let decimation = decimate_height_field(field, &DecimateOptions::new(error))?;
+    let report = DecimationReport {
+        error_px,
+        asked_error: error,
+        max_error: decimation.max_error,
+        grid_triangle_count: 2 * (g.width - 1) * (g.height - 1),
+    };
+    Ok(Some((decimation, report)))
 }
 
 /// What a relief's preview shows besides its renders: the heat maps of w and λ fitted to a sheet cell, and the
@@ -292,27 +372,39 @@ struct ReliefFigures {
     heat_w: RgbImage,
     heat_lambda: RgbImage,
     occlusion: OcclusionReport,
+    guide: guide::ViewingGuide,
 }
 
-fn relief_figures(relief: &Relief, cell: usize) -> ReliefFigures {
+fn relief_figures(relief: &Relief, options: &PreviewOptions) -> Result<ReliefFigures> {
     let field = &relief.field;
     let g = &field.grid;
+    let cell = options.sheet_cell;
     let heat_w = heat_map(g, &field.weight, &field.mask, ColorScale::Sequential, 0.0, 1.0);
     let heat_w = fit(&heat_w, cell);
     let heat_l = heat_map(g, &relief.lambda, &field.mask, ColorScale::Diverging, -1.0, 1.0);
-    ReliefFigures { heat_w, heat_lambda: fit(&heat_l, cell), occlusion: occlusion_onset(field) }
+    let occlusion = occlusion_onset(field);
+    let guide = viewer::relief_guide(field, options.real_size, Some(&occlusion))?;
+    Ok(ReliefFigures { heat_w, heat_lambda: fit(&heat_l, cell), occlusion, guide })
 }
 
-/// The sweep (each frame handed to `on_frame`) and the contact sheet of a relief's render mesh.
-fn preview_grid_mesh(
-    mesh: RenderMesh,
+/// The sweep (each frame handed to `on_frame`) and the contact sheet of a relief's field.
+fn preview_field(
+    field: &HeightField,
     figures: ReliefFigures,
     animation: Option<&Animation>,
     options: &PreviewOptions,
     on_frame: &mut dyn FnMut(Frame) -> Result<()>,
 ) -> Result<PreviewSheet> {
-    let (lo, hi) = mesh.bounds();
+    let (lo, hi) = field_bounds(field);
     let camera = camera_for(lo, hi, options);
+    let decimation = match options.decimation_error_px {
+        Some(px) => decimate_for_view(field, &camera, options.size, px)?,
+        None => None,
+    };
+    let mesh = match &decimation {
+        Some((d, _)) => RenderMesh::from_decimation(d, field),
+        None => RenderMesh::from_height_field(field),
+    };
     let triangle_count = mesh.triangles.len();
     sweep(&mesh, &camera, options.size, options, on_frame)?;
     let cell = options.sheet_cell;
@@ -338,13 +430,15 @@ fn preview_grid_mesh(
         angles: options.angles.clone(),
         size: options.size,
         triangle_count,
+        decimation: decimation.map(|d| d.1),
+        guide: Some(figures.guide),
         occlusion: Some(figures.occlusion),
     };
     Ok(PreviewSheet { contact_sheet: contact_sheet(&rows, cell), report })
 }
 
 /// The contact sheet's row of the source animation: the rest mesh and each pose.
-fn pose_row(animation: &Animation, options: &PreviewOptions) -> Vec<(String, RgbImage)> {
+pub(crate) fn pose_row(animation: &Animation, options: &PreviewOptions) -> Vec<(String, RgbImage)> {
     let cell = options.sheet_cell;
     let rest = animation.rest();
     let mut lo = Vec3::repeat(Real::INFINITY);
@@ -389,7 +483,9 @@ pub fn preview_mesh_each(
         angles: options.angles.clone(),
         size: options.size,
         triangle_count: mesh.triangle_count(),
+        decimation: None,
         occlusion: None,
+        guide: None,
     };
     Ok(PreviewSheet { contact_sheet: contact_sheet(&rows, options.sheet_cell), report })
 }

@@ -11,8 +11,10 @@
 
 mod camera;
 mod rasterizer;
+mod surface;
 
 pub use camera::{Camera, Projection};
+pub use surface::{DecimateOptions, Decimation, cell_color, cell_normal, cell_normals, decimate_height_field};
 
 use crate::heightfield::HeightField;
 use crate::io::image::RgbImage;
@@ -96,6 +98,9 @@ pub struct RenderMesh<'a> {
     pub triangles: Triangles<'a>,
     /// The albedo.
     pub albedo: Albedo<'a>,
+    /// The height field the mesh approximates, whose shading is read at each point seen instead of the
+    /// vertices' normals and the albedo (see [`RenderMesh::from_decimation`]); `None` for other meshes.
+    pub surface: Option<&'a HeightField>,
 }
 
 impl<'a> RenderMesh<'a> {
@@ -121,6 +126,7 @@ impl<'a> RenderMesh<'a> {
             normals: normals.iter().map(|n| unit(*n)).collect(),
             triangles: Triangles::List(Cow::Borrowed(mesh.triangles())),
             albedo: if mesh.has_albedo() { Albedo::Mesh(mesh) } else { Albedo::Uniform(CLAY) },
+            surface: None,
         }
     }
 
@@ -133,8 +139,6 @@ impl<'a> RenderMesh<'a> {
     pub fn from_height_field(field: &HeightField) -> RenderMesh<'static> {
         let g = field.grid;
         let (w, h) = (g.width, g.height);
-        let s = g.cell_size;
-        let at = |i: usize, j: usize| field.height[g.index(i, j)];
         let mut positions = Vec::with_capacity(w * h);
         let mut normals = Vec::with_capacity(w * h);
         let mut colors = Vec::with_capacity(w * h);
@@ -143,17 +147,8 @@ impl<'a> RenderMesh<'a> {
                 let (x, y) = g.center(i, j);
                 let k = g.index(i, j);
                 positions.push([x as f32, y as f32, field.height[k] as f32]);
-                // dz/dx and dz/dy (y grows upwards, rows downwards).
-                let dx = (at(i, (j + 1).min(w - 1)) - at(i, j.saturating_sub(1)))
-                    / (s * ((j + 1).min(w - 1) - j.saturating_sub(1)).max(1) as Real);
-                let dy = (at(i.saturating_sub(1), j) - at((i + 1).min(h - 1), j))
-                    / (s * ((i + 1).min(h - 1) - i.saturating_sub(1)).max(1) as Real);
-                normals.push(unit(Vec3::new(-dx, -dy, 1.0)));
-                colors.push(match (&field.albedo, field.mask[k]) {
-                    (_, false) => BOARD,
-                    (Some(a), true) => a[k],
-                    (None, true) => CLAY,
-                });
+                normals.push(cell_normal(field, i, j));
+                colors.push(cell_color(field, k));
             }
         }
         RenderMesh {
@@ -161,6 +156,24 @@ impl<'a> RenderMesh<'a> {
             normals,
             triangles: Triangles::Grid { width: w, height: h },
             albedo: Albedo::PerVertex(colors),
+            surface: None,
+        }
+    }
+
+    /// A decimation of a height field ([`decimate_height_field`]) shaded from the field: each point seen
+    /// takes the normal and colour the full grid's mesh ([`RenderMesh::from_height_field`]) has at its
+    /// `(x, y)`, so the two renders differ only where the decimation moves the surface (within its error).
+    pub fn from_decimation(decimation: &'a Decimation, field: &'a HeightField) -> RenderMesh<'a> {
+        let g = field.grid;
+        let normals = decimation.cells.iter().map(|c| cell_normal(field, c[1] as usize, c[0] as usize));
+        RenderMesh {
+            positions: decimation.positions.clone(),
+            normals: normals.collect(),
+            triangles: Triangles::List(Cow::Borrowed(&decimation.triangles)),
+            albedo: Albedo::PerVertex(
+                decimation.cells.iter().map(|c| cell_color(field, g.index(c[1] as usize, c[0] as usize))).collect(),
+            ),
+            surface: Some(field),
         }
     }
 
@@ -177,7 +190,7 @@ impl<'a> RenderMesh<'a> {
     }
 }
 
-fn unit(n: Vec3) -> [f32; 3] {
+pub(crate) fn unit(n: Vec3) -> [f32; 3] {
     let l = n.norm();
     if l > 0.0 { [(n.x / l) as f32, (n.y / l) as f32, (n.z / l) as f32] } else { [0.0, 0.0, 1.0] }
 }
@@ -302,6 +315,10 @@ pub fn render(mesh: &RenderMesh, camera: &Camera, options: &RenderOptions) -> Re
                 p[a] += b[c] * mesh.positions[v][a];
             }
         }
+        let surface = mesh.surface.map(|field| surface::shade_at(field, p[0], p[1]));
+        if let Some((normal, _)) = surface {
+            n = normal;
+        }
         let v = if perspective {
             let d = Vec3::new(eye.x - p[0] as Real, eye.y - p[1] as Real, eye.z - p[2] as Real);
             d.try_normalize(1e-12).unwrap_or(view)
@@ -313,9 +330,10 @@ pub fn render(mesh: &RenderMesh, camera: &Camera, options: &RenderOptions) -> Re
         dot_v /= len;
         let sign = if dot_v < 0.0 { -1.0 } else { 1.0 } / len;
         let lambert = (sign * (n[0] * l[0] + n[1] * l[1] + n[2] * l[2])).max(0.0);
-        let albedo = match &mesh.albedo {
-            Albedo::Uniform(c) => *c,
-            Albedo::PerVertex(colors) => {
+        let albedo = match (&mesh.albedo, surface) {
+            (_, Some((_, colour))) => colour,
+            (Albedo::Uniform(c), None) => *c,
+            (Albedo::PerVertex(colors), None) => {
                 let mut c = [0.0f32; 3];
                 for k in 0..3 {
                     for a in 0..3 {
@@ -324,7 +342,7 @@ pub fn render(mesh: &RenderMesh, camera: &Camera, options: &RenderOptions) -> Re
                 }
                 c
             }
-            Albedo::Mesh(m) => m.albedo_at(t as usize, b).unwrap_or(CLAY),
+            (Albedo::Mesh(m), None) => m.albedo_at(t as usize, b).unwrap_or(CLAY),
         };
         let f = ambient + (1.0 - ambient) * lambert;
         Some(albedo.map(|a| a * f))

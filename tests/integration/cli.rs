@@ -59,6 +59,13 @@ fn demo_runs_end_to_end() {
     let dir = tmp.join("hollowface-demo");
     let report = check_outputs(&dir);
     assert_eq!(report["command"], "demo");
+    // The preview folder holds what the preview command writes: its report (with the viewing guide, at the
+    // demo print's 100 mm) and the viewer page.
+    let preview: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("preview").join("preview.json")).unwrap()).unwrap();
+    assert_eq!(preview["preview"]["guide"]["input"]["height_mm"].as_f64().unwrap().round(), 100.0);
+    assert_eq!(preview["frames"], report["preview"]["frames"]);
+    assert!(dir.join("preview").join("viewer.html").is_file());
     let animation = hollowface::demo::bunny_animation().unwrap();
     let text = std::fs::read_to_string(dir.join("weights.txt")).unwrap();
     let weights = hollowface::io::weights::decode_weights(&text, "weights.txt").unwrap();

@@ -20,6 +20,7 @@ mod print_detail;
 mod relief;
 mod sequence;
 mod util;
+mod viewer;
 mod weights;
 
 /// The path of a file in `tests/data`, as a string for command lines.
