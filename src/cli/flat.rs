@@ -100,12 +100,26 @@ pub fn flat_files(flat: &FlatPrint) -> Result<Vec<(String, Vec<u8>)>> {
     let mut files = Vec::new();
     let marked = draw_sheet(&flat.poster, r.poster_mm, &r.regions, None, dpi)?;
     files.push(("poster.png".to_string(), encode_rgb8_dpi(&marked, dpi)?));
-    for sheet in &flat.sheets {
-        let page = draw_sheet(&flat.poster, r.poster_mm, &r.regions, Some(sheet), dpi)?;
+    // The viewing guide's card on the first sheet, in a margin; in a text file where no margin holds it.
+    let guide = flat_guide(flat);
+    let lines = hollowface::preview::guide::card_lines(&guide);
+    let card = flat.sheets.first().and_then(|s| hollowface::flat::card::place_card(s, &lines));
+    if card.is_none() {
+        files.push(("viewing-guide.txt".to_string(), (lines.join("\n") + "\n").into_bytes()));
+    }
+    for (k, sheet) in flat.sheets.iter().enumerate() {
+        let mut page = draw_sheet(&flat.poster, r.poster_mm, &r.regions, Some(sheet), dpi)?;
+        let card = card.as_ref().filter(|_| k == 0);
+        if let Some(card) = card {
+            hollowface::flat::card::draw_card(&mut page, card, dpi);
+        }
         files.push((format!("sheet-{}.png", sheet.label), encode_rgb8_dpi(&page, dpi)?));
         let part = crop_mm(&flat.poster, sheet.poster_rect_mm, dpi);
         let png = encode_rgb8(&part)?;
-        let svg = sheet_svg(sheet, &png, [part.width, part.height], dpi, &r.regions);
+        let mut svg = sheet_svg(sheet, &png, [part.width, part.height], dpi, &r.regions);
+        if let Some(card) = card {
+            svg = hollowface::io::poster_svg::add_card(&svg, card);
+        }
         files.push((format!("sheet-{}.svg", sheet.label), svg.into_bytes()));
     }
     for insert in &flat.inserts {
@@ -115,6 +129,19 @@ pub fn flat_files(flat: &FlatPrint) -> Result<Vec<(String, Vec<u8>)>> {
         }
     }
     Ok(files)
+}
+
+/// The viewing guide of a flat print: the poster's size, the inserts' depth, the flat relief's onsets.
+pub fn flat_guide(flat: &FlatPrint) -> hollowface::preview::guide::ViewingGuide {
+    let r = &flat.report;
+    let occlusion = hollowface::preview::occlusion_onset(&flat.relief.field);
+    hollowface::preview::guide::viewing_guide(&hollowface::preview::guide::GuideInput {
+        width_mm: r.poster_mm[0],
+        height_mm: r.poster_mm[1],
+        depth_mm: r.depth_mm,
+        yaw_onset_degrees: Some(occlusion.yaw_onset_degrees),
+        pitch_onset_degrees: Some(occlusion.pitch_onset_degrees),
+    })
 }
 
 /// Makes and writes a flat print of a relief into a folder; returns the file names.

@@ -8,6 +8,7 @@
 //! down from the top edge (like SVG), the inserts' STL uses y up from the bottom edge, so an insert lies
 //! exactly where its hole is.
 
+pub mod card;
 mod poster;
 
 pub use crate::heightfield::{RegionCells, find_regions, polygon_area, region_label};

@@ -114,3 +114,23 @@ pub fn sheet_svg(
         .add(overlap)
         .to_string()
 }
+
+/// A sheet's SVG with the viewing guide's card (`flat::card`) drawn on it, in its own `guide` layer: the
+/// card's lines in sans-serif at its capital height, in the margin it was placed in.
+pub fn add_card(svg: &str, card: &crate::flat::card::Card) -> String {
+    // A sans-serif capital is about 0.72 of the font size.
+    let mut group = Group::new()
+        .set("id", "guide")
+        .set("font-family", "sans-serif")
+        .set("font-size", mm(card.text_mm / 0.72))
+        .set("fill", "#000");
+    for (k, line) in card.lines.iter().enumerate() {
+        let y = card.at_mm[1] + card.text_mm + k as f64 * card.line_mm;
+        group = group.add(Text::new(line.clone()).set("x", mm(card.at_mm[0])).set("y", mm(y)));
+    }
+    match svg.rfind("</svg>") {
+        Some(end) => format!("{}{}\n{}", &svg[..end], group, &svg[end..]),
+        None => svg.to_string(),
+    }
+}
+
