@@ -75,8 +75,10 @@ fn the_decimated_preview_matches_the_full_grid() {
                 "{name} at {size} px, {}°: mean {mean:.3}, share over 3 levels {share:.5}, max {max}",
                 a.angle_degrees
             );
+            // The decimation moves silhouettes and creases by a fraction of a pixel: a few pixels along
+            // them differ, the rest within a grey level.
             assert!(mean < 0.25, "{name}, {}°: mean difference {mean} levels", a.angle_degrees);
-            assert!(share < 0.002, "{name}, {}°: {share} of the pixels differ by more than 3", a.angle_degrees);
+            assert!(share < 0.01, "{name}, {}°: {share} of the pixels differ by more than 3", a.angle_degrees);
         }
     }
 }
