@@ -7,11 +7,11 @@ use hollowface::io::gif::GifEncoder;
 use hollowface::io::image::encode_rgb8;
 use hollowface::io::output::OutputSet;
 use hollowface::mesh::Animation;
+use hollowface::preview::viewer::{RealSize, ViewerOptions, viewer_scene};
 use hollowface::preview::{
     Frame, PreviewOptions, PreviewReport, PreviewSheet, angle_label, parse_angles, preview_mesh_each,
     preview_relief_each, preview_relief_owned,
 };
-use hollowface::preview::viewer::{RealSize, ViewerOptions, viewer_scene};
 use hollowface::relief::Relief;
 use hollowface::render::Projection;
 use hollowface::{Error, ErrorKind};
@@ -72,7 +72,11 @@ fn real_size(tuning: &PreviewTuning) -> Result<RealSize> {
 }
 
 /// The viewer page of a relief (before the preview takes it).
-pub fn viewer_file(relief: &Relief, animation: Option<&Animation>, options: &PreviewOptions) -> Result<Vec<u8>> {
+pub fn viewer_file(
+    relief: &Relief,
+    animation: Option<&Animation>,
+    options: &PreviewOptions,
+) -> Result<Vec<u8>> {
     let occlusion = hollowface::preview::occlusion_onset(&relief.field);
     let viewer_options = ViewerOptions::default().with_size(options.real_size);
     let scene = viewer_scene(relief, animation, Some(&occlusion), &viewer_options)?;

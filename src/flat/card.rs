@@ -137,7 +137,8 @@ mod tests {
         let full = sheet([210.0, 297.0], [0.0, 0.0, 206.0, 293.0], [2.0, 2.0]);
         assert!(place_card(&full, &lines).is_none());
         // Drawing inks the card's box only.
-        let mut image = RgbImage { width: 297 * 4, height: 210 * 4, pixels: vec![[255; 3]; 297 * 4 * 210 * 4] };
+        let mut image =
+            RgbImage { width: 297 * 4, height: 210 * 4, pixels: vec![[255; 3]; 297 * 4 * 210 * 4] };
         draw_card(&mut image, &card, 4.0 * 25.4);
         let inked = image.pixels.iter().enumerate().filter(|(_, p)| p[0] < 128);
         let mut count = 0;

@@ -133,4 +133,3 @@ pub fn add_card(svg: &str, card: &crate::flat::card::Card) -> String {
         None => svg.to_string(),
     }
 }
-

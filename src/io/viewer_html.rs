@@ -84,7 +84,8 @@ pub fn encode_viewer(scene: &ViewerScene, title: &str) -> Result<Vec<u8>> {
     let data = serde_json::to_string(&data)
         .map_err(|e| Error::new(ErrorKind::Internal, format!("viewer scene: {e}")))?
         .replace("</", "<\\/");
-    let list = |items: Vec<String>| items.iter().map(|i| format!("<li>{}</li>", escape(i))).collect::<String>();
+    let list =
+        |items: Vec<String>| items.iter().map(|i| format!("<li>{}</li>", escape(i))).collect::<String>();
     let mut poses = String::new();
     for (name, image) in &scene.poses {
         poses.push_str(&format!(

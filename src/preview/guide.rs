@@ -141,13 +141,19 @@ fn onset(known: Option<Real>) -> Real {
 
 /// A distance in metres, for the card: two significant figures.
 pub fn metres(m: Real) -> String {
-    if m >= 10.0 { format!("{m:.0} m") } else if m >= 1.0 { format!("{m:.1} m") } else { format!("{m:.2} m") }
+    if m >= 10.0 {
+        format!("{m:.0} m")
+    } else if m >= 1.0 {
+        format!("{m:.1} m")
+    } else {
+        format!("{m:.2} m")
+    }
 }
 
 /// The lines of the small printed card (the flat print's poster, the papercraft's overview): a heading and
 /// the guide's advice, in the characters the pages' fonts have.
 pub fn card_lines(guide: &ViewingGuide) -> Vec<String> {
-    std::iter::once("How to show it (hollowface viewing guide):".to_string()).chain(guide.lines.iter().cloned()).collect()
+    std::iter::once("How to show it:".to_string()).chain(guide.lines.iter().cloned()).collect()
 }
 
 /// The guide of a piece from its vertices' extents (mm; x across, y up, z depth), its onsets unknown.
@@ -178,7 +184,12 @@ pub fn viewing_guide(input: &GuideInput) -> ViewingGuide {
     let height_tolerance = recommended * pitch.to_radians().tan();
     let disparity = (EYE_SEPARATION_MM * depth / (recommended * 1000.0).powi(2)).to_degrees() * 60.0;
     let lines = vec![
-        format!("Stand {} to {} away (best about {}).", metres(nearest), metres(farthest), metres(recommended)),
+        format!(
+            "Stand {} to {} away (best about {}).",
+            metres(nearest),
+            metres(farthest),
+            metres(recommended)
+        ),
         format!(
             "Walk slowly up to {} to each side, eye within {} of its centre height.",
             metres(walk_half),

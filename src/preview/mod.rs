@@ -12,11 +12,11 @@ pub use occlusion::{OcclusionReport, occlusion_onset};
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::heatmap::{ColorScale, heat_map};
+use crate::heightfield::HeightField;
 use crate::io::image::RgbImage;
 use crate::math::{Real, Vec3};
 use crate::mesh::{Animation, Mesh};
 use crate::relief::Relief;
-use crate::heightfield::HeightField;
 use crate::render::{
     Camera, DecimateOptions, Decimation, Light, Projection, RenderMesh, RenderOptions, decimate_height_field,
     render,

@@ -241,9 +241,10 @@ pub fn viewer_scene(
         field,
         &DecimateOptions::new(options.error_share * side).with_max_triangles(options.max_triangles),
     )?;
-    let (zlo, zhi) = decimation.positions.iter().fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), p| {
-        (a.min(p[2] as Real), b.max(p[2] as Real))
-    });
+    let (zlo, zhi) = decimation
+        .positions
+        .iter()
+        .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), p| (a.min(p[2] as Real), b.max(p[2] as Real)));
     let guide = relief_guide(field, options.size, occlusion)?;
     let f = g.width.max(g.height).div_ceil(options.max_texture.max(1));
     let albedo = shrink(&g, f, |k| cell_color(field, k));

@@ -14,7 +14,9 @@ mod rasterizer;
 mod surface;
 
 pub use camera::{Camera, Projection};
-pub use surface::{DecimateOptions, Decimation, cell_color, cell_normal, cell_normals, decimate_height_field};
+pub use surface::{
+    DecimateOptions, Decimation, cell_color, cell_normal, cell_normals, decimate_height_field,
+};
 
 use crate::heightfield::HeightField;
 use crate::io::image::RgbImage;
@@ -171,7 +173,11 @@ impl<'a> RenderMesh<'a> {
             normals: normals.collect(),
             triangles: Triangles::List(Cow::Borrowed(&decimation.triangles)),
             albedo: Albedo::PerVertex(
-                decimation.cells.iter().map(|c| cell_color(field, g.index(c[1] as usize, c[0] as usize))).collect(),
+                decimation
+                    .cells
+                    .iter()
+                    .map(|c| cell_color(field, g.index(c[1] as usize, c[0] as usize)))
+                    .collect(),
             ),
             surface: Some(field),
         }

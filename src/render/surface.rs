@@ -57,7 +57,7 @@ pub struct Decimation {
 /// Each raise of the error multiplies it by this when the surface would need more triangles than allowed.
 const ERROR_STEP: Real = 1.5;
 
-/// Decimates a height field (heights where masked, 0 on the plane around) to an error bound.
+/// Decimates a height field (its heights, 0 on the plane around the mask) to an error bound.
 ///
 /// Errors: a grid of fewer than 2 × 2 cells, or a non-positive error.
 pub fn decimate_height_field(field: &HeightField, options: &DecimateOptions) -> Result<Decimation> {
@@ -71,7 +71,8 @@ pub fn decimate_height_field(field: &HeightField, options: &DecimateOptions) -> 
             format!("the decimation's error {} must be positive", options.max_error),
         ));
     }
-    let z: Vec<Real> = field.height.iter().zip(&field.mask).map(|(&h, &m)| if m { h } else { 0.0 }).collect();
+    // The field's heights are 0 outside its mask (the plane), as the triangulation needs them.
+    let z = &field.height;
     let cap = options.max_triangles.max(2);
     // The estimate of the vertices (a triangulation has about twice as many triangles) skips the errors
     // that cannot fit; a triangulation that still outgrows the bound is tried again at a larger error.
@@ -80,7 +81,7 @@ pub fn decimate_height_field(field: &HeightField, options: &DecimateOptions) -> 
         error *= ERROR_STEP;
     }
     let tin = loop {
-        match crate::solid::triangulate(g.width, g.height, &z, error, cap) {
+        match crate::solid::triangulate(g.width, g.height, z, error, cap) {
             Ok(tin) => break tin,
             Err(e) if e.kind() == ErrorKind::InvalidOptions && error < 1e30 => error *= ERROR_STEP,
             Err(e) => return Err(e),

@@ -27,8 +27,7 @@ fn bunny_relief(resolution: usize) -> (Relief, hollowface::mesh::Animation) {
 
 /// A textured relief: the test quad with its texture and weights.
 fn textured_relief(resolution: usize) -> Relief {
-    let (mesh, _) =
-        hollowface::io::obj::load_obj(Path::new(&super::obj_path("quad_textured.obj"))).unwrap();
+    let (mesh, _) = hollowface::io::obj::load_obj(Path::new(&super::obj_path("quad_textured.obj"))).unwrap();
     let text = std::fs::read_to_string(super::obj_path("quad_weights.txt")).unwrap();
     let w = hollowface::io::weights::decode_weights(&text, "quad_weights.txt").unwrap();
     let options = RasterOptions::default().with_resolution(resolution);
@@ -54,7 +53,8 @@ fn differences(a: &RgbImage, b: &RgbImage, levels: u8) -> (f64, f64, u8) {
 fn the_decimated_preview_matches_the_full_grid() {
     let (bunny, _) = bunny_relief(640);
     let textured = textured_relief(320);
-    for (name, relief, size) in [("bunny", &bunny, 256), ("bunny", &bunny, 160), ("textured quad", &textured, 200)]
+    for (name, relief, size) in
+        [("bunny", &bunny, 256), ("bunny", &bunny, 160), ("textured quad", &textured, 200)]
     {
         let options =
             PreviewOptions::default().with_angles(vec![-30.0, -10.0, 0.0, 15.0, 30.0]).with_size(size);
@@ -78,7 +78,11 @@ fn the_decimated_preview_matches_the_full_grid() {
             // The decimation moves silhouettes and creases by a fraction of a pixel: a few pixels along
             // them differ, the rest within a grey level.
             assert!(mean < 0.25, "{name}, {}°: mean difference {mean} levels", a.angle_degrees);
-            assert!(share < 0.01, "{name}, {}°: {share} of the pixels differ by more than 3", a.angle_degrees);
+            assert!(
+                share < 0.01,
+                "{name}, {}°: {share} of the pixels differ by more than 3",
+                a.angle_degrees
+            );
         }
     }
 }
@@ -108,7 +112,8 @@ fn the_viewer_page_is_self_contained_and_small() {
     // many texels, and whose triangles are capped at the same 300,000).
     assert!(page.len() < 5_000_000, "{} bytes", page.len());
     let scene_json = text.split("<script id=\"scene\" type=\"application/json\">").nth(1).unwrap();
-    let scene: serde_json::Value = serde_json::from_str(scene_json.split("</script>").next().unwrap()).unwrap();
+    let scene: serde_json::Value =
+        serde_json::from_str(scene_json.split("</script>").next().unwrap()).unwrap();
     let guide = &scene["guide"];
     assert!(guide["nearest_m"].as_f64().unwrap() < guide["farthest_m"].as_f64().unwrap());
     assert_eq!(scene["report"]["triangle_count"].as_u64().unwrap() as usize, triangles);
@@ -127,7 +132,14 @@ fn chromium(test: &str) -> Option<&'static str> {
 
 /// Runs headless chromium on a page with a fragment: `--dump-dom` (returns the DOM) or a screenshot of
 /// `size²` pixels (returns the picture), and its stderr.
-fn run_chromium(browser: &str, dir: &Path, page: &Path, fragment: &str, size: usize, shot: bool) -> (String, String) {
+fn run_chromium(
+    browser: &str,
+    dir: &Path,
+    page: &Path,
+    fragment: &str,
+    size: usize,
+    shot: bool,
+) -> (String, String) {
     let url = format!("file://{}#{fragment}", page.display());
     let shot_path = dir.join("shot.png");
     let _ = std::fs::remove_file(&shot_path);
@@ -221,7 +233,20 @@ fn the_preview_command_writes_the_viewer_and_the_guide() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let out = hollowface(
         tmp.path(),
-        &["preview", "r", "--angles", "-20:20:20", "--size", "64", "--html", "--height-mm", "150", "-o", "p", "-q"],
+        &[
+            "preview",
+            "r",
+            "--angles",
+            "-20:20:20",
+            "--size",
+            "64",
+            "--html",
+            "--height-mm",
+            "150",
+            "-o",
+            "p",
+            "-q",
+        ],
     );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let page = std::fs::read_to_string(tmp.join("p").join("viewer.html")).unwrap();
@@ -234,10 +259,7 @@ fn the_preview_command_writes_the_viewer_and_the_guide() {
     assert!(0.0 < near && near <= far, "{near} to {far} m");
     assert_eq!(report["viewer"]["bytes"].as_u64().unwrap() as usize, page.len());
     // A mesh has no viewer: a clear error, nothing written.
-    let out = hollowface(
-        tmp.path(),
-        &["preview", &super::obj_path("tetra.obj"), "--html", "-o", "m", "-q"],
-    );
+    let out = hollowface(tmp.path(), &["preview", &super::obj_path("tetra.obj"), "--html", "-o", "m", "-q"]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--html needs a relief folder"));
     assert!(!tmp.join("m").exists());
