@@ -65,6 +65,13 @@ pub const PRINT_BYTES_PER_TOP_VERTEX: u64 = 250;
 /// Peak bytes per cell of the `preview` command of a relief (its render mesh, whose grid triangles are not
 /// stored, and one frame's transformed vertices and bins).
 pub const PREVIEW_BYTES_PER_CELL: u64 = 60;
+/// Peak bytes per cell of the `preview` command of a relief rendered from its decimation (the loaded relief,
+/// its heat maps, the triangulation's f32 copy of the heights; measured, less the program's 18 MiB and the
+/// frame: 15.7 on the tetrahedron's relief at 1024², 30.4 and 33.4 on the bunny's at 2048² and 4096², 27.4
+/// at 2048² without its residual map).
+pub const PREVIEW_DECIMATED_BYTES_PER_CELL: u64 = 30;
+/// Peak bytes per vertex of a preview's decimation (the Delaunay triangulation, its queue, the render mesh).
+pub const PREVIEW_BYTES_PER_VERTEX: u64 = 250;
 /// Extra bytes per cell of the preview of a relief with colour (the albedo, held until the mesh is built).
 pub const PREVIEW_ALBEDO_BYTES_PER_CELL: u64 = 4;
 /// Peak bytes per supersample of a frame (its picture and coverage, and the PNG and GIF encoders' copies of
@@ -101,10 +108,19 @@ pub fn height_map_print_bytes(cells: usize, top_vertices: usize) -> u64 {
     grid_estimate(cells, HEIGHT_MAP_PRINT_BYTES_PER_CELL, PRINT_BYTES_PER_TOP_VERTEX * top_vertices as u64)
 }
 
-/// Peak of `preview` of a relief of `cells` cells, with frames of `samples` supersamples.
-pub fn preview_bytes(cells: usize, albedo: bool, samples: usize) -> u64 {
-    let per_cell = PREVIEW_BYTES_PER_CELL + if albedo { PREVIEW_ALBEDO_BYTES_PER_CELL } else { 0 };
-    grid_estimate(cells, per_cell, PREVIEW_BYTES_PER_SAMPLE * samples as u64)
+/// Peak of `preview` of a relief of `cells` cells, with frames of `samples` supersamples, rendered from a
+/// decimation of about `decimated_vertices` vertices (`None`: from every cell).
+pub fn preview_bytes(cells: usize, albedo: bool, samples: usize, decimated_vertices: Option<usize>) -> u64 {
+    let colour = if albedo { PREVIEW_ALBEDO_BYTES_PER_CELL } else { 0 };
+    let fixed = PREVIEW_BYTES_PER_SAMPLE * samples as u64;
+    match decimated_vertices {
+        None => grid_estimate(cells, PREVIEW_BYTES_PER_CELL + colour, fixed),
+        Some(v) => grid_estimate(
+            cells,
+            PREVIEW_DECIMATED_BYTES_PER_CELL + colour,
+            fixed + PREVIEW_BYTES_PER_VERTEX * v as u64,
+        ),
+    }
 }
 
 /// Peak bytes per cell of the `flat` command while it compresses the relief and meshes the inserts.
@@ -241,7 +257,8 @@ mod tests {
     fn estimates_grow_with_the_grid() {
         assert!(relief_bytes(4 << 20, false, false) > 3 * relief_bytes(1 << 20, false, false));
         assert!(relief_bytes(1 << 20, true, true) > relief_bytes(1 << 20, false, false));
-        assert!(preview_bytes(1 << 20, false, 1 << 20) > preview_bytes(1 << 20, false, 0));
+        assert!(preview_bytes(1 << 20, false, 1 << 20, None) > preview_bytes(1 << 20, false, 0, None));
+        assert!(preview_bytes(1 << 20, false, 0, None) > preview_bytes(1 << 20, false, 0, Some(1000)));
         // A top of noise, a vertex per cell, needs far more than the grid.
         assert!(height_map_print_bytes(4 << 20, 4 << 20) > 5 * height_map_print_bytes(4 << 20, 10_000));
         assert_eq!(format_bytes(140 << 20), "140 MiB");

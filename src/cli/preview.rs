@@ -191,7 +191,9 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
         ));
         let g = relief.field.grid;
         let samples = (options.size * options.supersampling).pow(2);
-        let bytes = hollowface::budget::preview_bytes(g.cell_count(), relief.field.albedo.is_some(), samples);
+        let vertices = hollowface::preview::decimated_vertices(&relief.field, &options);
+        let colour = relief.field.albedo.is_some();
+        let bytes = hollowface::budget::preview_bytes(g.cell_count(), colour, samples, vertices);
         memory = super::memory::check_budget(hollowface::budget::Estimate {
             bytes,
             what: format!("a preview of a relief of {} × {} cells", g.width, g.height),

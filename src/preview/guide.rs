@@ -22,9 +22,11 @@
 //!   the second eye tells the brain that the piece is hollow.
 //! - **Light and eyes.** A single light above and in front, fixed in the room (the hollow-face illusion is
 //!   stronger lit from above, Hill and Bruce 1993; the visual system assumes light from above, Ramachandran
-//!   1988); one eye closed (the illusion is stronger seen with one eye, Hill and Bruce 1993, and holds from
-//!   nearer, Papathomas and Bono 2004). The light's elevation, [`LIGHT_ELEVATION_DEG`], is our choice
-//!   within "from above", the direction the default preview light is also close to.
+//!   1988); one eye closed (stereo weakens the illusion, Hill and Bruce 1993); the piece upright (a hollow
+//!   mask is seen convex from beyond a critical distance, which is nearer for an upright face: Papathomas
+//!   and Bono 2004; the distance matters, and a face holds nearer than another shape: Hill and Bruce 1994).
+//!   The light's elevation, [`LIGHT_ELEVATION_DEG`], is our choice within "from above". No figure of the
+//!   papers is used as a number: the distances come from the geometry above.
 
 use crate::math::Real;
 
@@ -109,7 +111,7 @@ pub fn sources() -> Vec<Source> {
     vec![
         Source {
             citation: "Hill, H. and Bruce, V. (1993). Independent effects of lighting, orientation, and stereopsis on the hollow-face illusion. Perception 22(8), 887-897.",
-            used_for: "light from above and one eye strengthen the illusion",
+            used_for: "lighting from above strengthens the illusion, stereo viewing (two eyes) weakens it",
         },
         Source {
             citation: "Hill, H. and Bruce, V. (1994). A comparison between the hollow-face and 'hollow-potato' illusions. Perception 23(11), 1335-1337.",
@@ -117,7 +119,7 @@ pub fn sources() -> Vec<Source> {
         },
         Source {
             citation: "Papathomas, T. V. and Bono, L. M. (2004). Experiments with a hollow mask and a reverspective: top-down influences in the inversion effect for 3-D stimuli. Perception 33(9), 1129-1138.",
-            used_for: "a hollow mask is seen convex beyond a critical distance, nearer with one eye than with two",
+            used_for: "a hollow mask is seen convex from beyond a critical viewing distance, nearer for an upright face than for an inverted one (hang the piece upright)",
         },
         Source {
             citation: "Ramachandran, V. S. (1988). Perception of shape from shading. Nature 331, 163-166.",

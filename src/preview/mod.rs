@@ -339,6 +339,20 @@ pub fn field_bounds(field: &HeightField) -> (Vec3, Vec3) {
     (Vec3::new(f(x0), f(y0), zlo), Vec3::new(f(x1), f(y1), zhi))
 }
 
+/// About how many vertices the decimation of a relief's preview will have, or `None` where the preview
+/// draws every cell (before the preview runs: for the memory budget).
+pub fn decimated_vertices(field: &HeightField, options: &PreviewOptions) -> Option<usize> {
+    let (lo, hi) = field_bounds(field);
+    let camera = camera_for(lo, hi, options);
+    let error = options.decimation_error_px? * 2.0 * camera.half_height / options.size.max(1) as Real;
+    let g = field.grid;
+    if g.width < 2 || g.height < 2 || !(error.is_finite() && error > 0.0) {
+        return None;
+    }
+    let vertices = crate::solid::estimate_top_vertices(field, error);
+    (vertices <= g.cell_count() / 4).then_some(vertices)
+}
+
 /// The decimation of a relief's grid for frames of `size` pixels seen by `camera`, within `error_px` of a
 /// pixel; `None` where every cell is cheaper to draw (a grid under 2 × 2, or a surface that needs a vertex
 /// at most cells).
