@@ -93,6 +93,40 @@ pub fn gradients(field: &HeightField, options: &GradientOptions) -> (EdgeField, 
     (out, report)
 }
 
+/// Bit of [`flattened_edges`]: the edge to the right neighbour was flattened.
+pub const FLAT_RIGHT: u8 = 1;
+/// Bit of [`flattened_edges`]: the edge to the lower neighbour was flattened.
+pub const FLAT_DOWN: u8 = 2;
+
+/// The edges [`gradients`] sets to 0 as jumps (a silhouette: one cell outside the mask; an occlusion: a slope
+/// above the threshold), per cell: [`FLAT_RIGHT`] and [`FLAT_DOWN`] bits. Edges at the grid's border and
+/// between two cells outside the mask are not jumps. Rows in parallel.
+pub fn flattened_edges(field: &HeightField, options: &GradientOptions) -> Vec<u8> {
+    let g = &field.grid;
+    let (w, inv) = (g.width, 1.0 / g.cell_size);
+    let jump = |a: usize, b: usize| match (field.mask[a], field.mask[b]) {
+        (true, true) => ((field.height[b] - field.height[a]) * inv).abs() > options.discontinuity_slope,
+        (false, false) => false,
+        _ => true,
+    };
+    let mut out = vec![0u8; g.cell_count()];
+    if w == 0 {
+        return out;
+    }
+    out.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
+        for (j, v) in row.iter_mut().enumerate() {
+            let a = i * w + j;
+            if j + 1 < w && jump(a, a + 1) {
+                *v |= FLAT_RIGHT;
+            }
+            if i + 1 < g.height && jump(a, a + w) {
+                *v |= FLAT_DOWN;
+            }
+        }
+    });
+    out
+}
+
 /// Multiplies every edge by the mean λ of its two cells (eq. 4: `g' = λ g`). Rows in parallel.
 pub fn scale_by_lambda(grid: &Grid, g: &mut EdgeField, lambda: &[Real]) {
     let w = grid.width;
@@ -113,34 +147,41 @@ pub fn scale_by_lambda(grid: &Grid, g: &mut EdgeField, lambda: &[Real]) {
     });
 }
 
-/// Eq. 11 in one pass: `g' = (λ / |λ|) ∇s` on the edges between two masked cells where `support` is non-zero,
-/// 0 on every other edge. The same as [`gradients`] of `s` with no slope threshold, zeroed where `support` is
-/// 0 (the edges the source flattened: silhouettes, occlusions), each edge then taking the sign of its λ (the
-/// mean of its two cells; 0 where that is 0). Rows in parallel.
+/// Eq. 11 in one pass, smooth across λ = 0: `g' = (λ / |λ|) ∇s` on the edges between two masked cells that
+/// the source kept, 0 on the others (the edges the source flattened: silhouettes, occlusions; with
+/// `flattened`, its [`FLAT_RIGHT`] and [`FLAT_DOWN`] bits, else the edges where `support` is 0). `support`
+/// is eq. 10's `|λ| g`; each edge takes the sign of its λ (the mean of its two cells). Where that λ is
+/// within `band` of 0 the sign is blended: `g' = λ g + σ(λ) (∇s − |λ| g)` with `σ(λ) = sign(λ) ·
+/// smoothstep(|λ| / band)`. Eq. 11 writes the perceived surface's gradient `∇s = |λ| g + c` as `λ g +
+/// sign(λ) c`, and the correction `c` (the pull towards the face, and what the least-squares integration of
+/// `|λ| g` could not follow) would otherwise flip its sign along the λ = 0 curve and leave a crease there.
+/// Outside the band (and everywhere with `band = 0`) this is eq. 11 exactly. Rows in parallel.
 pub fn signed_gradients(
     grid: &Grid,
     mask: &[bool],
     s: &[Real],
     support: &EdgeField,
     lambda: &[Real],
+    flattened: Option<&[u8]>,
+    band: Real,
 ) -> EdgeField {
     let (w, n) = (grid.width, grid.cell_count());
     let inv = 1.0 / grid.cell_size;
-    let sign = |l: Real| {
-        if l > 0.0 {
-            1.0
-        } else if l < 0.0 {
-            -1.0
-        } else {
-            0.0
+    let edge = |a: usize, b: usize, kept: Real, bit: u8| {
+        let flat = flattened.map_or(kept == 0.0, |f| f[a] & bit != 0);
+        if flat || !(mask[a] && mask[b]) {
+            return 0.0;
         }
-    };
-    let edge = |a: usize, b: usize, kept: Real| {
-        if kept == 0.0 || !(mask[a] && mask[b]) {
-            0.0
-        } else {
-            sign(lambda[a] + lambda[b]) * (s[b] - s[a]) * inv
+        let l = 0.5 * (lambda[a] + lambda[b]);
+        let slope = (s[b] - s[a]) * inv;
+        if l.abs() >= band {
+            return sign(l) * slope;
         }
+        // |λ| g on this edge is `kept`; λ g is (λ / mean |λ|) of it.
+        let magnitude = 0.5 * (lambda[a].abs() + lambda[b].abs());
+        let plain = if magnitude > 0.0 { l / magnitude * kept } else { 0.0 };
+        let t = l.abs() / band;
+        plain + sign(l) * t * t * (3.0 - 2.0 * t) * (slope - kept)
     };
     let mut out = EdgeField { gx: vec![0.0; n], gy: vec![0.0; n] };
     if w == 0 {
@@ -151,14 +192,24 @@ pub fn signed_gradients(
         for j in 0..w {
             let a = row + j;
             if j + 1 < w {
-                gx[j] = edge(a, a + 1, support.gx[a]);
+                gx[j] = edge(a, a + 1, support.gx[a], FLAT_RIGHT);
             }
             if i + 1 < grid.height {
-                gy[j] = edge(a, a + w, support.gy[a]);
+                gy[j] = edge(a, a + w, support.gy[a], FLAT_DOWN);
             }
         }
     });
     out
+}
+
+fn sign(l: Real) -> Real {
+    if l > 0.0 {
+        1.0
+    } else if l < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
 }
 
 /// The right-hand side of the normal equations of eq. 5, in height units:
@@ -212,7 +263,7 @@ mod tests {
             gx: (0..n).map(|c| if hash(c, 4) < 0.2 { 0.0 } else { 1.0 }).collect(),
             gy: (0..n).map(|c| if hash(c, 5) < 0.2 { 0.0 } else { -0.3 }).collect(),
         };
-        let fused = signed_gradients(&grid, &mask, &s, &support, &lambda);
+        let fused = signed_gradients(&grid, &mask, &s, &support, &lambda, None, 0.0);
         // Eq. 11 step by step, as the paper writes it: the gradients of `s` with no slope threshold, 0 where
         // `support` is 0, each edge times the sign of the sum of its two λ.
         let field = HeightField { grid, height: s.clone(), mask, weight: vec![0.0; n], albedo: None };

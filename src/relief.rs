@@ -10,7 +10,8 @@
 use crate::error::{Error, ErrorKind, Result};
 use crate::face::{FacePrior, PriorReport, apply_face_prior};
 use crate::gradient::{
-    GradientOptions, GradientReport, divergence, gradients, scale_by_lambda, signed_gradients,
+    GradientOptions, GradientReport, divergence, flattened_edges, gradients, scale_by_lambda,
+    signed_gradients,
 };
 use crate::heightfield::HeightField;
 use crate::math::Real;
@@ -184,6 +185,12 @@ pub struct ReliefReport {
 /// most; 5e-3 (3 iterations) would move it by 4.0e-4 (RMS), 1.8e-3 at most.
 const PERCEIVED_TOLERANCE: Real = 1e-3;
 
+/// Where |λ| is below this, eq. 11's sign is blended (`gradient::signed_gradients`): the prior's
+/// correction to the perceived surface's gradients fades out towards λ = 0 instead of flipping its sign
+/// there, which left a crease along every λ = 0 curve (a ledge across both cheeks on the Surrey surprise
+/// example, a blob by the mouth corner on the smile).
+const SIGN_BAND: Real = 0.5;
+
 /// λ per cell for a mode (0 outside the mask).
 pub fn lambda_field(field: &HeightField, mode: ReliefMode) -> Vec<Real> {
     field.weight.iter().zip(&field.mask).map(|(&w, &m)| if m { mode.lambda(w) } else { 0.0 }).collect()
@@ -227,6 +234,9 @@ pub fn make_relief_owned(
         field.weight.iter_mut().for_each(|w| *w = if *w > t { (*w - t) / (1.0 - t) } else { 0.0 });
     }
     let (mut g, gradient_report) = gradients(&field, &options.gradient);
+    let prior = options.prior.as_ref().filter(|p| p.alpha > 0.0);
+    // The face prior fades its pull out only where the fitted face ends across an edge the relief keeps.
+    let flattened = prior.map(|_| flattened_edges(&field, &options.gradient));
     let unknown = solve_mask(&field, options.mode);
     let mut integrate = |b: Vec<Real>, h: &mut Vec<Real>, tolerance: Real| {
         let o = PoissonOptions { tolerance: tolerance.max(options.solver.tolerance), ..options.solver };
@@ -237,7 +247,7 @@ pub fn make_relief_owned(
     let mut h = std::mem::take(&mut field.height);
     h.fill(0.0);
     let mut prior_report = None;
-    let solver_report = match options.prior.as_ref().filter(|p| p.alpha > 0.0) {
+    let solver_report = match prior {
         None => {
             scale_by_lambda(&grid, &mut g, &lambda_field(&field, options.mode));
             let b = divergence(&grid, &unknown, &g);
@@ -254,11 +264,11 @@ pub fn make_relief_owned(
             integrate(divergence(&grid, &unknown, &g_abs), &mut s_hat, PERCEIVED_TOLERANCE)?;
             // Eqs. 6 and 7: pulled towards the closest face.
             let mut inner = PoissonSolver::new();
-            let (pulled, report) = apply_face_prior(&grid, &field.mask, &s_hat, prior, &mut inner)?;
+            let (pulled, report) = apply_face_prior(&grid, &field.mask, &s_hat, prior, flattened.as_deref(), &mut inner)?;
             prior_report = Some(report);
-            // Eq. 11: g' = (λ / |λ|) ∇Ŝ, then eq. 5 as usual. Edges the source flattened (silhouette,
-            // occlusion) are 0 in |λ| g and stay flat.
-            let g_face = signed_gradients(&grid, &field.mask, &pulled, &g_abs, &lambda);
+            // Eq. 11: g' = (λ / |λ|) ∇Ŝ, its sign blended over |λ| < SIGN_BAND, then eq. 5 as usual.
+            // Edges the source flattened (silhouette, occlusion) are 0 in |λ| g and stay flat.
+            let g_face = signed_gradients(&grid, &field.mask, &pulled, &g_abs, &lambda, None, SIGN_BAND);
             drop((g_abs, pulled, s_hat));
             integrate(divergence(&grid, &unknown, &g_face), &mut h, 0.0)?
         }

@@ -160,6 +160,194 @@ fn deform_coarse(
     Ok((out, report))
 }
 
+/// The pull on the face's own grid: blocks of `factor × factor` cells (block means of the surface and the
+/// face on the footprint in), the difference's scale ν measured there, the displacement solved there and
+/// faded out over `fade` blocks towards the seam blocks (those holding a `seam` cell, where it is 0), then
+/// brought back to every footprint cell by a cubic B-spline (C², so eq. 11 sees no kinks of the
+/// interpolation) and faded to exactly 0 on the seam cells over the spline's reach of two blocks. On any
+/// resolution of the same face the blocks see the same surface, so ν, the solve and the fade are the same;
+/// the Laplacian figures of the report are measured on the blocks too (the displacement leaves detail finer
+/// than a block as it is).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn deform_on_blocks(
+    width: usize,
+    height: usize,
+    surface: &[Real],
+    face: &[Real],
+    footprint: &[bool],
+    seam: &[bool],
+    options: &DeformOptions,
+    blocks: FaceBlocks,
+    solver: &mut PoissonSolver,
+) -> Result<(Vec<Real>, DeformReport)> {
+    let n = width * height;
+    if surface.len() != n || face.len() != n || footprint.len() != n || seam.len() != n {
+        return Err(Error::new(ErrorKind::Internal, "deformation grids do not match"));
+    }
+    let f = blocks.factor.max(1);
+    let (cw, ch) = (width.div_ceil(f), height.div_ceil(f));
+    let mut sum = vec![[0.0; 2]; cw * ch];
+    let mut count = vec![0usize; cw * ch];
+    let mut seam_block = vec![false; cw * ch];
+    // One block row (f rows) per task.
+    sum.par_chunks_mut(cw)
+        .zip(count.par_chunks_mut(cw))
+        .zip(seam_block.par_chunks_mut(cw))
+        .enumerate()
+        .for_each(|(ci, ((sum, count), seam_block))| {
+            for i in ci * f..((ci + 1) * f).min(height) {
+                for j in 0..width {
+                    let c = i * width + j;
+                    if footprint[c] {
+                        sum[j / f][0] += surface[c];
+                        sum[j / f][1] += face[c];
+                        count[j / f] += 1;
+                    }
+                    seam_block[j / f] |= seam[c];
+                }
+            }
+        });
+    let coarse_mask: Vec<bool> = count.iter().map(|&k| 2 * k >= f * f).collect();
+    let mean = |k: usize, which: usize| if count[k] > 0 { sum[k][which] / count[k] as Real } else { 0.0 };
+    let cs: Vec<Real> = (0..cw * ch).map(|k| mean(k, 0)).collect();
+    let cf: Vec<Real> = (0..cw * ch).map(|k| mean(k, 1)).collect();
+    // The fade: 0 on the seam blocks, a smoothstep of the Chebyshev distance over `fade` blocks.
+    let fade = blocks.fade.max(1.0);
+    let cap = fade.ceil().min((u16::MAX - 1) as Real) as u16;
+    let distance = seam_distance(cw, ch, &seam_block, cap);
+    let weight: Vec<Real> = distance
+        .iter()
+        .map(|&d| {
+            let t = (Real::from(d) / fade).clamp(0.0, 1.0);
+            t * t * (3.0 - 2.0 * t)
+        })
+        .collect();
+    // ν of the difference on the blocks: the same on every resolution of the same face.
+    let nu = difference_scale(cw, ch, &cs, &cf, &coarse_mask);
+    let coarse_options = DeformOptions { max_resolution: usize::MAX, ..options.clone() };
+    let (moved, coarse_report) =
+        deform_at(cw, ch, &cs, &cf, &coarse_mask, &coarse_options, solver, Some(nu), false)?;
+    let d: Vec<Real> =
+        (0..cw * ch).map(|k| if coarse_mask[k] { weight[k] * (moved[k] - cs[k]) } else { 0.0 }).collect();
+    let mut out = surface.to_vec();
+    if f == 1 {
+        out.par_iter_mut().zip(&d).zip(footprint).for_each(|((v, &d), &m)| {
+            if m {
+                *v += d;
+            }
+        });
+    } else {
+        bspline_add(width, height, f, cw, ch, &d, footprint, &mut out);
+        // The spline reaches two blocks out: over the last two blocks' width towards the seam cells, where
+        // the faded displacement is already small, a fade on the cells makes every seam cell keep its height.
+        fade_towards(width, height, surface, &mut out, seam, 2 * f);
+    }
+    // The detail and its change at the blocks' scale (interior blocks, the 5-point stencil): the same on
+    // every resolution; finer detail is not touched by the displacement, a C² spline of the blocks.
+    let mut moved_sum = vec![0.0; cw * ch];
+    for i in 0..height {
+        for j in 0..width {
+            let c = i * width + j;
+            if footprint[c] {
+                moved_sum[(i / f) * cw + j / f] += out[c];
+            }
+        }
+    }
+    let co: Vec<Real> =
+        (0..cw * ch).map(|k| if count[k] > 0 { moved_sum[k] / count[k] as Real } else { 0.0 }).collect();
+    let [detail, change] = block_laplacians(cw, ch, &cs, &co, &coarse_mask);
+    let report = DeformReport {
+        iterations: coarse_report.iterations,
+        solve_resolution: cw.max(ch),
+        relative_residual: coarse_report.relative_residual,
+        laplacian_rms: detail,
+        laplacian_change_rms: change,
+        relative_laplacian_change: if detail > 0.0 { change / detail } else { 0.0 },
+        ..measure(width, height, surface, face, &out, footprint, options.alpha)
+    };
+    Ok((out, report))
+}
+
+/// The RMS of the 5-point Laplacian of `before` and of `after − before` over the blocks whose four
+/// neighbours are in the mask, in units of one block.
+fn block_laplacians(cw: usize, ch: usize, before: &[Real], after: &[Real], mask: &[bool]) -> [Real; 2] {
+    let sums = row_sums::<3>(ch, |i| {
+        let mut acc = [0.0; 3];
+        if i == 0 || i + 1 >= ch {
+            return acc;
+        }
+        for j in 1..cw.saturating_sub(1) {
+            let c = i * cw + j;
+            if !(mask[c] && mask[c - 1] && mask[c + 1] && mask[c - cw] && mask[c + cw]) {
+                continue;
+            }
+            acc[0] += 1.0;
+            acc[1] += stencil(cw, ch, i, j, |n| before[n], |_| true).powi(2);
+            acc[2] += stencil(cw, ch, i, j, |n| after[n] - before[n], |_| true).powi(2);
+        }
+        acc
+    });
+    let rms = |v: Real| (v / sums[0].max(1.0)).sqrt();
+    [rms(sums[1]), rms(sums[2])]
+}
+
+/// How the pull is solved on a face: blocks of `factor × factor` cells, the fade `fade` blocks wide.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct FaceBlocks {
+    /// Cells per block side (1: the grid itself).
+    pub factor: usize,
+    /// The fade's width towards the seam, in blocks.
+    pub fade: Real,
+}
+
+/// The uniform cubic B-spline's weights at `t ∈ [0, 1)` for the nodes −1, 0, 1, 2.
+fn bspline_weights(t: Real) -> [Real; 4] {
+    let s = 1.0 - t;
+    [s * s * s / 6.0, (3.0 * t * t * t - 6.0 * t * t + 4.0) / 6.0, (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0, t * t * t / 6.0]
+}
+
+/// Adds the cubic B-spline of the block values `d` (nodes at the blocks' centres, indices clamped at the
+/// edges) to `out` on the footprint cells.
+#[allow(clippy::too_many_arguments)]
+fn bspline_add(
+    width: usize,
+    height: usize,
+    f: usize,
+    cw: usize,
+    ch: usize,
+    d: &[Real],
+    footprint: &[bool],
+    out: &mut [Real],
+) {
+    // Per fine row or column: the first node and the four weights.
+    let taps = |n: usize, coarse: usize| -> Vec<([usize; 4], [Real; 4])> {
+        (0..n)
+            .map(|i| {
+                let x = (i as Real + 0.5) / f as Real - 0.5;
+                let x0 = x.floor();
+                let w = bspline_weights(x - x0);
+                let node = |k: isize| (x0 as isize + k).clamp(0, coarse as isize - 1) as usize;
+                ([node(-1), node(0), node(1), node(2)], w)
+            })
+            .collect()
+    };
+    let (columns, rows) = (taps(width, cw), taps(height, ch));
+    out.par_chunks_mut(width).enumerate().for_each(|(i, row)| {
+        let (ry, wy) = rows[i];
+        let mut line = vec![0.0; cw];
+        for (r, w) in ry.iter().zip(wy) {
+            for (l, v) in line.iter_mut().zip(&d[r * cw..(r + 1) * cw]) {
+                *l += w * v;
+            }
+        }
+        for (j, (v, (cx, wx))) in row.iter_mut().zip(&columns).enumerate() {
+            if footprint[i * width + j] {
+                *v += cx.iter().zip(wx).map(|(&c, w)| w * line[c]).sum::<Real>();
+            }
+        }
+    });
+}
+
 /// The figures of a deformation `surface → out` on the footprint: distances to the face before and after,
 /// the surface's detail (its Laplacian, with its real neighbours) and how much the Laplacian changed.
 pub(crate) fn measure(

@@ -3,10 +3,11 @@
 //! the surface towards it (eq. 7).
 
 use super::align::{IcpOptions, LandmarkMap, align_landmarks, bounding_box_start, icp, umeyama};
-use super::deform::{DeformOptions, DeformReport, deform_at, fade_towards, measure};
+use super::deform::{DeformOptions, DeformReport, FaceBlocks, deform_at, deform_on_blocks};
 use super::project::{FitOptions, fit_face_space};
 use super::space::FaceSpace;
 use crate::error::{Error, ErrorKind, Result};
+use crate::gradient::{FLAT_DOWN, FLAT_RIGHT};
 use crate::heightfield::{Grid, depth_onto};
 use crate::math::{Real, Vec3};
 use crate::solver::PoissonSolver;
@@ -107,20 +108,29 @@ fn sample(field: &Surface, x: Real, y: Real) -> Option<Real> {
     Some(total)
 }
 
-/// Width of the pull's fade towards a seam, in cells of the grid the displacement is solved on (128 along
-/// the longer side by default: about 5 % of the face). On the Surrey smile example at 1024², a fade over 2
-/// cells left a soft ledge across the forehead where the fitted face ends; over 6 it is a faint band, the
-/// distance to the face still drops from 1.05 to 0.36 (0.31 over 2 cells), and the relative Laplacian change
-/// falls from 0.90 to 0.71.
-const SEAM_FADE_CELLS: usize = 6;
+/// Cells of the pull's solve grid across the face (the longer side of the face's footprint): the blocks
+/// are `round(face / FACE_SOLVE_CELLS)` cells wide, so the face spans 85 to 190 blocks on any grid finer
+/// than that (the displacement is smooth, DESIGN §4.4).
+const FACE_SOLVE_CELLS: usize = 128;
+
+/// Width of the pull's fade towards a seam, as a fraction of the face's size (the longer side of its
+/// footprint): 4 blocks of 128. The fade is C¹ on the blocks and the spline C², so on the Surrey smile
+/// example no ledge shows across the forehead where the fitted face ends; on the Mona Lisa, whose fitted
+/// face differs from Ŝ most near its outline, a fade over 6 of 128 kept the distance to the face at 3.06 →
+/// 2.18 (29 %) at 512, over 4 it goes to 1.98 (35 %).
+const SEAM_FADE: Real = 4.0 / 128.0;
 
 /// Pulls the surface `height` (Ŝ, heights on the masked cells of the relief grid) towards the closest face
 /// of the face space. Returns the new heights (equal to Ŝ outside the face's footprint) and the figures.
+/// `flattened` gives the edges the relief flattens ([`crate::gradient::flattened_edges`]): where the fitted
+/// face ends across one of them (a portrait's face rising from the painting) the pull need not fade out,
+/// as eq. 11 sees no step there; `None` fades it out wherever the face ends inside the surface.
 pub fn apply_face_prior(
     grid: &Grid,
     mask: &[bool],
     height: &[Real],
     prior: &FacePrior,
+    flattened: Option<&[u8]>,
     solver: &mut PoissonSolver,
 ) -> Result<(Vec<Real>, PriorReport)> {
     if mask.len() != grid.cell_count() || height.len() != grid.cell_count() {
@@ -226,23 +236,8 @@ pub fn apply_face_prior(
         }
     });
     let options = DeformOptions::with_alpha(prior.alpha);
-    // Where the fitted face ends inside the surface (it often covers less of the forehead), the pull fades
-    // out over SEAM_FADE_CELLS cells of the grid the displacement was solved on, instead of stopping with a
-    // step; the result is measured once, after the fade.
-    let seam: Vec<bool> = footprint.iter().zip(field.mask).map(|(&f, &m)| m && !f).collect();
-    let fade = prior.alpha > 0.0 && seam.iter().any(|&s| s);
-    let (mut heights, mut deform) =
-        deform_at(g.width, g.height, field.height, &h_face, &footprint, &options, solver, None, !fade)?;
-    if fade {
-        let cells = SEAM_FADE_CELLS * g.width.max(g.height).div_ceil(options.max_resolution.max(8)).max(1);
-        fade_towards(g.width, g.height, field.height, &mut heights, &seam, cells);
-        deform = DeformReport {
-            iterations: deform.iterations,
-            solve_resolution: deform.solve_resolution,
-            relative_residual: deform.relative_residual,
-            ..measure(g.width, g.height, field.height, &h_face, &heights, &footprint, prior.alpha)
-        };
-    }
+    let seam = seam_cells(&g, field.mask, &footprint, flattened);
+    let (heights, deform) = pull(&g, field.height, &h_face, &footprint, &seam, &options, solver)?;
     let report = PriorReport {
         alignment,
         alignment_rms,
@@ -254,6 +249,84 @@ pub fn apply_face_prior(
         deform,
     };
     Ok((heights, report))
+}
+
+/// The cells where the pull must fade out: surface cells off the footprint next to a footprint cell across
+/// an edge that eq. 11 keeps (`flattened` gives the kept edges as non-zero entries, the source's own
+/// gradients scaled by |λ|). Across a flattened edge (a silhouette or an occlusion step the relief
+/// removes, such as a portrait's face rising from the painting) eq. 11 sees no step in the pull.
+fn seam_cells(g: &Grid, mask: &[bool], footprint: &[bool], flattened: Option<&[u8]>) -> Vec<bool> {
+    let w = g.width;
+    let kept_right = |flat: &[u8], c: usize| flat[c] & FLAT_RIGHT == 0;
+    let kept_down = |flat: &[u8], c: usize| flat[c] & FLAT_DOWN == 0;
+    (0..g.cell_count())
+        .into_par_iter()
+        .map(|c| {
+            if !mask[c] || footprint[c] {
+                return false;
+            }
+            let Some(flat) = flattened else { return true };
+            let (i, j) = (c / w, c % w);
+            (j > 0 && footprint[c - 1] && kept_right(flat, c - 1))
+                || (j + 1 < w && footprint[c + 1] && kept_right(flat, c))
+                || (i > 0 && footprint[c - w] && kept_down(flat, c - w))
+                || (i + 1 < g.height && footprint[c + w] && kept_down(flat, c))
+        })
+        .collect()
+}
+
+/// Eq. 7 on the face's own grid: the window around the footprint, blocks relative to the face's size, the
+/// fade towards the seams (where the fitted face ends inside the surface) measured in the face's size. The
+/// heights outside the window are the surface's; the figures are measured once, after the fade.
+fn pull(
+    g: &Grid,
+    surface: &[Real],
+    face: &[Real],
+    footprint: &[bool],
+    seam: &[bool],
+    options: &DeformOptions,
+    solver: &mut PoissonSolver,
+) -> Result<(Vec<Real>, DeformReport)> {
+    let Some([r0, r1, c0, c1]) = footprint_box(g, footprint) else {
+        return deform_at(g.width, g.height, surface, face, footprint, options, solver, None, true);
+    };
+    let size = (r1 - r0 + 1).max(c1 - c0 + 1);
+    let factor = ((size as Real / FACE_SOLVE_CELLS as Real).round() as usize).max(1);
+    let blocks = FaceBlocks { factor, fade: (SEAM_FADE * size as Real / factor as Real).max(2.0) };
+    let margin = ((blocks.fade + 4.0) * factor as Real).ceil() as usize;
+    let (top, left) = (r0.saturating_sub(margin), c0.saturating_sub(margin));
+    let (rows, cols) = ((r1 + margin).min(g.height - 1) + 1 - top, (c1 + margin).min(g.width - 1) + 1 - left);
+    let window = |a: &[Real]| -> Vec<Real> {
+        (top..top + rows).flat_map(|i| a[i * g.width + left..i * g.width + left + cols].iter().copied()).collect()
+    };
+    let window_mask = |a: &[bool]| -> Vec<bool> {
+        (top..top + rows).flat_map(|i| a[i * g.width + left..i * g.width + left + cols].iter().copied()).collect()
+    };
+    let (ws, wf) = (window(surface), window(face));
+    let (wm, wseam) = (window_mask(footprint), window_mask(seam));
+    let mut heights = surface.to_vec();
+    if options.alpha == 0.0 {
+        let report = deform_at(cols, rows, &ws, &wf, &wm, options, solver, None, true)?.1;
+        return Ok((heights, report));
+    }
+    let (moved, report) = deform_on_blocks(cols, rows, &ws, &wf, &wm, &wseam, options, blocks, solver)?;
+    for (i, row) in moved.chunks(cols).enumerate() {
+        let k = (top + i) * g.width + left;
+        heights[k..k + cols].copy_from_slice(row);
+    }
+    Ok((heights, report))
+}
+
+/// The footprint's bounding box, `[first row, last row, first column, last column]`.
+fn footprint_box(g: &Grid, footprint: &[bool]) -> Option<[usize; 4]> {
+    let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
+    for i in 0..g.height {
+        let row = &footprint[i * g.width..(i + 1) * g.width];
+        if let (Some(a), Some(b)) = (row.iter().position(|&m| m), row.iter().rposition(|&m| m)) {
+            (r0, r1, c0, c1) = (r0.min(i), i, c0.min(a), c1.max(b));
+        }
+    }
+    (r0 != usize::MAX).then_some([r0, r1, c0, c1])
 }
 
 /// The triangles of a placed face that face the viewer (+z): those whose projected winding agrees with the
