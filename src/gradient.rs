@@ -287,4 +287,35 @@ mod tests {
         assert!(fused.iter().zip(&raw).any(|(f, r)| f * r < 0.0));
         assert!(fused.iter().zip(&raw).zip(&kept).any(|((f, r), k)| *k == 0.0 && *r != 0.0 && *f == 0.0));
     }
+
+    #[test]
+    fn the_blended_sign_is_continuous_across_lambda_zero() {
+        // One row, λ from −1 to 1, source slope 1, and a perceived surface whose slope is |λ| + 0.3 (the
+        // correction c = 0.3 of a pull): eq. 11 jumps by 2c where λ changes sign, the blend does not, and
+        // outside the band the two agree.
+        let w = 201;
+        let grid = Grid { width: w, height: 1, cell_size: 1.0, origin_x: 0.0, origin_y: 0.0 };
+        let lambda: Vec<Real> = (0..w).map(|j| j as Real / 100.0 - 1.0).collect();
+        let magnitude = |j: usize| 0.5 * (lambda[j].abs() + lambda[j + 1].abs());
+        let support = EdgeField {
+            gx: (0..w).map(|j| if j + 1 < w { magnitude(j) } else { 0.0 }).collect(),
+            gy: vec![0.0; w],
+        };
+        let mut s = vec![0.0; w];
+        for j in 1..w {
+            s[j] = s[j - 1] + support.gx[j - 1] + 0.3;
+        }
+        let mask = vec![true; w];
+        let exact = signed_gradients(&grid, &mask, &s, &support, &lambda, None, 0.0);
+        let blended = signed_gradients(&grid, &mask, &s, &support, &lambda, None, 0.5);
+        let jump = |g: &[Real]| g.windows(2).take(w - 2).map(|p| (p[1] - p[0]).abs()).fold(0.0, Real::max);
+        assert!(jump(&exact.gx) > 0.5, "eq. 11 flips the correction: {}", jump(&exact.gx));
+        assert!(jump(&blended.gx) < 0.05, "the blend is smooth: {}", jump(&blended.gx));
+        for j in 0..w - 1 {
+            let l = 0.5 * (lambda[j] + lambda[j + 1]);
+            if l.abs() >= 0.5 {
+                assert_eq!(blended.gx[j], exact.gx[j], "edge {j}");
+            }
+        }
+    }
 }

@@ -264,7 +264,8 @@ pub fn make_relief_owned(
             integrate(divergence(&grid, &unknown, &g_abs), &mut s_hat, PERCEIVED_TOLERANCE)?;
             // Eqs. 6 and 7: pulled towards the closest face.
             let mut inner = PoissonSolver::new();
-            let (pulled, report) = apply_face_prior(&grid, &field.mask, &s_hat, prior, flattened.as_deref(), &mut inner)?;
+            let (pulled, report) =
+                apply_face_prior(&grid, &field.mask, &s_hat, prior, flattened.as_deref(), &mut inner)?;
             prior_report = Some(report);
             // Eq. 11: g' = (λ / |λ|) ∇Ŝ, its sign blended over |λ| < SIGN_BAND, then eq. 5 as usual.
             // Edges the source flattened (silhouette, occlusion) are 0 in |λ| g and stay flat.

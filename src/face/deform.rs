@@ -303,7 +303,12 @@ pub(crate) struct FaceBlocks {
 /// The uniform cubic B-spline's weights at `t ∈ [0, 1)` for the nodes −1, 0, 1, 2.
 fn bspline_weights(t: Real) -> [Real; 4] {
     let s = 1.0 - t;
-    [s * s * s / 6.0, (3.0 * t * t * t - 6.0 * t * t + 4.0) / 6.0, (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0, t * t * t / 6.0]
+    [
+        s * s * s / 6.0,
+        (3.0 * t * t * t - 6.0 * t * t + 4.0) / 6.0,
+        (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0,
+        t * t * t / 6.0,
+    ]
 }
 
 /// Adds the cubic B-spline of the block values `d` (nodes at the blocks' centres, indices clamped at the
@@ -753,6 +758,67 @@ mod tests {
         assert!(moved > 0.5, "the pull moves the surface ({moved})");
         assert!(apart < 0.05 * moved, "coarse and fine differ by {apart} of {moved}");
         assert!((rc.distance_after - rf.distance_after).abs() < 0.02 * rf.distance_before, "{rc:?} {rf:?}");
+    }
+
+    /// The smooth case at `k` times the cells: a surface with ripples, a face of another shape, an elliptic
+    /// footprint whose top quarter is a seam (surface the face does not cover).
+    fn blocks_case(k: usize) -> (usize, usize, Vec<Real>, Vec<Real>, Vec<bool>, Vec<bool>) {
+        let (w, h) = (96 * k, 80 * k);
+        let (mut s, mut f, mut m, mut seam) =
+            (vec![0.0; w * h], vec![0.0; w * h], vec![false; w * h], vec![false; w * h]);
+        for i in 0..h {
+            for j in 0..w {
+                let (x, y) = ((j as Real + 0.5) / k as Real - 48.0, (i as Real + 0.5) / k as Real - 40.0);
+                let (x, y) = (x / 40.0, y / 32.0);
+                let c = i * w + j;
+                let r2 = x * x + y * y;
+                let inside = r2 < 1.0;
+                m[c] = inside && y > -0.5;
+                seam[c] = inside && y <= -0.5;
+                s[c] = 10.0 * (1.0 - r2).max(0.0) + 0.5 * (x * 30.0).sin() * (y * 25.0).cos();
+                f[c] = 14.0 * (1.0 - r2).max(0.0).powf(1.5) + 3.0 * x;
+            }
+        }
+        (w, h, s, f, m, seam)
+    }
+
+    #[test]
+    fn the_pull_on_blocks_is_the_same_at_any_resolution_and_keeps_the_seam() {
+        let mut figures = Vec::new();
+        for k in [2, 4] {
+            let (w, h, s, f, m, seam) = blocks_case(k);
+            let blocks = FaceBlocks { factor: k, fade: 4.0 };
+            let options = DeformOptions::with_alpha(0.2);
+            let (out, r) =
+                deform_on_blocks(w, h, &s, &f, &m, &seam, &options, blocks, &mut PoissonSolver::new())
+                    .unwrap();
+            // Off the footprint, seam included, every height is exactly the surface's.
+            assert!((0..w * h).filter(|&c| !m[c]).all(|c| out[c] == s[c]), "k = {k}");
+            assert_eq!(r.solve_resolution, 96, "k = {k}");
+            let pull = 1.0 - r.distance_after / r.distance_before;
+            assert!(pull > 0.2 && pull < 0.8, "k = {k}: {r:?}");
+            figures.push((pull, r.relative_laplacian_change));
+        }
+        let ((p2, l2), (p4, l4)) = (figures[0], figures[1]);
+        assert!((p4 / p2 - 1.0).abs() < 0.05, "{figures:?}");
+        assert!((l4 / l2 - 1.0).abs() < 0.1, "{figures:?}");
+    }
+
+    #[test]
+    fn the_spline_is_exact_on_linear_displacements() {
+        // A cubic B-spline of nodes on a line is that line, away from the clamped edges.
+        let (f, cw, ch) = (4, 12, 10);
+        let (w, h) = (f * cw, f * ch);
+        let d: Vec<Real> = (0..cw * ch).map(|k| 0.5 * (k % cw) as Real - 0.25 * (k / cw) as Real).collect();
+        let mut out = vec![1.0; w * h];
+        bspline_add(w, h, f, cw, ch, &d, &vec![true; w * h], &mut out);
+        for i in 2 * f..h - 2 * f {
+            for j in 2 * f..w - 2 * f {
+                let (x, y) = ((j as Real + 0.5) / f as Real - 0.5, (i as Real + 0.5) / f as Real - 0.5);
+                let expected = 1.0 + 0.5 * x - 0.25 * y;
+                assert!((out[i * w + j] - expected).abs() < 1e-12, "({i}, {j})");
+            }
+        }
     }
 
     #[test]

@@ -297,10 +297,14 @@ fn pull(
     let (top, left) = (r0.saturating_sub(margin), c0.saturating_sub(margin));
     let (rows, cols) = ((r1 + margin).min(g.height - 1) + 1 - top, (c1 + margin).min(g.width - 1) + 1 - left);
     let window = |a: &[Real]| -> Vec<Real> {
-        (top..top + rows).flat_map(|i| a[i * g.width + left..i * g.width + left + cols].iter().copied()).collect()
+        (top..top + rows)
+            .flat_map(|i| a[i * g.width + left..i * g.width + left + cols].iter().copied())
+            .collect()
     };
     let window_mask = |a: &[bool]| -> Vec<bool> {
-        (top..top + rows).flat_map(|i| a[i * g.width + left..i * g.width + left + cols].iter().copied()).collect()
+        (top..top + rows)
+            .flat_map(|i| a[i * g.width + left..i * g.width + left + cols].iter().copied())
+            .collect()
     };
     let (ws, wf) = (window(surface), window(face));
     let (wm, wseam) = (window_mask(footprint), window_mask(seam));
