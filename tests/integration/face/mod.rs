@@ -7,6 +7,6 @@ mod eos_reader;
 mod facespace;
 mod format;
 mod prior;
-mod pull;
 mod project;
+mod pull;
 mod smile_weights;

@@ -101,8 +101,14 @@ fn alpha_acts_the_same_at_every_resolution() {
         let (_, _, report) = reliefs(&fs, &field, placed, 0.2);
         let d = report.prior.expect("the prior ran").deform;
         let pull = 1.0 - d.distance_after / d.distance_before;
-        println!("{resolution}²: distance {:.3} → {:.3} ({:.1} %), relative Laplacian change {:.3}, solved on {}",
-            d.distance_before, d.distance_after, 100.0 * pull, d.relative_laplacian_change, d.solve_resolution);
+        println!(
+            "{resolution}²: distance {:.3} → {:.3} ({:.1} %), relative Laplacian change {:.3}, solved on {}",
+            d.distance_before,
+            d.distance_after,
+            100.0 * pull,
+            d.relative_laplacian_change,
+            d.solve_resolution
+        );
         figures.push((pull, d.relative_laplacian_change, d.solve_resolution));
     }
     let (low, high) = (figures[0], figures[1]);
@@ -136,7 +142,10 @@ fn the_prior_adds_no_crease_along_lambda_zero() {
                 d.distance_before,
                 d.distance_after
             );
-            assert!(with <= 1.5 * without, "{poses:?}, |λ| < {band}: {with} against {without} without the prior");
+            assert!(
+                with <= 1.5 * without,
+                "{poses:?}, |λ| < {band}: {with} against {without} without the prior"
+            );
         }
     }
 }
