@@ -6,9 +6,12 @@
 //! the distance term by `ν²`, where `ν = eᵀ L e / eᵀ e` is the difference's own spatial scale (its Rayleigh
 //! quotient: the eigenvalue of L at the typical wavelength of e). A difference of exactly that scale is then
 //! pulled `α / (1 + α)` of the way (17 % for α = 0.2, 9 % to 23 % over the paper's range [0.1, 0.3]),
-//! smoother parts of it more and finer parts (detail: noses, lips, creases) less. On the Surrey smile
-//! example α = 0.2 halves the distance to the fitted face while the Laplacian changes by less than half of
-//! its own size: visible, not dominating. The weighting is free of units, resolution and face size.
+//! smoother parts of it more and finer parts (detail: noses, lips, creases) less. The weighting is free of
+//! units. Measured on a grid of whole cells it still depends on the cells (the difference's jump to 0 at
+//! the footprint's edge weighs more on finer cells), so the face prior measures and solves it on blocks of
+//! a fixed size relative to the face (`deform_on_blocks`): on the Surrey smile example α = 0.2 then cuts
+//! the distance to the fitted face by 38–39 % with a relative Laplacian change (on the blocks) of 0.20–0.22
+//! at 256² to 2048²: visible, not dominating.
 //!
 //! **Solve.** With `d = h − ĥ` (0 outside the footprint) and `β = α ν²`, the normal equations are
 //! `(L² + β) d = β e`. They are
@@ -67,9 +70,10 @@ pub struct DeformReport {
     pub distance_before: Real,
     /// RMS distance to the face after it.
     pub distance_after: Real,
-    /// RMS of the Laplacian of the surface over the footprint, before (its detail).
+    /// RMS of the Laplacian of the surface over the footprint, before (its detail); on the blocks the pull
+    /// was solved on, when it was solved on the face's own grid (the face prior).
     pub laplacian_rms: Real,
-    /// RMS change of the Laplacian, `|L h − L ĥ|`, over the footprint.
+    /// RMS change of the Laplacian, `|L h − L ĥ|`, over the footprint (on the blocks, likewise).
     pub laplacian_change_rms: Real,
     /// The change relative to the detail: `laplacian_change_rms / laplacian_rms`.
     pub relative_laplacian_change: Real,

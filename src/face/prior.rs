@@ -296,18 +296,9 @@ fn pull(
     let margin = ((blocks.fade + 4.0) * factor as Real).ceil() as usize;
     let (top, left) = (r0.saturating_sub(margin), c0.saturating_sub(margin));
     let (rows, cols) = ((r1 + margin).min(g.height - 1) + 1 - top, (c1 + margin).min(g.width - 1) + 1 - left);
-    let window = |a: &[Real]| -> Vec<Real> {
-        (top..top + rows)
-            .flat_map(|i| a[i * g.width + left..i * g.width + left + cols].iter().copied())
-            .collect()
-    };
-    let window_mask = |a: &[bool]| -> Vec<bool> {
-        (top..top + rows)
-            .flat_map(|i| a[i * g.width + left..i * g.width + left + cols].iter().copied())
-            .collect()
-    };
-    let (ws, wf) = (window(surface), window(face));
-    let (wm, wseam) = (window_mask(footprint), window_mask(seam));
+    let window = [top, left, rows, cols];
+    let (ws, wf) = (crop(surface, g.width, window), crop(face, g.width, window));
+    let (wm, wseam) = (crop(footprint, g.width, window), crop(seam, g.width, window));
     let mut heights = surface.to_vec();
     if options.alpha == 0.0 {
         let report = deform_at(cols, rows, &ws, &wf, &wm, options, solver, None, true)?.1;
@@ -319,6 +310,11 @@ fn pull(
         heights[k..k + cols].copy_from_slice(row);
     }
     Ok((heights, report))
+}
+
+/// The `[first row, first column, rows, columns]` window of a row-major grid `width` cells wide.
+fn crop<T: Copy>(a: &[T], width: usize, [top, left, rows, cols]: [usize; 4]) -> Vec<T> {
+    (top..top + rows).flat_map(|i| a[i * width + left..i * width + left + cols].iter().copied()).collect()
 }
 
 /// The footprint's bounding box, `[first row, last row, first column, last column]`.
