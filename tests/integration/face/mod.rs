@@ -8,4 +8,5 @@ mod facespace;
 mod format;
 mod prior;
 mod project;
+mod pull;
 mod smile_weights;
