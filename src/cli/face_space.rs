@@ -30,9 +30,19 @@ fn expression_names(fs: &FaceSpace) -> Vec<String> {
     }
 }
 
-/// The face of `--coefficient` and `--expression` flags.
+/// A flag that names the same coefficient or expression twice: an error, not the last one silently kept.
+fn repeated(flag: &str, what: &str) -> anyhow::Error {
+    Error::new(
+        ErrorKind::InvalidOptions,
+        format!("{flag} names `{what}` twice: give each once, with the weight you want (weights are not added up)"),
+    )
+    .into()
+}
+
+/// The face of `--coefficient` and `--expression` flags (each coefficient and expression at most once).
 pub fn face_of(fs: &FaceSpace, coefficients: &[String], expressions: &[String]) -> Result<Vec<[f64; 3]>> {
     let mut alpha = vec![0.0; fs.num_components()];
+    let mut set_alpha = vec![false; alpha.len()];
     for c in coefficients {
         let (k, v) = pair(c, "--coefficient")?;
         let k: usize = k.parse().ok().filter(|&k| k < alpha.len()).ok_or_else(|| {
@@ -41,10 +51,14 @@ pub fn face_of(fs: &FaceSpace, coefficients: &[String], expressions: &[String]) 
                 format!("--coefficient `{c}`: the index must be 0 to {}", alpha.len().saturating_sub(1)),
             )
         })?;
+        if std::mem::replace(&mut set_alpha[k], true) {
+            return Err(repeated("--coefficient", &k.to_string()));
+        }
         alpha[k] = v;
     }
     let names = expression_names(fs);
     let mut beta = vec![0.0; names.len()];
+    let mut set_beta = vec![false; names.len()];
     for e in expressions {
         let (name, v) = pair(e, "--expression")?;
         let k = names
@@ -61,6 +75,9 @@ pub fn face_of(fs: &FaceSpace, coefficients: &[String], expressions: &[String]) 
                 },
             )
         })?;
+        if std::mem::replace(&mut set_beta[k], true) {
+            return Err(repeated("--expression", &names[k]));
+        }
         beta[k] = v;
     }
     Ok(fs.instance(&alpha, &beta).map_err(|e| Error::new(ErrorKind::InvalidOptions, e.to_string()))?)

@@ -192,11 +192,13 @@ fn build(
             return Err(Error::new(ErrorKind::InvalidOptions, "--alpha must be 0 or more").into());
         }
         let space = hollowface::io::face_space::load_face_space(path, tuning.blendshapes.as_deref())?;
-        // A source that is itself an instance of the face space is placed by its vertices; anything else by ICP.
+        // A source that is itself an instance of the face space (its vertex count, triangles and, after a
+        // similarity, its shape) is placed by its vertices; any other face mesh by the search and the fit.
         let placed_vertex = |k: usize| {
             let p = view * animation.rest().positions()[k];
             [p.x, p.y, p.z - raster_report.base_z]
         };
+        let rest_placed = || (0..animation.rest().vertex_count()).map(placed_vertex).collect::<Vec<_>>();
         let alignment = if let (Some(file), Some(map_file)) = (&tuning.face_landmarks, &tuning.landmark_map) {
             let name = file.display().to_string();
             let pairs = hollowface::io::landmarks::decode_vertex_landmarks(
@@ -215,17 +217,8 @@ fn build(
             }
             let points = pairs.iter().map(|&(ib, v)| (ib, placed_vertex(v))).collect();
             hollowface::face::Alignment::Landmarks { map, points }
-        } else if space.vertex_count() == animation.rest().vertex_count() {
-            let placed = animation
-                .rest()
-                .positions()
-                .iter()
-                .map(|v| {
-                    let p = view * v;
-                    [p.x, p.y, p.z - raster_report.base_z]
-                })
-                .collect();
-            hollowface::face::Alignment::Correspondence(placed)
+        } else if hollowface::face::place::is_instance(&space, &rest_placed(), animation.rest().triangles()) {
+            hollowface::face::Alignment::Correspondence(rest_placed())
         } else {
             hollowface::face::Alignment::Icp
         };
@@ -236,6 +229,7 @@ fn build(
     // the outputs are formed.
     let demo_field = preview.is_some().then(|| field.clone());
     let (relief, relief_report) = make_relief_owned(field, &options, &mut PoissonSolver::new())?;
+    let prior_warnings = relief_report.prior.as_ref().map(|p| p.warnings.clone()).unwrap_or_default();
     stage.done(format!(
         "{} mode, λ in [{:.2}, {:.2}], depth {:.4}, {} jumps flattened; solver {} iterations, residual {:.1e}",
         mode.name(),
@@ -246,6 +240,8 @@ fn build(
         relief_report.solver.iterations,
         relief_report.solver.relative_residual
     ));
+    ui.warnings(&prior_warnings);
+    all_warnings.extend(prior_warnings);
     timings.insert("relief".into(), json!(t.elapsed().as_secs_f64()));
 
     let t = Instant::now();

@@ -6,6 +6,7 @@
 //!   texture coordinates, expressions, landmarks) and its helpers.
 //! * [`format`](mod@format): hollowface's own documented face-space format, easy to write from any PCA model.
 //! * [`align`]: similarity transforms (Umeyama), ICP, the iBUG-68 landmark maps.
+//! * [`place`]: the face space placed on any face surface without landmarks (a search, then the fit).
 //! * [`project`]: regularised least-squares fits of the model's coefficients (eq. 6).
 //! * [`deform`]: the Laplacian-coordinates pull towards the fitted face (eq. 7).
 //!
@@ -18,6 +19,7 @@ pub mod error;
 pub mod eyes;
 pub mod fit2d;
 pub mod format;
+pub mod place;
 pub mod prior;
 pub mod project;
 pub mod space;

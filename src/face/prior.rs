@@ -2,11 +2,12 @@
 //! space to the surface, fit its coefficients (eq. 6), render the fitted face `F(Ŝ)` on the grid, and pull
 //! the surface towards it (eq. 7).
 
-use super::align::{IcpOptions, LandmarkMap, align_landmarks, bounding_box_start, icp, umeyama};
+use super::align::{LandmarkMap, align_landmarks, umeyama};
 use super::deform::{DeformOptions, DeformReport, deform_at, fade_towards, measure};
+use super::place::{SearchOptions, search_placement};
 use super::project::{FitOptions, fit_face_space};
 use super::space::FaceSpace;
-use crate::error::{Error, ErrorKind, Result};
+use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::heightfield::{Grid, depth_onto};
 use crate::math::{Real, Vec3};
 use crate::solver::PoissonSolver;
@@ -26,7 +27,9 @@ pub enum Alignment {
         /// `(iBUG number, point)` on the source.
         points: Vec<(u32, [Real; 3])>,
     },
-    /// ICP from a bounding-box start, against the surface's cells.
+    /// Any face mesh, without landmarks: the mean face's render searched over scales, rolls and
+    /// translations against the surface, then refined by the height fit with the scale bounded
+    /// ([`super::place`]).
     Icp,
 }
 
@@ -53,7 +56,7 @@ impl FacePrior {
 /// What the prior measured.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct PriorReport {
-    /// `correspondence` or `icp`.
+    /// `correspondence`, `landmarks` or `search`.
     pub alignment: &'static str,
     /// RMS distance after the alignment alone (the surface's units).
     pub alignment_rms: Real,
@@ -69,7 +72,20 @@ pub struct PriorReport {
     pub coefficients: Vec<Real>,
     /// The deformation towards the face: distances before and after, the change of the Laplacian detail.
     pub deform: DeformReport,
+    /// The fraction of the surface's cells the fitted face covers (its footprint).
+    pub footprint_of_surface: Real,
+    /// The fraction of the fitted face's render on the grid that lies on the surface.
+    pub footprint_of_face: Real,
+    /// The fit's RMS height residual as a fraction of the fitted face's size (its diagonal).
+    pub relative_fit_rms: Real,
+    /// What looked wrong with the placement or the fit (also printed by the command line).
+    pub warnings: Vec<Warning>,
 }
+
+/// The fitted face must lie on the surface by at least this fraction of its render, or the placement failed.
+const MIN_FOOTPRINT_OF_FACE: Real = 0.5;
+/// A fit whose RMS height residual is above this fraction of the face's size is reported as poor.
+const MAX_RELATIVE_FIT_RMS: Real = 0.03;
 
 /// A surface on a grid: heights on the masked cells.
 struct Surface<'a> {
@@ -147,7 +163,8 @@ pub fn apply_face_prior(
         return Err(Error::new(ErrorKind::InvalidMesh, "the relief is too small for a face prior"));
     }
     let mean = fs.mean_vertices();
-    let (alignment, initial, alignment_rms) = match &prior.alignment {
+    let mut scale_range = None;
+    let (alignment, initial, mut alignment_rms) = match &prior.alignment {
         Alignment::Correspondence(target) => {
             if target.len() != mean.len() {
                 return Err(Error::new(
@@ -184,12 +201,10 @@ pub fn apply_face_prior(
             ("landmarks", t, rms)
         }
         Alignment::Icp => {
-            let start =
-                bounding_box_start(&mean, &points).map_err(|e| face_err("aligning the face space", e))?;
-            let options = IcpOptions { initial: Some(start), ..IcpOptions::default() };
-            let r =
-                icp(&mean, &points, &options).map_err(|e| face_err("aligning the face space by ICP", e))?;
-            ("icp", r.transform, r.rms)
+            let found = search_placement(fs, &|x, y| sample(&field, x, y), &points, &SearchOptions::default())
+                .map_err(|e| placement_err("the search", e))?;
+            scale_range = Some(found.scale_range);
+            ("search", found.transform, Real::NAN)
         }
     };
     // Tolerances in the surface's units, from its size (the face space's defaults are for millimetres).
@@ -205,10 +220,24 @@ pub fn apply_face_prior(
         num_coefficients: prior.coefficients,
         trim_floor: 0.0025 * diagonal,
         gradient_step: (0.0025 * diagonal).max(g.cell_size),
+        scale_range,
+        trend: true,
         ..FitOptions::default()
     };
-    let fit = fit_face_space(fs, |x, y| sample(&field, x, y), &initial, &fit_options)
-        .map_err(|e| face_err("fitting the face space", e))?;
+    // A searched pose is refined alone first (no coefficients), so that the shape does not absorb it.
+    let initial = match scale_range {
+        Some(_) => {
+            let pose_only = FitOptions { num_coefficients: Some(0), ..fit_options.clone() };
+            let posed = fit_face_space(fs, |x, y| sample(&field, x, y), &initial, &pose_only)
+                .map_err(|e| placement_err("refining the pose", e))?;
+            alignment_rms = posed.rms_after;
+            posed.transform
+        }
+        None => initial,
+    };
+    let fit = fit_face_space(fs, |x, y| sample(&field, x, y), &initial, &fit_options).map_err(|e| {
+        if scale_range.is_some() { placement_err("the fit", e) } else { face_err("fitting the face space", e) }
+    })?;
     let face = fs.instance(&fit.coefficients, &[]).map_err(|e| face_err("the fitted face", e))?;
     let placed: Vec<Vec3> = face
         .iter()
@@ -220,6 +249,19 @@ pub fn apply_face_prior(
     // The face's heights where it covers the surface, the surface's own elsewhere.
     let mut h_face = depth_onto(&g, &placed, &facing_viewer(&placed, &fs.triangles));
     let footprint: Vec<bool> = h_face.par_iter().zip(field.mask).map(|(z, &m)| m && z.is_finite()).collect();
+    let checks = check_placement(&h_face, &footprint, mask, &placed, &fit, alignment)?;
+    // The face as the surface sees it: with the bend of the surface the fit found beside it (Ŝ is the
+    // source's shape bent by its flattened outline; the pull is towards the face's shape, not away from the bend).
+    if let Some(trend) = &fit.trend {
+        h_face.par_chunks_mut(g.width).enumerate().for_each(|(i, row)| {
+            for (j, z) in row.iter_mut().enumerate() {
+                if z.is_finite() {
+                    let (x, y) = g.center(i, j);
+                    *z += trend.at(x, y);
+                }
+            }
+        });
+    }
     h_face.par_iter_mut().zip(field.height).for_each(|(z, &h)| {
         if !z.is_finite() {
             *z = h;
@@ -252,14 +294,96 @@ pub fn apply_face_prior(
         fit_vertices: fit.vertices_used,
         coefficients: fit.coefficients.iter().take(10).copied().collect(),
         deform,
+        footprint_of_surface: checks.of_surface,
+        footprint_of_face: checks.of_face,
+        relative_fit_rms: checks.relative_rms,
+        warnings: checks.warnings,
     };
     Ok((heights, report))
+}
+
+/// What to do when the face space cannot be placed.
+const PLACEMENT_HELP: &str =
+    "give --face-landmarks with --landmark-map, turn the mesh to face +Z (--yaw, --pitch), or leave out --face-space";
+
+/// A placement without landmarks that failed.
+fn placement_err(step: &str, e: super::FaceSpaceError) -> Error {
+    Error::new(
+        ErrorKind::InvalidMesh,
+        format!("the face prior could not place the face space on the surface ({step}: {e}); {PLACEMENT_HELP}"),
+    )
+}
+
+/// How well the fitted face sits on the surface.
+struct Checks {
+    of_surface: Real,
+    of_face: Real,
+    relative_rms: Real,
+    warnings: Vec<Warning>,
+}
+
+/// A placement that leaves most of the fitted face off the surface, or a scale that is not a positive
+/// number, is an error (a prior that silently does nothing is worse); a poor fit is a warning.
+fn check_placement(
+    h_face: &[Real],
+    footprint: &[bool],
+    mask: &[bool],
+    placed: &[Vec3],
+    fit: &super::project::FitResult,
+    alignment: &str,
+) -> Result<Checks> {
+    let face_cells = h_face.iter().filter(|z| z.is_finite()).count();
+    let on = footprint.iter().filter(|&&f| f).count();
+    let surface_cells = mask.iter().filter(|&&m| m).count().max(1);
+    let of_face = on as Real / face_cells.max(1) as Real;
+    let of_surface = on as Real / surface_cells as Real;
+    let (lo, hi) = placed.iter().fold((Vec3::repeat(Real::INFINITY), Vec3::repeat(Real::NEG_INFINITY)), |(lo, hi), p| {
+        (lo.inf(p), hi.sup(p))
+    });
+    let size = (hi - lo).norm();
+    let relative_rms = fit.rms_after / size;
+    let scale = fit.transform.scale;
+    if !(scale.is_finite() && scale > 0.0) || on == 0 || of_face < MIN_FOOTPRINT_OF_FACE {
+        return Err(Error::new(
+            ErrorKind::InvalidMesh,
+            format!(
+                "the face prior could not place the face space on the surface ({alignment}): the fitted face \
+                 (scale {scale:.3}) covers {on} cells, {:.0} % of its render and {:.0} % of the surface; \
+                 {PLACEMENT_HELP}",
+                100.0 * of_face,
+                100.0 * of_surface
+            ),
+        ));
+    }
+    let mut warnings = Vec::new();
+    if !(relative_rms <= MAX_RELATIVE_FIT_RMS) {
+        warnings.push(Warning::new(
+            "face prior",
+            format!(
+                "the fitted face is far from the surface ({alignment}): its RMS height residual is {:.1} % of \
+                 the face's size (above {:.0} %); the pull may go towards the wrong face: check \
+                 relief.prior in report.json, or give --face-landmarks",
+                100.0 * relative_rms,
+                100.0 * MAX_RELATIVE_FIT_RMS
+            ),
+        ));
+    }
+    if of_surface < 0.2 {
+        warnings.push(Warning::new(
+            "face prior",
+            format!(
+                "the fitted face covers only {:.0} % of the surface ({alignment}): the prior acts there only",
+                100.0 * of_surface
+            ),
+        ));
+    }
+    Ok(Checks { of_surface, of_face, relative_rms, warnings })
 }
 
 /// The triangles of a placed face that face the viewer (+z): those whose projected winding agrees with the
 /// winding of most of the projected area. Where the fitted face folds over itself near its outline (the
 /// hairline, the jaw seen edge-on), the folded-back layer is dropped instead of rendering as a bump.
-fn facing_viewer(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {
+pub(crate) fn facing_viewer(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {
     let signed = |t: &[u32; 3]| {
         let [a, b, c] = t.map(|i| positions[i as usize]);
         (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x)

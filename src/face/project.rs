@@ -53,6 +53,43 @@ pub struct FitOptions {
     /// Stop when the RMS changes by less than this fraction (heights: or when no coefficient
     /// moves by more than 1e-6). Default 1e-9.
     pub tolerance: f64,
+    /// Heights: the range the similarity's scale is kept in (each step's scale clamped to it, about the
+    /// samples' centre). Default none.
+    pub scale_range: Option<[f64; 2]>,
+    /// Heights: also fit a smooth bend of the height field that no face explains, a [`Trend`] (the
+    /// heights of a relief's perceived surface are the source's bent by its flattened outline). Default
+    /// false.
+    pub trend: bool,
+}
+
+/// A quadratic bend of a height field, `Σ τₖ φₖ(u, v)` with `φ = (u², uv, v²)`, `u = (x − cx) / L`,
+/// `v = (y − cy) / L` (the constant and linear parts are the pose's).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Trend {
+    /// `(cx, cy)`.
+    pub centre: [f64; 2],
+    /// `L`.
+    pub length: f64,
+    /// `τ`.
+    pub coefficients: [f64; 3],
+}
+
+impl Trend {
+    /// `φ(u, v)` at `(x, y)`.
+    pub fn basis(&self, x: f64, y: f64) -> [f64; 3] {
+        let (u, v) = ((x - self.centre[0]) / self.length, (y - self.centre[1]) / self.length);
+        [u * u, u * v, v * v]
+    }
+    /// The bend at `(x, y)`.
+    pub fn at(&self, x: f64, y: f64) -> f64 {
+        self.basis(x, y).iter().zip(&self.coefficients).map(|(f, t)| f * t).sum()
+    }
+    /// Its slope at `(x, y)`.
+    fn slope(&self, x: f64, y: f64) -> [f64; 2] {
+        let (u, v) = ((x - self.centre[0]) / self.length, (y - self.centre[1]) / self.length);
+        let [a, b, c] = self.coefficients;
+        [(2.0 * a * u + b * v) / self.length, (b * u + 2.0 * c * v) / self.length]
+    }
 }
 
 impl Default for FitOptions {
@@ -70,6 +107,8 @@ impl Default for FitOptions {
             trim_floor: 0.5,
             gradient_step: 0.5,
             tolerance: 1e-9,
+            scale_range: None,
+            trend: false,
         }
     }
 }
@@ -89,6 +128,9 @@ pub struct FitResult {
     pub iterations: usize,
     /// Vertices used in the last fit.
     pub vertices_used: usize,
+    /// Heights with [`FitOptions::trend`]: the bend of the height field fitted with the face (the face
+    /// explains `h − trend`).
+    pub trend: Option<Trend>,
 }
 
 struct Ctx<'a> {
@@ -365,6 +407,7 @@ pub fn fit_face_space_points(
         rms_after: rms,
         iterations,
         vertices_used: targets.len(),
+        trend: None,
     })
 }
 
@@ -384,8 +427,8 @@ pub fn vertex_normals(vertices: &[[f64; 3]], triangles: &[[u32; 3]]) -> Vec<[f64
 struct Sample {
     i: usize,
     p: Vector3<f64>, // transformed vertex
-    h: f64,
-    g: [f64; 2], // height slope
+    h: f64,          // the height, less the trend
+    g: [f64; 2],     // its slope
 }
 
 fn sample_heights<F: Fn(f64, f64) -> Option<f64> + Sync>(
@@ -395,6 +438,7 @@ fn sample_heights<F: Fn(f64, f64) -> Option<f64> + Sync>(
     a: &[f64],
     o: &FitOptions,
     trim: bool,
+    trend: Option<&Trend>,
 ) -> Vec<Sample> {
     let verts = c.vertices(a);
     let normals = vertex_normals(&verts, &c.fs.triangles);
@@ -419,7 +463,8 @@ fn sample_heights<F: Fn(f64, f64) -> Option<f64> + Sync>(
                 (None, None) => None,
             }
         };
-        Some(Sample { i, p, h, g: [d(e, 0.0)?, d(0.0, e)?] })
+        let (bend, slope) = trend.map_or((0.0, [0.0; 2]), |t| (t.at(p.x, p.y), t.slope(p.x, p.y)));
+        Some(Sample { i, p, h: h - bend, g: [d(e, 0.0)? - slope[0], d(0.0, e)? - slope[1]] })
     };
     // Vertices in parallel, kept in their order.
     let mut out: Vec<Sample> = verts.par_iter().enumerate().filter_map(sample).collect();
@@ -444,14 +489,16 @@ fn heights_step(
     t: &Similarity,
     a: &[f64],
     o: &FitOptions,
-) -> Result<(Vec<f64>, Similarity), FaceSpaceError> {
-    let np = if !o.realign {
+    trend: Option<&Trend>,
+) -> Result<(Vec<f64>, Similarity, [f64; 3]), FaceSpaceError> {
+    let n_pose = if !o.realign {
         0
     } else if o.with_scale {
         7
     } else {
         6
     };
+    let np = n_pose + if trend.is_some() { 3 } else { 0 };
     let centre = s.iter().fold(Vector3::zeros(), |acc, s| acc + s.p) / s.len().max(1) as f64;
     let sr: Matrix3<f64> = t.rotation * t.scale;
     let mut ne = Normal::new(c.k, np);
@@ -472,8 +519,15 @@ fn heights_step(
     if np > 0 {
         for (n, smp) in s.iter().enumerate() {
             let (gx, gy) = (smp.g[0], smp.g[1]);
-            for (k, col) in pose_columns(&smp.p, &centre, o.with_scale).iter().enumerate() {
-                jac[(n, c.k + k)] = col.z - gx * col.x - gy * col.y;
+            if n_pose > 0 {
+                for (k, col) in pose_columns(&smp.p, &centre, o.with_scale).iter().enumerate() {
+                    jac[(n, c.k + k)] = col.z - gx * col.x - gy * col.y;
+                }
+            }
+            if let Some(t) = trend {
+                for (k, f) in t.basis(smp.p.x, smp.p.y).into_iter().enumerate() {
+                    jac[(n, c.k + n_pose + k)] = f;
+                }
             }
         }
     }
@@ -481,7 +535,21 @@ fn heights_step(
     ne.add_rows(&jac, &res);
     let (da, dp) = ne.solve(a, o.eta)?;
     let a2 = a.iter().zip(&da).map(|(a, d)| a + d).collect();
-    Ok((a2, update_pose(t, &dp, &centre)))
+    let dt = if trend.is_some() { [dp[n_pose], dp[n_pose + 1], dp[n_pose + 2]] } else { [0.0; 3] };
+    Ok((a2, update_pose(t, &dp[..n_pose], &centre), dt))
+}
+
+/// A similarity with its scale clamped to a range, about the centre of the samples (their placed points
+/// stay where they were, up to the change of scale).
+fn clamp_scale(t: Similarity, s: &[Sample], range: Option<[f64; 2]>) -> Similarity {
+    let Some([lo, hi]) = range else { return t };
+    let clamped = t.scale.clamp(lo, hi);
+    if clamped == t.scale || s.is_empty() {
+        return t;
+    }
+    let centre = s.iter().fold(Vector3::zeros(), |acc, s| acc + s.p) / s.len() as f64;
+    let f = clamped / t.scale;
+    Similarity { scale: clamped, rotation: t.rotation, translation: centre + (t.translation - centre) * f }
 }
 
 /// Fits α (and re-fits the alignment) to a height field `height(x, y)` (in the target frame;
@@ -506,25 +574,36 @@ pub fn fit_face_space<F: Fn(f64, f64) -> Option<f64> + Sync>(
     }
     let mut a = vec![0.0; c.k];
     let mut t = *initial;
-    let first = sample_heights(&c, &height, &t, &a, opts, false);
+    let first = sample_heights(&c, &height, &t, &a, opts, false, None);
     if first.len() < 8 {
         return Err(arg_err(format!("only {} model vertices fall on the height field", first.len())));
     }
+    let mut trend = opts.trend.then(|| {
+        let n = first.len() as f64;
+        let centre = first.iter().fold([0.0; 2], |c, s| [c[0] + s.p.x / n, c[1] + s.p.y / n]);
+        let r2 = first.iter().map(|s| (s.p.x - centre[0]).powi(2) + (s.p.y - centre[1]).powi(2)).sum::<f64>() / n;
+        Trend { centre, length: r2.sqrt().max(f64::MIN_POSITIVE), coefficients: [0.0; 3] }
+    });
     let rms_before = rms_heights(&first);
     let mut rms = rms_before;
     let mut iterations = 0;
     let mut used = first.len();
-    let mut s = sample_heights(&c, &height, &t, &a, opts, true);
+    let mut s = sample_heights(&c, &height, &t, &a, opts, true, trend.as_ref());
     for _ in 0..opts.iterations.max(1) {
         iterations += 1;
         if s.len() < 8 {
             return Err(arg_err(format!("only {} usable vertices left", s.len())));
         }
-        let (a2, t2) = heights_step(&c, &s, &t, &a, opts)?;
-        let step = a.iter().zip(&a2).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        let (a2, t2, dt) = heights_step(&c, &s, &t, &a, opts, trend.as_ref())?;
+        if let Some(tr) = &mut trend {
+            tr.coefficients.iter_mut().zip(dt).for_each(|(c, d)| *c += d);
+        }
+        let t2 = clamp_scale(t2, &s, opts.scale_range);
+        // With no coefficients (a pose-only fit) the step is the pose's: the RMS decides.
+        let step = a.iter().zip(&a2).map(|(x, y)| (x - y).abs()).fold(if c.k == 0 { 1.0 } else { 0.0 }, f64::max);
         (a, t) = (a2, t2);
         // These samples also start the next iteration.
-        s = sample_heights(&c, &height, &t, &a, opts, true);
+        s = sample_heights(&c, &height, &t, &a, opts, true, trend.as_ref());
         used = s.len();
         let r = rms_heights(&s);
         // The trimmed vertex set can flicker between iterations: also stop on a tiny step.
@@ -541,5 +620,6 @@ pub fn fit_face_space<F: Fn(f64, f64) -> Option<f64> + Sync>(
         rms_after: rms,
         iterations,
         vertices_used: used,
+        trend,
     })
 }

@@ -94,7 +94,22 @@ fn check_pca(
     if let Some((k, v)) = eig.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v > 0.0)) {
         return Err(model_err(format!("{what}.eigenvalues[{k}] = {v} is not a positive finite number")));
     }
+    check_finite(&format!("{what}.mean"), mean)?;
+    check_finite(&format!("{what}.basis"), basis.as_slice())?;
     check_tris(&format!("{what}.triangles"), tris, d / 3)
+}
+
+/// Refuses a NaN or infinite value, naming the array, the value's place and (for `3N` arrays) its vertex.
+fn check_finite(what: &str, values: &[f64]) -> Result<(), FaceSpaceError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(k) => Err(model_err(format!(
+            "{what}[{k}] = {} is not a finite number (vertex {}): the file is damaged or was written from \
+             an array with missing values",
+            values[k],
+            k / 3
+        ))),
+    }
 }
 
 pub(crate) fn check_tris(what: &str, tris: &[[u32; 3]], n: usize) -> Result<(), FaceSpaceError> {
@@ -254,6 +269,7 @@ impl FaceSpace {
             }
             Some(Expression::Blendshapes(bs)) => {
                 for (j, b) in bs.iter().enumerate() {
+                    check_finite(&format!("blendshape {j} ({})", b.name), &b.deformation)?;
                     if b.deformation.len() != d {
                         return Err(model_err(format!(
                             "blendshape {j} ({}) has length {}, shape dimension is {d}",

@@ -2,7 +2,7 @@
 //! told apart by their first bytes; expression blendshapes from a separate eos file.
 
 use crate::error::{Error, ErrorKind, Result};
-use crate::face::eos::{read_blendshapes, read_morphable_model, write_morphable_model};
+use crate::face::eos::{read_blendshapes, read_morphable_model, read_pca_model, write_morphable_model};
 use crate::face::format::{MAGIC, read_facespace, write_facespace};
 use crate::face::{Expression, FaceSpace};
 use std::path::Path;
@@ -29,13 +29,27 @@ fn format_of(bytes: &[u8]) -> Option<Format> {
 
 /// Decodes a face space from its bytes; `name` names the file in messages.
 pub fn decode_face_space(bytes: &[u8], name: &str) -> Result<FaceSpace> {
-    let formats = format!("hollowface reads eos/Surrey `.bin` model files and its own `{MAGIC}` files");
-    let Some(format) = format_of(bytes) else {
+    let formats = format!(
+        "hollowface reads eos/Surrey `.bin` model files, bare eos PCA models (`save_pca_model`) and its own `{MAGIC}` files"
+    );
+    // A bare eos `PcaModel` (what eos' `save_pca_model` writes, no class version in front): a shape-only
+    // face space. It is tried only when the bytes are not one of the two formats above, or (a model of
+    // one vertex starts with 3) when the model reader fails, and must parse to the last byte.
+    let format = format_of(bytes);
+    if format != Some(Format::Hollowface)
+        && (format.is_none() || read_morphable_model(bytes).is_err())
+        && let Ok(pca) = read_pca_model(bytes)
+    {
+        let fs = FaceSpace::from_pca(pca);
+        fs.validate().map_err(|e| Error::new(ErrorKind::Parse, format!("{name}: {e}")))?;
+        return Ok(fs);
+    }
+    let Some(format) = format else {
         let shown: String = bytes.iter().take(16).map(|b| format!("{b:02x}")).collect::<Vec<_>>().join(" ");
         return Err(Error::new(
             ErrorKind::Parse,
             format!(
-                "{name} is not a face space: it starts neither with `{MAGIC}` nor with an eos class version (1 to 4) but with the bytes {shown}; {formats}"
+                "{name} is not a face space: it starts neither with `{MAGIC}` nor with an eos class version (1 to 4) but with the bytes {shown}, and it is not a bare eos PCA model either; {formats}"
             ),
         ));
     };
@@ -111,5 +125,52 @@ mod tests {
         assert!(err.contains("g.bin is not a face space") && err.contains("09 00 00 00"), "{err}");
         let err = decode_face_space(&[1, 0, 0, 0, 1, 2], "h.bin").unwrap_err().to_string();
         assert!(err.contains("eos format"), "{err}");
+    }
+
+    /// A small shape model: two triangles over four vertices, two components.
+    fn shape() -> crate::face::PcaModel {
+        let mut basis = nalgebra::DMatrix::zeros(12, 2);
+        basis[(2, 0)] = 1.0;
+        basis[(5, 1)] = 1.0;
+        crate::face::PcaModel {
+            mean: vec![0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.5],
+            orthonormal_basis: basis,
+            eigenvalues: vec![4.0, 1.0],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+        }
+    }
+
+    #[test]
+    fn a_bare_eos_pca_model_is_a_shape_only_face_space() {
+        let pca = shape();
+        let bytes = crate::face::eos::write_pca_model(&pca);
+        let fs = decode_face_space(&bytes, "shape.bin").unwrap();
+        assert_eq!(fs.shape_model(), pca);
+        assert!(fs.expression.is_none() && fs.colour.is_none());
+        // Cut short, it is refused, naming the file.
+        let err = decode_face_space(&bytes[..bytes.len() - 3], "cut.bin").unwrap_err().to_string();
+        assert!(err.contains("cut.bin") && err.contains("bare eos PCA model"), "{err}");
+    }
+
+    #[test]
+    fn non_finite_values_are_refused() {
+        for (k, bad) in [(4, f32::NAN), (7, f32::INFINITY), (11, f32::NEG_INFINITY)] {
+            let mut pca = shape();
+            pca.mean[k] = bad as f64;
+            let bytes = crate::face::eos::write_pca_model(&pca);
+            let err = decode_face_space(&bytes, "bad.bin").unwrap_err().to_string();
+            assert!(err.contains("bad.bin") && err.contains(&format!("mean[{k}]")) && err.contains("finite"), "{err}");
+            // In a full model (eos, class version 1) and in hollowface's format alike.
+            let fs = FaceSpace::from_pca(pca.clone());
+            let eos = crate::face::eos::write_morphable_model_version(&fs, 1).unwrap();
+            let err = decode_face_space(&eos, "bad1.bin").unwrap_err().to_string();
+            assert!(err.contains("bad1.bin") && err.contains("finite"), "{err}");
+            let err = decode_face_space(&write_facespace(&fs), "bad.hfs").unwrap_err().to_string();
+            assert!(err.contains("bad.hfs") && err.contains("finite"), "{err}");
+        }
+        let mut pca = shape();
+        pca.orthonormal_basis[(3, 1)] = f64::NAN;
+        let err = decode_face_space(&crate::face::eos::write_pca_model(&pca), "b.bin").unwrap_err().to_string();
+        assert!(err.contains("basis") && err.contains("finite"), "{err}");
     }
 }

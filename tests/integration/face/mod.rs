@@ -6,6 +6,7 @@ mod common;
 mod eos_reader;
 mod facespace;
 mod format;
+mod placement;
 mod prior;
 mod project;
 mod smile_weights;
