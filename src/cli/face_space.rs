@@ -34,7 +34,9 @@ fn expression_names(fs: &FaceSpace) -> Vec<String> {
 fn repeated(flag: &str, what: &str) -> anyhow::Error {
     Error::new(
         ErrorKind::InvalidOptions,
-        format!("{flag} names `{what}` twice: give each once, with the weight you want (weights are not added up)"),
+        format!(
+            "{flag} names `{what}` twice: give each once, with the weight you want (weights are not added up)"
+        ),
     )
     .into()
 }

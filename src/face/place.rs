@@ -2,15 +2,18 @@
 //! vertex order, resolution or crop.
 //!
 //! The face space's mean is rendered as seen by the relief's viewer (its triangles that face +z, on a grid
-//! over its own outline), and that render is compared with the surface's heights over a set of scales,
-//! rolls about the view axis and translations ([`search_placement`]). A candidate is scored by the shape
-//! mismatch in the **face space's units**, `|(h(x, y) − s z − t_z) / s|`, over the render's points that
-//! fall on the surface (`t_z` their median offset; each point's square capped at a few percent of the
-//! face's size so that a crop's edge or a beard does not decide): dividing by the scale `s` is what keeps
-//! the search from collapsing the face to a speck, where every residual in the surface's units would
-//! vanish. At least [`SearchOptions::min_coverage`] of the render must land on the surface. The best
-//! candidates are refined by a pattern search; the height fit ([`crate::face::project::fit_face_space`])
-//! then refines the pose with the scale kept within [`SearchOptions::scale_tolerance`] of the search's.
+//! over its own outline; where it turns away, slope above [`MAX_FRONT_SLOPE`], it is left out), and the
+//! render's **slopes** are compared with the surface's over a set of scales, rolls about the view axis and
+//! translations ([`search_placement`]): a similarity turns slopes with the roll and keeps their size, and
+//! neither the height offset nor the smooth bend of a relief's perceived surface Ŝ (the source bent by its
+//! flattened outline, tens of millimetres on the Surrey smile example) changes them much, while the face's
+//! features (nose, eyes, mouth) fix scale and place. Each point's squared slope difference is capped (a
+//! crop's edge or a flattened mouth does not decide), and a point off the surface costs a fifth of the cap,
+//! so that the face does not hang off the surface, nor shrink into it (a shrunk face's slopes do not
+//! match). At least [`SearchOptions::min_coverage`] of the render must land on the surface. The best
+//! candidates are refined by a pattern search; the height fit ([`crate::face::project::fit_face_space`],
+//! with a quadratic bend of the surface beside the face) then refines the pose with the scale kept within
+//! [`SearchOptions::scale_tolerance`] of the search's.
 //!
 //! [`is_instance`] tells whether a mesh really is an instance of the face space (its vertices the face
 //! space's, one for one): the same vertex count, the same triangles, and positions within a tenth of the
@@ -75,7 +78,9 @@ pub struct Placement {
     pub candidates: usize,
 }
 
-/// What a render point off the surface costs, as a fraction of the capped mismatch.
+/// What a render point off the surface costs, as a fraction of the cap (measured on the Surrey mean,
+/// its front crop and eos' reference mesh at 256²: at 0.5 a crop's face shrank to a quarter; at 0 a whole
+/// head's grew by 1.9 with only its middle on the surface; at 0.2 all three land within 5 % of their scale).
 const OFF_SURFACE_COST: Real = 0.2;
 
 /// The steepest slope of the render that [`front_points`] keeps (a normal within about 56° of the view).
@@ -145,14 +150,14 @@ impl<F: Fn(Real, Real) -> Option<Real> + Sync> Scorer<'_, F> {
     /// The similarity of a pose, with the vertical offset `tz`.
     fn similarity(&self, p: &Pose, tz: Real) -> Similarity {
         let s = p.log_scale.exp();
-        let rotation = Matrix3::new(p.roll.cos(), -p.roll.sin(), 0.0, p.roll.sin(), p.roll.cos(), 0.0, 0.0, 0.0, 1.0);
+        let rotation =
+            Matrix3::new(p.roll.cos(), -p.roll.sin(), 0.0, p.roll.sin(), p.roll.cos(), 0.0, 0.0, 0.0, 1.0);
         let c = rotation * Vector3::new(self.centre[0], self.centre[1], 0.0) * s;
         Similarity { scale: s, rotation, translation: Vector3::new(p.at[0] - c.x, p.at[1] - c.y, tz) }
     }
     /// `(mean capped squared mismatch, tz, coverage)`, `None` below the coverage.
     fn score(&self, p: &Pose, points: &[[Real; 5]]) -> Option<(Real, Real, Real)> {
         let t = self.similarity(p, 0.0);
-        let s = t.scale;
         // The slopes: a similarity turns them with the roll and keeps their size, and neither the height
         // offset nor a smooth bend of the surface changes them much (the perceived surface is the source
         // bent by its flattened outline), while the face's features (nose, eyes, mouth) fix scale and place.
@@ -224,10 +229,13 @@ pub fn search_placement<F: Fn(Real, Real) -> Option<Real> + Sync>(
     options: &SearchOptions,
 ) -> Result<Placement, FaceSpaceError> {
     let front = front_points(&space.mean_vertices(), &space.triangles, 1500);
-    let (Some((ml, mh)), Some((tl, th))) =
-        (super::align::bounding_box(&front.iter().map(|q| [q[0], q[1], q[2]]).collect::<Vec<_>>()), super::align::bounding_box(surface))
-    else {
-        return Err(arg_err("the face space's mean shows nothing from the front (+z), or the surface is empty"));
+    let (Some((ml, mh)), Some((tl, th))) = (
+        super::align::bounding_box(&front.iter().map(|q| [q[0], q[1], q[2]]).collect::<Vec<_>>()),
+        super::align::bounding_box(surface),
+    ) else {
+        return Err(arg_err(
+            "the face space's mean shows nothing from the front (+z), or the surface is empty",
+        ));
     };
     let model_area = (mh[0] - ml[0]) * (mh[1] - ml[1]);
     let target_area = (th[0] - tl[0]) * (th[1] - tl[1]);
@@ -248,8 +256,9 @@ pub fn search_placement<F: Fn(Real, Real) -> Option<Real> + Sync>(
     // The candidates: scales × rolls × translations of the render's centre over the surface's box.
     let per_octave = options.scales_per_octave.max(1) as Real;
     let [lo, hi] = options.scale_span.map(|s| s.max(1e-6).log2() * per_octave);
-    let scales: Vec<Real> =
-        (lo.floor() as i64..=hi.ceil() as i64).map(|k| ratio.ln() + k as Real / per_octave * 2f64.ln()).collect();
+    let scales: Vec<Real> = (lo.floor() as i64..=hi.ceil() as i64)
+        .map(|k| ratio.ln() + k as Real / per_octave * 2f64.ln())
+        .collect();
     let n = options.translation_steps.max(2);
     let step = [(th[0] - tl[0]) / (n - 1) as Real, (th[1] - tl[1]) / (n - 1) as Real];
     let mut poses = Vec::new();

@@ -201,8 +201,9 @@ pub fn apply_face_prior(
             ("landmarks", t, rms)
         }
         Alignment::Icp => {
-            let found = search_placement(fs, &|x, y| sample(&field, x, y), &points, &SearchOptions::default())
-                .map_err(|e| placement_err("the search", e))?;
+            let found =
+                search_placement(fs, &|x, y| sample(&field, x, y), &points, &SearchOptions::default())
+                    .map_err(|e| placement_err("the search", e))?;
             scale_range = Some(found.scale_range);
             ("search", found.transform, Real::NAN)
         }
@@ -236,7 +237,11 @@ pub fn apply_face_prior(
         None => initial,
     };
     let fit = fit_face_space(fs, |x, y| sample(&field, x, y), &initial, &fit_options).map_err(|e| {
-        if scale_range.is_some() { placement_err("the fit", e) } else { face_err("fitting the face space", e) }
+        if scale_range.is_some() {
+            placement_err("the fit", e)
+        } else {
+            face_err("fitting the face space", e)
+        }
     })?;
     let face = fs.instance(&fit.coefficients, &[]).map_err(|e| face_err("the fitted face", e))?;
     let placed: Vec<Vec3> = face
@@ -303,14 +308,15 @@ pub fn apply_face_prior(
 }
 
 /// What to do when the face space cannot be placed.
-const PLACEMENT_HELP: &str =
-    "give --face-landmarks with --landmark-map, turn the mesh to face +Z (--yaw, --pitch), or leave out --face-space";
+const PLACEMENT_HELP: &str = "give --face-landmarks with --landmark-map, turn the mesh to face +Z (--yaw, --pitch), or leave out --face-space";
 
 /// A placement without landmarks that failed.
 fn placement_err(step: &str, e: super::FaceSpaceError) -> Error {
     Error::new(
         ErrorKind::InvalidMesh,
-        format!("the face prior could not place the face space on the surface ({step}: {e}); {PLACEMENT_HELP}"),
+        format!(
+            "the face prior could not place the face space on the surface ({step}: {e}); {PLACEMENT_HELP}"
+        ),
     )
 }
 
@@ -337,9 +343,11 @@ fn check_placement(
     let surface_cells = mask.iter().filter(|&&m| m).count().max(1);
     let of_face = on as Real / face_cells.max(1) as Real;
     let of_surface = on as Real / surface_cells as Real;
-    let (lo, hi) = placed.iter().fold((Vec3::repeat(Real::INFINITY), Vec3::repeat(Real::NEG_INFINITY)), |(lo, hi), p| {
-        (lo.inf(p), hi.sup(p))
-    });
+    let (lo, hi) = placed
+        .iter()
+        .fold((Vec3::repeat(Real::INFINITY), Vec3::repeat(Real::NEG_INFINITY)), |(lo, hi), p| {
+            (lo.inf(p), hi.sup(p))
+        });
     let size = (hi - lo).norm();
     let relative_rms = fit.rms_after / size;
     let scale = fit.transform.scale;
@@ -356,7 +364,7 @@ fn check_placement(
         ));
     }
     let mut warnings = Vec::new();
-    if !(relative_rms <= MAX_RELATIVE_FIT_RMS) {
+    if relative_rms.is_nan() || relative_rms > MAX_RELATIVE_FIT_RMS {
         warnings.push(Warning::new(
             "face prior",
             format!(

@@ -581,7 +581,8 @@ pub fn fit_face_space<F: Fn(f64, f64) -> Option<f64> + Sync>(
     let mut trend = opts.trend.then(|| {
         let n = first.len() as f64;
         let centre = first.iter().fold([0.0; 2], |c, s| [c[0] + s.p.x / n, c[1] + s.p.y / n]);
-        let r2 = first.iter().map(|s| (s.p.x - centre[0]).powi(2) + (s.p.y - centre[1]).powi(2)).sum::<f64>() / n;
+        let r2 =
+            first.iter().map(|s| (s.p.x - centre[0]).powi(2) + (s.p.y - centre[1]).powi(2)).sum::<f64>() / n;
         Trend { centre, length: r2.sqrt().max(f64::MIN_POSITIVE), coefficients: [0.0; 3] }
     });
     let rms_before = rms_heights(&first);
@@ -600,7 +601,8 @@ pub fn fit_face_space<F: Fn(f64, f64) -> Option<f64> + Sync>(
         }
         let t2 = clamp_scale(t2, &s, opts.scale_range);
         // With no coefficients (a pose-only fit) the step is the pose's: the RMS decides.
-        let step = a.iter().zip(&a2).map(|(x, y)| (x - y).abs()).fold(if c.k == 0 { 1.0 } else { 0.0 }, f64::max);
+        let step =
+            a.iter().zip(&a2).map(|(x, y)| (x - y).abs()).fold(if c.k == 0 { 1.0 } else { 0.0 }, f64::max);
         (a, t) = (a2, t2);
         // These samples also start the next iteration.
         s = sample_heights(&c, &height, &t, &a, opts, true, trend.as_ref());

@@ -159,7 +159,10 @@ mod tests {
             pca.mean[k] = bad as f64;
             let bytes = crate::face::eos::write_pca_model(&pca);
             let err = decode_face_space(&bytes, "bad.bin").unwrap_err().to_string();
-            assert!(err.contains("bad.bin") && err.contains(&format!("mean[{k}]")) && err.contains("finite"), "{err}");
+            assert!(
+                err.contains("bad.bin") && err.contains(&format!("mean[{k}]")) && err.contains("finite"),
+                "{err}"
+            );
             // In a full model (eos, class version 1) and in hollowface's format alike.
             let fs = FaceSpace::from_pca(pca.clone());
             let eos = crate::face::eos::write_morphable_model_version(&fs, 1).unwrap();
@@ -170,7 +173,8 @@ mod tests {
         }
         let mut pca = shape();
         pca.orthonormal_basis[(3, 1)] = f64::NAN;
-        let err = decode_face_space(&crate::face::eos::write_pca_model(&pca), "b.bin").unwrap_err().to_string();
+        let err =
+            decode_face_space(&crate::face::eos::write_pca_model(&pca), "b.bin").unwrap_err().to_string();
         assert!(err.contains("basis") && err.contains("finite"), "{err}");
     }
 }

@@ -177,7 +177,8 @@ fn only_a_real_instance_takes_the_correspondence_path() {
     assert!(is_instance(&fs, &m, &fs.triangles));
     // A +2σ face turned, moved and scaled is still one, with its triangles in another order.
     let face = fs.instance(&[2.0, 2.0, 2.0], &[]).unwrap();
-    let moved: Vec<[f64; 3]> = face.iter().map(|p| [0.01 * p[1] + 0.5 * p[0] + 3.0, 0.5 * p[1] - 0.01 * p[0], 0.5 * p[2]]).collect();
+    let moved: Vec<[f64; 3]> =
+        face.iter().map(|p| [0.01 * p[1] + 0.5 * p[0] + 3.0, 0.5 * p[1] - 0.01 * p[0], 0.5 * p[2]]).collect();
     let mut triangles = fs.triangles.clone();
     triangles.reverse();
     assert!(is_instance(&fs, &moved, &triangles));
@@ -213,7 +214,8 @@ fn a_surface_that_is_no_face_fails_loudly() {
             triangles.push([k(i, j), k(i + 1, j + 1), k(i, j + 1)]);
         }
     }
-    let rest = Mesh::new(MeshParts { positions: positions.clone(), triangles, ..MeshParts::default() }).unwrap();
+    let rest =
+        Mesh::new(MeshParts { positions: positions.clone(), triangles, ..MeshParts::default() }).unwrap();
     let bent: Vec<Vec3> = positions.iter().map(|p| p + Vec3::new(0.0, 0.0, 0.02 * p.x.max(0.0))).collect();
     let animation = Animation::new(rest, vec![Pose { name: "bend".into(), positions: bent }]).unwrap();
     match prior_on(&fs, &animation) {
@@ -292,7 +294,16 @@ fn a_failed_placement_is_an_error_on_the_command_line() {
     // A box seen from the front, turning: a flat front with a step, nothing like a face.
     let mut s = String::from("# a box\n");
     let (w, h, d) = (150.0, 190.0, 20.0);
-    for (x, y, z) in [(0.0, 0.0, 0.0), (w, 0.0, 0.0), (w, h, 0.0), (0.0, h, 0.0), (0.0, 0.0, d), (w, 0.0, d), (w, h, d), (0.0, h, d)] {
+    for (x, y, z) in [
+        (0.0, 0.0, 0.0),
+        (w, 0.0, 0.0),
+        (w, h, 0.0),
+        (0.0, h, 0.0),
+        (0.0, 0.0, d),
+        (w, 0.0, d),
+        (w, h, d),
+        (0.0, h, d),
+    ] {
         s += &format!("v {x} {y} {z}\n");
     }
     s += "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
@@ -309,13 +320,25 @@ fn a_failed_placement_is_an_error_on_the_command_line() {
         .collect();
     std::fs::write(tmp.join("turned.obj"), turned).unwrap();
     let shape = dir.join("sfm_shape_3448.bin");
-    let args =
-        ["relief", "--mesh", "box.obj", "--pose", "turned.obj", "--face-space", shape.to_str().unwrap(), "-o", "out"];
+    let args = [
+        "relief",
+        "--mesh",
+        "box.obj",
+        "--pose",
+        "turned.obj",
+        "--face-space",
+        shape.to_str().unwrap(),
+        "-o",
+        "out",
+    ];
     let out = crate::util::hollowface(tmp.path(), &args);
     let stderr = String::from_utf8_lossy(&out.stderr);
     println!("{stderr}");
     if out.status.success() {
-        assert!(stderr.contains("warning") && stderr.contains("face prior"), "a box fitted silently: {stderr}");
+        assert!(
+            stderr.contains("warning") && stderr.contains("face prior"),
+            "a box fitted silently: {stderr}"
+        );
     } else {
         assert_eq!(out.status.code(), Some(1), "{stderr}");
         assert!(stderr.contains("face prior") && stderr.contains("--face-landmarks"), "{stderr}");
