@@ -2,7 +2,7 @@
 //! vertex order, resolution or crop.
 //!
 //! The face space's mean is rendered as seen by the relief's viewer (its triangles that face +z, on a grid
-//! over its own outline; where it turns away, slope above [`MAX_FRONT_SLOPE`], it is left out), and the
+//! over its own outline; where it turns away, slope above 1.5, it is left out), and the
 //! render's **slopes** are compared with the surface's over a set of scales, rolls about the view axis and
 //! translations ([`search_placement`]): a similarity turns slopes with the roll and keeps their size, and
 //! neither the height offset nor the smooth bend of a relief's perceived surface Ŝ (the source bent by its
@@ -87,7 +87,7 @@ const OFF_SURFACE_COST: Real = 0.2;
 const MAX_FRONT_SLOPE: Real = 1.5;
 
 /// Points of the mean face's render from +z (the relief's viewer) where it faces the viewer (slope up to
-/// [`MAX_FRONT_SLOPE`]), about `count` of them, evenly spread, in the face space's frame.
+/// 1.5), about `count` of them, evenly spread, in the face space's frame.
 /// Each point is `[x, y, z, ∂z/∂x, ∂z/∂y]`.
 pub fn front_points(vertices: &[[Real; 3]], triangles: &[[u32; 3]], count: usize) -> Vec<[Real; 5]> {
     let Some((lo, hi)) = super::align::bounding_box(vertices) else { return Vec::new() };

@@ -36,20 +36,24 @@ pub fn decode_face_space(bytes: &[u8], name: &str) -> Result<FaceSpace> {
     // face space. It is tried only when the bytes are not one of the two formats above, or (a model of
     // one vertex starts with 3) when the model reader fails, and must parse to the last byte.
     let format = format_of(bytes);
-    if format != Some(Format::Hollowface)
-        && (format.is_none() || read_morphable_model(bytes).is_err())
-        && let Ok(pca) = read_pca_model(bytes)
-    {
-        let fs = FaceSpace::from_pca(pca);
-        fs.validate().map_err(|e| Error::new(ErrorKind::Parse, format!("{name}: {e}")))?;
-        return Ok(fs);
+    let mut pca_error = None;
+    if format != Some(Format::Hollowface) && (format.is_none() || read_morphable_model(bytes).is_err()) {
+        match read_pca_model(bytes) {
+            Ok(pca) => {
+                let fs = FaceSpace::from_pca(pca);
+                fs.validate().map_err(|e| Error::new(ErrorKind::Parse, format!("{name}: {e}")))?;
+                return Ok(fs);
+            }
+            Err(e) => pca_error = Some(e),
+        }
     }
     let Some(format) = format else {
         let shown: String = bytes.iter().take(16).map(|b| format!("{b:02x}")).collect::<Vec<_>>().join(" ");
         return Err(Error::new(
             ErrorKind::Parse,
             format!(
-                "{name} is not a face space: it starts neither with `{MAGIC}` nor with an eos class version (1 to 4) but with the bytes {shown}, and it is not a bare eos PCA model either; {formats}"
+                "{name} is not a face space: it starts neither with `{MAGIC}` nor with an eos class version (1 to 4) but with the bytes {shown}, and it is not a bare eos PCA model either ({}); {formats}",
+                pca_error.map_or_else(String::new, |e| e.to_string())
             ),
         ));
     };
@@ -165,7 +169,11 @@ mod tests {
             );
             // In a full model (eos, class version 1) and in hollowface's format alike.
             let fs = FaceSpace::from_pca(pca.clone());
-            let eos = crate::face::eos::write_morphable_model_version(&fs, 1).unwrap();
+            // The writer refuses the value: patch it into a good file (class version, rows, columns, then
+            // the mean's f32s).
+            let mut eos =
+                crate::face::eos::write_morphable_model_version(&FaceSpace::from_pca(shape()), 1).unwrap();
+            eos[12 + 4 * k..16 + 4 * k].copy_from_slice(&bad.to_le_bytes());
             let err = decode_face_space(&eos, "bad1.bin").unwrap_err().to_string();
             assert!(err.contains("bad1.bin") && err.contains("finite"), "{err}");
             let err = decode_face_space(&write_facespace(&fs), "bad.hfs").unwrap_err().to_string();
