@@ -3,8 +3,20 @@
 //! `gx(i, j) = (h(i, j+1) − h(i, j)) / s` lives on the edge from a cell to its right neighbour and
 //! `gy(i, j) = (h(i+1, j) − h(i, j)) / s` on the edge to the lower neighbour (row `i + 1` is below).
 //! As in digital bas-relief (Weyrich et al., *Digital bas-relief from 3D scenes*, 2007), an edge that crosses
-//! the silhouette, or whose slope exceeds a threshold (an ear in front of a head), gets gradient 0, so the
-//! relief rises from the background plane and occluding parts do not stand on each other.
+//! the silhouette, or that crosses an occlusion (an ear in front of a head), gets gradient 0, so the relief
+//! rises from the background plane and occluding parts do not stand on each other.
+//!
+//! An occlusion is a jump in depth between two surfaces, not a steep surface: an edge is a jump when its
+//! slope is large against the cell (above [`GradientOptions::discontinuity_slope`]) *and* the jump is not
+//! continued by its neighbours along the same line: the edges just before and just after it (inside the
+//! mask) rise in the jump's direction by less than [`GradientOptions::continuation_ratio`] times its slope,
+//! i.e. the surfaces on both sides turn away from it. A jump of height `Δ` has slope `Δ / s`, which grows as
+//! the cells shrink while its neighbours keep the surfaces' own slopes, so every jump is found once the
+//! cells are fine enough, one edge per cell of its contour (the count doubles when the resolution does). A
+//! steep but continuous surface (a rim, a ramp, a wall a few cells wide) has neighbours about as steep as
+//! itself and keeps its gradients, at any resolution; so does the last edge before a round silhouette,
+//! whose slope is at most 1 + √2 ≈ 2.4 times the edge's before it (`h ∝ √d` at the rim). Edges next to the
+//! silhouette count the outside as not continuing the jump.
 
 use crate::heightfield::{Grid, HeightField};
 use crate::math::Real;
@@ -23,25 +35,42 @@ pub struct EdgeField {
 #[non_exhaustive]
 #[derive(Clone, Debug)]
 pub struct GradientOptions {
-    /// Slopes (unitless) above this are occlusion jumps and set to 0. Default value:
-    /// [`GradientOptions::DEFAULT_DISCONTINUITY_SLOPE`] (about 79°).
+    /// Slopes (unitless) above this may be occlusion jumps: those not continued by their neighbours are set to
+    /// 0. Default value: [`GradientOptions::DEFAULT_DISCONTINUITY_SLOPE`] (about 79°).
     pub discontinuity_slope: Real,
+    /// A neighbouring edge continues a steep edge (which then is no jump) when it rises in the same direction
+    /// by more than this times the steep edge's slope. Default value:
+    /// [`GradientOptions::DEFAULT_CONTINUATION_RATIO`]; 0 flags only edges whose neighbours are level or
+    /// turn back, and any ratio of 1 or more flags every steep edge (the plain threshold).
+    pub continuation_ratio: Real,
 }
 
 impl GradientOptions {
     /// Default discontinuity threshold.
     pub const DEFAULT_DISCONTINUITY_SLOPE: Real = 5.0;
+    /// Default continuation ratio: a jump's neighbours must be at least three times less steep. The last
+    /// edge of a round silhouette is at most 2.4 times as steep as the one before it, so it is kept.
+    pub const DEFAULT_CONTINUATION_RATIO: Real = 1.0 / 3.0;
 
     /// Sets the discontinuity threshold.
     pub fn with_discontinuity_slope(mut self, slope: Real) -> Self {
         self.discontinuity_slope = slope;
         self
     }
+
+    /// Sets the continuation ratio.
+    pub fn with_continuation_ratio(mut self, ratio: Real) -> Self {
+        self.continuation_ratio = ratio;
+        self
+    }
 }
 
 impl Default for GradientOptions {
     fn default() -> Self {
-        GradientOptions { discontinuity_slope: Self::DEFAULT_DISCONTINUITY_SLOPE }
+        GradientOptions {
+            discontinuity_slope: Self::DEFAULT_DISCONTINUITY_SLOPE,
+            continuation_ratio: Self::DEFAULT_CONTINUATION_RATIO,
+        }
     }
 }
 
@@ -50,10 +79,33 @@ impl Default for GradientOptions {
 pub struct GradientReport {
     /// Edges between a masked and an unmasked cell (gradient 0).
     pub silhouette_edges: usize,
-    /// Edges inside the mask whose slope exceeded the threshold (gradient 0).
+    /// Edges inside the mask found to be occlusion jumps (gradient 0).
     pub discontinuity_edges: usize,
+    /// Edges inside the mask steeper than the threshold but continued by a neighbour (kept: steep surfaces).
+    pub steep_edges_kept: usize,
     /// Largest kept slope.
     pub max_slope: Real,
+}
+
+/// Whether the steep edge from `a` to `b` (slope `slope`) is an occlusion jump: neither the edge into `a`
+/// from `before` nor the edge from `b` to `after` (each `None` off the grid) continues it.
+fn is_jump(
+    field: &HeightField,
+    before: Option<usize>,
+    (a, b): (usize, usize),
+    after: Option<usize>,
+    slope: Real,
+    options: &GradientOptions,
+) -> bool {
+    if options.continuation_ratio >= 1.0 {
+        return true;
+    }
+    let inv = 1.0 / field.grid.cell_size;
+    let limit = options.continuation_ratio * slope.abs();
+    let continues = |p: usize, q: usize| {
+        field.mask[p] && field.mask[q] && (field.height[q] - field.height[p]) * inv * slope.signum() > limit
+    };
+    !(before.is_some_and(|p| continues(p, a)) || after.is_some_and(|q| continues(b, q)))
 }
 
 /// The edge gradients of a height field, with jumps removed.
@@ -63,30 +115,37 @@ pub fn gradients(field: &HeightField, options: &GradientOptions) -> (EdgeField, 
     let mut out = EdgeField { gx: vec![0.0; n], gy: vec![0.0; n] };
     let mut report = GradientReport::default();
     let inv = 1.0 / g.cell_size;
-    let edge = |a: usize, b: usize, slot: &mut Real, report: &mut GradientReport| match (
-        field.mask[a],
-        field.mask[b],
-    ) {
+    let edge = |before: Option<usize>,
+                (a, b): (usize, usize),
+                after: Option<usize>,
+                slot: &mut Real,
+                report: &mut GradientReport| match (field.mask[a], field.mask[b]) {
         (true, true) => {
             let slope = (field.height[b] - field.height[a]) * inv;
             if slope.abs() > options.discontinuity_slope {
-                report.discontinuity_edges += 1;
-            } else {
-                *slot = slope;
-                report.max_slope = report.max_slope.max(slope.abs());
+                if is_jump(field, before, (a, b), after, slope, options) {
+                    report.discontinuity_edges += 1;
+                    return;
+                }
+                report.steep_edges_kept += 1;
             }
+            *slot = slope;
+            report.max_slope = report.max_slope.max(slope.abs());
         }
         (false, false) => {}
         _ => report.silhouette_edges += 1,
     };
+    let w = g.width;
     for i in 0..g.height {
-        for j in 0..g.width {
+        for j in 0..w {
             let a = g.index(i, j);
-            if j + 1 < g.width {
-                edge(a, a + 1, &mut out.gx[a], &mut report);
+            if j + 1 < w {
+                let (before, after) = ((j > 0).then(|| a - 1), (j + 2 < w).then(|| a + 2));
+                edge(before, (a, a + 1), after, &mut out.gx[a], &mut report);
             }
             if i + 1 < g.height {
-                edge(a, a + g.width, &mut out.gy[a], &mut report);
+                let (before, after) = ((i > 0).then(|| a - w), (i + 2 < g.height).then(|| a + 2 * w));
+                edge(before, (a, a + w), after, &mut out.gy[a], &mut report);
             }
         }
     }
@@ -191,6 +250,85 @@ pub fn divergence(grid: &Grid, mask: &[bool], g: &EdgeField) -> Vec<Real> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A square grid over [−1, 1]² at `n` cells a side, every cell masked, heights from `h(x, y)`.
+    fn field(n: usize, h: &dyn Fn(Real, Real) -> Real) -> HeightField {
+        let s = 2.0 / n as Real;
+        let grid = Grid { width: n, height: n, cell_size: s, origin_x: -1.0, origin_y: 1.0 };
+        let mut f = HeightField::empty(grid);
+        for i in 0..n {
+            for j in 0..n {
+                let (x, y) = grid.center(i, j);
+                let k = grid.index(i, j);
+                f.mask[k] = true;
+                f.height[k] = h(x, y);
+            }
+        }
+        f
+    }
+
+    #[test]
+    fn a_step_is_a_jump_and_its_count_follows_its_contour() {
+        // A disc of radius 0.5 raised by 0.3 on a gentle slope: an occluding outline of length π.
+        let disc = |x: Real, y: Real| 0.2 * x + if x * x + y * y < 0.25 { 0.3 } else { 0.0 };
+        let count = |n: usize| gradients(&field(n, &disc), &GradientOptions::default()).1;
+        let (a, b) = (count(256), count(512));
+        assert!(a.discontinuity_edges > 0 && a.steep_edges_kept == 0, "{a:?}");
+        // Edges crossing a circle: about 8 r / s (4 r / s each way).
+        let expected = |n: usize| 8.0 * 0.5 * n as Real / 2.0;
+        for (r, n) in [(&a, 256), (&b, 512)] {
+            let ratio = r.discontinuity_edges as Real / expected(n);
+            assert!((0.97..1.03).contains(&ratio), "{n}: {} edges, {ratio}", r.discontinuity_edges);
+        }
+        let growth = b.discontinuity_edges as Real / a.discontinuity_edges as Real;
+        assert!((1.9..2.1).contains(&growth), "doubling the resolution: × {growth}");
+        // The jump is gone from the gradients; the slope around it is kept.
+        let (g, report) = gradients(&field(256, &disc), &GradientOptions::default());
+        assert!((report.max_slope - 0.2).abs() < 1e-9, "{report:?}");
+        assert!(g.gx.iter().chain(&g.gy).all(|v| v.abs() <= 0.2 + 1e-9));
+    }
+
+    #[test]
+    fn a_steep_smooth_rim_is_kept_at_every_resolution() {
+        // A smooth wall rising by 1.6 with slope up to 8 over about 0.3 (a tanh), and a round dome whose
+        // rim is vertical at the outline (h = √(r² − ρ²) inside the mask only).
+        let wall = |x: Real, _: Real| 0.8 * (10.0 * x).tanh();
+        for n in [128, 512, 2048] {
+            let (g, report) = gradients(&field(n, &wall), &GradientOptions::default());
+            assert_eq!(report.discontinuity_edges, 0, "{n}: {report:?}");
+            assert!(report.steep_edges_kept > 0, "{n}: the wall must be steeper than the threshold");
+            assert!(report.max_slope > 7.5, "{n}: {report:?}");
+            assert!(g.gx.iter().any(|v| *v > 7.5));
+        }
+        for n in [256, 1024] {
+            let mut f = field(n, &|x, y| (0.81 - x * x - y * y).max(0.0).sqrt());
+            for (m, h) in f.mask.iter_mut().zip(&f.height) {
+                *m = *h > 0.0;
+            }
+            let report = gradients(&f, &GradientOptions::default()).1;
+            assert_eq!(report.discontinuity_edges, 0, "{n}: {report:?}");
+            assert!(report.steep_edges_kept > 0, "{n}: {report:?}");
+        }
+        // The plain threshold (a ratio of 1) flags the wall, and more of it at finer cells.
+        let plain = GradientOptions::default().with_continuation_ratio(1.0);
+        let (a, b) = (
+            gradients(&field(512, &wall), &plain).1.discontinuity_edges,
+            gradients(&field(1024, &wall), &plain).1.discontinuity_edges,
+        );
+        assert!(a > 0 && b as Real > 3.5 * a as Real, "{a} → {b}");
+    }
+
+    #[test]
+    fn a_one_cell_fin_is_a_jump_on_both_sides() {
+        // A fin one cell wide, high above a flat surface: both its edges are jumps, though they are steep
+        // neighbours of each other (they turn back, they do not continue).
+        let mut f = field(64, &|_, _| 0.0);
+        for i in 0..64 {
+            f.height[i * 64 + 30] = 1.0;
+        }
+        let report = gradients(&f, &GradientOptions::default()).1;
+        assert_eq!(report.discontinuity_edges, 2 * 64, "{report:?}");
+    }
 
     #[test]
     fn signed_gradients_are_eq_11_step_by_step() {

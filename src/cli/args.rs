@@ -89,7 +89,8 @@ pub struct ReliefTuning {
     /// Relative residual at which the Poisson solve stops.
     #[arg(long, default_value_t = 1e-8)]
     pub tolerance: f64,
-    /// Slopes steeper than this (unitless) count as occlusion jumps and are flattened.
+    /// Slopes steeper than this (unitless) count as occlusion jumps, and are flattened, where the edges before
+    /// and after them rise in their direction by less than a third of their slope (not a steep rim).
     #[arg(long, default_value_t = hollowface::gradient::GradientOptions::DEFAULT_DISCONTINUITY_SLOPE)]
     pub discontinuity_slope: f64,
     /// Turn the mesh about the vertical (Y) axis before viewing it from +Z, in degrees (for meshes that face elsewhere).
@@ -208,6 +209,9 @@ pub struct PreviewTuning {
     /// Milliseconds per GIF frame.
     #[arg(long, default_value_t = 120)]
     pub frame_ms: u32,
+    /// The share of the relief's visible area (0 to 1) whose hiding marks the area onset of self-occlusion.
+    #[arg(long, default_value_t = hollowface::preview::OcclusionOptions::DEFAULT_HIDDEN_SHARE)]
+    pub hidden_share: f64,
 }
 
 /// `hollowface preview`.

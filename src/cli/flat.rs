@@ -81,7 +81,7 @@ pub fn summary(flat: &FlatPrint) -> String {
             if r.regions.len() == 1 { "" } else { "s" },
             100.0 * r.non_planar_fraction,
             r.depth_mm
-        )
+        ) + &joined_note(flat)
     };
     format!(
         "{:.1} × {:.1} mm poster on {} sheet{} of {}; {regions}",
@@ -90,6 +90,21 @@ pub fn summary(flat: &FlatPrint) -> String {
         r.sheets[0] * r.sheets[1],
         if r.sheets[0] * r.sheets[1] == 1 { "" } else { "s" },
         r.paper
+    )
+}
+
+/// Says which regions share an insert (their flanges would have overlapped), if any do.
+fn joined_note(flat: &FlatPrint) -> String {
+    let joined: Vec<&str> =
+        flat.inserts.iter().filter(|i| i.regions.len() > 1).map(|i| i.label.as_str()).collect();
+    if joined.is_empty() {
+        return String::new();
+    }
+    format!(
+        "; {} insert{} ({}: regions closer than two flanges share one)",
+        flat.inserts.len(),
+        if flat.inserts.len() == 1 { "" } else { "s" },
+        flat.inserts.iter().map(|i| i.label.as_str()).collect::<Vec<_>>().join(", ")
     )
 }
 

@@ -32,6 +32,14 @@ pub fn options(tuning: &PreviewTuning) -> Result<PreviewOptions> {
         .into());
     }
     options.pitch_degrees = tuning.view_pitch;
+    if !(tuning.hidden_share > 0.0 && tuning.hidden_share < 1.0) {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!("--hidden-share {} must lie strictly between 0 and 1 (0.005 is 0.5 %)", tuning.hidden_share),
+        )
+        .into());
+    }
+    options = options.with_hidden_share(tuning.hidden_share);
     if !(16..=8192).contains(&tuning.size) {
         return Err(Error::new(
             ErrorKind::InvalidOptions,
@@ -215,8 +223,13 @@ pub fn run_preview(args: &PreviewArgs, ui: &Ui) -> Result<Value> {
 pub fn render_summary(r: &PreviewReport) -> String {
     let occlusion = r.occlusion.map_or(String::new(), |o| {
         format!(
-            "; self-occlusion from {:.1}° (yaw) and {:.1}° (pitch), max slope {:.2}",
-            o.yaw_onset_degrees, o.pitch_onset_degrees, o.max_slope
+            "; self-occlusion from {:.1}° (yaw) and {:.1}° (pitch) at one cell, {}% of the area hidden from {:.1}° (yaw) and {:.1}° (pitch), max slope {:.2}",
+            o.yaw_onset_degrees,
+            o.pitch_onset_degrees,
+            o.hidden_share * 100.0,
+            o.yaw_area_onset_degrees,
+            o.pitch_area_onset_degrees,
+            o.max_slope
         )
     });
     format!("{} frames of {}² px, {} triangles{occlusion}", r.angles.len(), r.size, r.triangle_count)

@@ -6,9 +6,17 @@
 //! only the moving regions (the eyes of a portrait, the head of the bunny) need a 3-D part. Coordinates:
 //! the poster's millimetres with x to the right from its left edge; the poster image and its sheets use y
 //! down from the top edge (like SVG), the inserts' STL uses y up from the bottom edge, so an insert lies
-//! exactly where its hole is.
+//! exactly where its hole is. The report's coordinates (a region's bounds and cut line) are in the
+//! inserts' frame, y up from the poster's bottom edge, so that they can be compared with the STLs; the
+//! drawing uses [`Region::page_outline_mm`], y down.
+//!
+//! Regions whose inserts' flanges would overlap behind the poster share one insert ([`join`]); the
+//! inserts' backs are checked not to overlap before anything is returned.
 
+mod join;
 mod poster;
+
+pub use join::{back_triangles, check_no_overlap, grow, insert_groups, triangles_overlap};
 
 pub use crate::heightfield::{RegionCells, find_regions, polygon_area, region_label};
 pub use poster::{Sheet, crop_mm, draw_poster, draw_sheet, plan_sheets, sample_rect};
@@ -84,17 +92,29 @@ pub struct Region {
     pub area_mm2: Real,
     /// Lowest and highest height inside it, mm (negative: behind the poster's plane).
     pub height_range_mm: [Real; 2],
-    /// Bounding box in poster mm (y down): x0, y0, x1, y1.
+    /// Bounding box in poster mm, in the inserts' frame (x from the poster's left edge, y up from its bottom
+    /// edge, as in the STLs): x0, y0, x1, y1 with x0 < x1, y0 < y1.
     pub bounds_mm: [Real; 4],
-    /// The cut line in poster mm (y down), a closed polygon.
+    /// The cut line in poster mm, in the inserts' frame (y up), a closed polygon, counter-clockwise.
     pub outline_mm: Vec<[Real; 2]>,
+    /// The label of the insert that sits behind this hole (`A`, or `A+B` when the flanges of two close
+    /// regions would overlap and they share one insert).
+    pub insert: String,
+    /// The cut line on the page: poster mm with y down from the poster's top edge (for drawing).
+    #[serde(skip)]
+    pub page_outline_mm: Vec<[Real; 2]>,
+    /// The bounding box on the page (y down): x0, y0, x1, y1.
+    #[serde(skip)]
+    pub page_bounds_mm: [Real; 4],
 }
 
-/// The insert of a region: a solid registered to the poster.
+/// The insert of a region, or of regions too close for an insert each: a solid registered to the poster.
 #[derive(Clone, Debug)]
 pub struct Insert {
-    /// The region's label.
+    /// Its label: the region's, or its regions' joined by `+` (`A+B`).
     pub label: String,
+    /// The labels of the regions it sits behind.
+    pub regions: Vec<String>,
     /// The solid in poster mm: x from the poster's left edge, y up from its bottom edge, its back at z = 0.
     pub solid: Solid,
     /// The solid's figures.
@@ -141,6 +161,11 @@ pub struct FlatReport {
     pub deepened_by: Option<Real>,
     /// Each insert's solid.
     pub inserts: Vec<SolidReport>,
+    /// Each insert's label, in the order of `inserts` (`A+B` for regions joined into one insert).
+    pub insert_labels: Vec<String>,
+    /// The clearance kept between the flanges of separate inserts, mm: regions closer than two flanges and
+    /// this share an insert.
+    pub insert_clearance_mm: Real,
 }
 
 /// A flat print: the poster and its inserts.
@@ -152,7 +177,8 @@ pub struct FlatPrint {
     pub poster: crate::io::image::RgbImage,
     /// The sheets the poster is printed on.
     pub sheets: Vec<Sheet>,
-    /// One insert per region, in the order of `report.regions`.
+    /// One insert per region, or per group of regions whose flanges would overlap, in the order of their
+    /// first region in `report.regions`.
     pub inserts: Vec<Insert>,
     /// The figures.
     pub report: FlatReport,
@@ -291,26 +317,51 @@ pub fn make_flat(
     }
     let (lo, hi) = mm_relief.field.height_range();
     let regions_cells = find_regions(&mm_relief.field, &moving);
+    let poster_h = poster_mm[1];
     let to_mm = |p: &[f64; 2]| [(p[0] + 0.5) * cs, (p[1] + 0.5) * cs];
-    let regions: Vec<Region> = regions_cells
+    let up = |p: [Real; 2]| [p[0], poster_h - p[1]];
+    // Regions closer than two flanges and the clearance share an insert.
+    let flange = flange_cells(options.flange_mm, cs);
+    let clearance = clearance_cells(flange, cs);
+    let groups = insert_groups(&regions_cells, reach_cells(flange, clearance));
+    let mut regions: Vec<Region> = regions_cells
         .iter()
         .enumerate()
         .map(|(k, r)| {
-            let outline_mm: Vec<[Real; 2]> = r.outline.iter().map(to_mm).collect();
+            let page_outline_mm: Vec<[Real; 2]> = r.outline.iter().map(to_mm).collect();
             let [r0, r1, c0, c1] = r.bounds;
+            let page_bounds_mm =
+                [c0 as Real * cs, r0 as Real * cs, (c1 + 1) as Real * cs, (r1 + 1) as Real * cs];
+            // The cut line traced with y down and counter-clockwise in y up: mirrored, it turns the other way.
+            let mut outline_mm: Vec<[Real; 2]> = page_outline_mm.iter().map(|p| up(*p)).collect();
+            outline_mm.reverse();
             Region {
                 label: region_label(k),
-                area_mm2: polygon_area(&outline_mm).abs(),
+                area_mm2: polygon_area(&page_outline_mm).abs(),
                 height_range_mm: r.height_range,
-                bounds_mm: [c0 as Real * cs, r0 as Real * cs, (c1 + 1) as Real * cs, (r1 + 1) as Real * cs],
+                bounds_mm: [page_bounds_mm[0], poster_h - page_bounds_mm[3], page_bounds_mm[2], poster_h - page_bounds_mm[1]],
                 outline_mm,
+                insert: String::new(),
+                page_outline_mm,
+                page_bounds_mm,
             }
         })
         .collect();
-    let mut inserts = Vec::with_capacity(regions.len());
-    for (r, cells) in regions.iter().zip(&regions_cells) {
-        inserts.push(make_insert(&mm_relief.field, cells, r, printer, options, paper.dpi)?);
+    let mut inserts = Vec::with_capacity(groups.len());
+    for group in &groups {
+        let labels: Vec<String> = group.iter().map(|&k| regions[k].label.clone()).collect();
+        let label = labels.join("+");
+        for &k in group {
+            regions[k].insert = label.clone();
+        }
+        let cells: Vec<&RegionCells> = group.iter().map(|&k| &regions_cells[k]).collect();
+        let spec = InsertSpec { label, regions: labels, flange_cells: flange, clearance_cells: clearance };
+        inserts.push(make_insert(&mm_relief.field, &cells, &spec, printer, options, paper.dpi)?);
     }
+    let insert_labels: Vec<String> = inserts.iter().map(|i: &Insert| i.label.clone()).collect();
+    let footprints: Vec<_> =
+        inserts.iter().map(|i| back_triangles(&i.solid.positions, &i.solid.triangles, 1e-9)).collect();
+    check_no_overlap(&insert_labels, &footprints, 1e-6)?;
     let moving_area: usize = regions_cells.iter().map(|r| r.count).sum();
     let poster = draw_poster(&mm_relief.field, poster_px);
     let (sheets, landscape, grid) = plan_sheets(paper, poster_mm, options.overlap_mm)?;
@@ -330,6 +381,8 @@ pub fn make_flat(
         compression,
         deepened_by,
         inserts: inserts.iter().map(|i| i.report.clone()).collect(),
+        insert_labels,
+        insert_clearance_mm: clearance as Real * cs,
         regions,
     };
     Ok(FlatPrint { relief: mm_relief, poster, sheets, inserts, report })
@@ -346,20 +399,58 @@ fn mask_height_rows(field: &HeightField) -> usize {
     }
 }
 
-/// One region's insert: its relief inside the hole, a flat flange around it, walls and a flat back.
+/// The clearance kept between separate inserts' flanges for cutting and placing them, mm.
+pub const INSERT_CLEARANCE_MM: Real = 1.0;
+
+/// A flange's width in whole cells (at least one).
+fn flange_cells(flange_mm: Real, cs: Real) -> usize {
+    (flange_mm / cs).ceil().max(1.0) as usize
+}
+
+/// The growth radius of the silhouette plate for a margin of `flange` cells, as [`build_solid`] takes it.
+fn plate_radius(flange: usize) -> Real {
+    (flange as Real - 0.5 + 1e-9).floor().max(1.0)
+}
+
+/// The clearance in cells: [`INSERT_CLEARANCE_MM`], and no more than a joined insert's bridge allows (the
+/// bridge's cells, within half the reach of two regions, must lie within two plate radii of each).
+fn clearance_cells(flange: usize, cs: Real) -> usize {
+    let most = (1.8 * plate_radius(flange) - 2.0).floor().max(0.0) as usize;
+    ((INSERT_CLEARANCE_MM / cs).ceil() as usize).min(most)
+}
+
+/// Two cut lines closer than this (cells) give overlapping inserts: each plate reaches its radius beyond its
+/// cut line, and up to a tenth of it more where its outline is simplified.
+fn reach_cells(flange: usize, clearance: usize) -> Real {
+    2.2 * plate_radius(flange) + clearance as Real
+}
+
+/// What an insert is made of besides its regions' cells.
+struct InsertSpec {
+    label: String,
+    regions: Vec<String>,
+    flange_cells: usize,
+    clearance_cells: usize,
+}
+
+/// One insert behind one or more regions: their relief inside the holes, a flat flange around them (and
+/// across the paper between them), walls and a flat back.
 fn make_insert(
     field: &HeightField,
-    cells: &RegionCells,
-    region: &Region,
+    group: &[&RegionCells],
+    spec: &InsertSpec,
     printer: &PrinterProfile,
     options: &FlatOptions,
     dpi: Real,
 ) -> Result<Insert> {
     let g = field.grid;
     let cs = g.cell_size;
-    let flange_cells = (options.flange_mm / cs).ceil().max(1.0) as usize;
+    let flange_cells = spec.flange_cells;
     let pad = flange_cells + 2;
-    let [r0, r1, c0, c1] = cells.bounds;
+    let bounds = group.iter().map(|r| r.bounds).fold([usize::MAX, 0, usize::MAX, 0], |a, b| {
+        [a[0].min(b[0]), a[1].max(b[1]), a[2].min(b[2]), a[3].max(b[3])]
+    });
+    let [r0, r1, c0, c1] = bounds;
     // The sub-grid may run past the poster's edge: those cells are simply outside the mask.
     let (w, h) = (c1 - c0 + 1 + 2 * pad, r1 - r0 + 1 + 2 * pad);
     let sub = Grid {
@@ -369,18 +460,35 @@ fn make_insert(
         origin_x: g.origin_x + (c0 as Real - pad as Real) * cs,
         origin_y: g.origin_y - (r0 as Real - pad as Real) * cs,
     };
+    let cell_at = |i: usize, j: usize| {
+        let (gi, gj) = (r0 as i64 + i as i64 - pad as i64, c0 as i64 + j as i64 - pad as i64);
+        (gi >= 0 && gj >= 0 && gi < g.height as i64 && gj < g.width as i64)
+            .then(|| g.index(gi as usize, gj as usize))
+    };
     let mut f = HeightField::empty(sub);
+    let mut own = vec![vec![false; w * h]; group.len()];
     for i in 0..h {
         for j in 0..w {
-            let (gi, gj) = (r0 as i64 + i as i64 - pad as i64, c0 as i64 + j as i64 - pad as i64);
-            if gi < 0 || gj < 0 || gi >= g.height as i64 || gj >= g.width as i64 {
-                continue;
+            let Some(k) = cell_at(i, j) else { continue };
+            for (r, cells) in group.iter().zip(&mut own) {
+                if r.cells[k] {
+                    let s = i * w + j;
+                    cells[s] = true;
+                    f.mask[s] = true;
+                    f.height[s] = field.height[k];
+                }
             }
-            let k = g.index(gi as usize, gj as usize);
-            if cells.cells[k] {
-                let s = i * w + j;
+        }
+    }
+    if group.len() > 1 {
+        // The bridge: cells within half the reach of two of the regions, on the poster's plane (height 0),
+        // so that the flanges grow into one plate.
+        let half = 0.5 * reach_cells(flange_cells, spec.clearance_cells) + 1.0;
+        let near: Vec<Vec<bool>> = own.iter().map(|c| grow(c, w, h, half)).collect();
+        for s in 0..w * h {
+            if !f.mask[s] && near.iter().filter(|n| n[s]).count() >= 2 {
                 f.mask[s] = true;
-                f.height[s] = field.height[k];
+                f.height[s] = 0.0;
             }
         }
     }
@@ -390,7 +498,7 @@ fn make_insert(
         .with_outline(PlateOutline::Silhouette)
         .with_margin(flange_cells as Real * cs);
     let (mut solid, report) =
-        build_solid(&f, &solid_options).map_err(|e| e.context(format!("insert {}", region.label)))?;
+        build_solid(&f, &solid_options).map_err(|e| e.context(format!("insert {}", spec.label)))?;
     let [sx, sy, sz] = report.size;
     let [bx, by, bz] = printer.build_volume_mm;
     let fits = (sx <= bx && sy <= by) || (sx <= by && sy <= bx);
@@ -398,8 +506,15 @@ fn make_insert(
         return Err(Error::new(
             ErrorKind::InvalidOptions,
             format!(
-                "region {} needs an insert of {sx:.1} × {sy:.1} × {sz:.1} mm, larger than the {} builds ({bx} × {by} × {bz} mm): print the poster smaller (--height-mm) or choose a larger printer",
-                region.label, printer.name
+                "{} {sx:.1} × {sy:.1} × {sz:.1} mm, larger than the {} builds ({bx} × {by} × {bz} mm): print the poster smaller (--height-mm) or choose a larger printer",
+                match spec.regions.as_slice() {
+                    [one] => format!("region {one} needs an insert of"),
+                    many => format!(
+                        "regions {} are too close for an insert each (their flanges would overlap) and need one insert of",
+                        many.join(", ")
+                    ),
+                },
+                printer.name
             ),
         ));
     }
@@ -418,5 +533,5 @@ fn make_insert(
     let poster_h = g.origin_y;
     let rect = [lo[0], poster_h - hi[1], hi[0], poster_h - lo[1]];
     let decal = field.albedo.as_ref().map(|_| (poster::sample_rect(field, rect, dpi), rect));
-    Ok(Insert { label: region.label.clone(), solid, report, plane_z_mm, decal })
+    Ok(Insert { label: spec.label.clone(), regions: spec.regions.clone(), solid, report, plane_z_mm, decal })
 }

@@ -270,7 +270,7 @@ pub fn draw_sheet(
     // Cut lines.
     for r in regions {
         let mut pb = PathBuilder::new();
-        for (k, p) in r.outline_mm.iter().enumerate() {
+        for (k, p) in r.page_outline_mm.iter().enumerate() {
             let (x, y) = to_px(*p);
             if k == 0 { pb.move_to(x, y) } else { pb.line_to(x, y) }
         }
@@ -330,7 +330,7 @@ pub fn draw_sheet(
     let scale = ((3.0 * ppm) / 7.0).round().max(1.0) as u32;
     for r in regions {
         let (tw, th) = (text_width(&r.label, scale) as Real / ppm, text_height(scale) as Real / ppm);
-        let [bx0, by0, bx1, _] = r.bounds_mm;
+        let [bx0, by0, bx1, _] = r.page_bounds_mm;
         let mut x = bx1 + 1.0;
         if x + tw > rect[2] {
             x = bx0 - 1.0 - tw;

@@ -54,12 +54,12 @@ pub fn sheet_svg(
         .set("fill", "#000");
     for r in regions {
         let mut d = String::new();
-        for (k, p) in r.outline_mm.iter().enumerate() {
+        for (k, p) in r.page_outline_mm.iter().enumerate() {
             d.push_str(&format!("{}{} {} ", if k == 0 { "M" } else { "L" }, mm(p[0] + ox), mm(p[1] + oy)));
         }
         d.push('Z');
         cut = cut.add(Path::new().set("id", format!("cut-{}", r.label)).set("d", d));
-        let [bx0, by0, bx1, by1] = r.bounds_mm;
+        let [bx0, by0, bx1, by1] = r.page_bounds_mm;
         if bx1 >= x0 && bx0 <= x1 && by1 >= y0 && by0 <= y1 {
             let (x, anchor) = if bx1 + 6.0 <= x1 { (bx1 + 1.0, "start") } else { (bx0 - 1.0, "end") };
             labels = labels.add(

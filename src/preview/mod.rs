@@ -6,7 +6,10 @@ pub mod font;
 mod occlusion;
 
 pub use font::{draw_text, text_height, text_width};
-pub use occlusion::{OcclusionReport, occlusion_onset};
+pub use occlusion::{
+    AREA_SCAN_STEP_DEGREES, OcclusionOptions, OcclusionReport, ViewSide, hidden_share, occlusion_onset,
+    occlusion_onset_with,
+};
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::heatmap::{ColorScale, heat_map};
@@ -37,6 +40,8 @@ pub struct PreviewOptions {
     /// A heat map of the motion model's residual per cell (a relief folder's `heat_residual.png`), shown
     /// beside the heat maps of w and λ on a relief's contact sheet. Default value: `None`.
     pub residual_map: Option<RgbImage>,
+    /// The self-occlusion measures' options (the share of the visible area for the area onset).
+    pub occlusion: OcclusionOptions,
 }
 
 impl PreviewOptions {
@@ -63,6 +68,12 @@ impl PreviewOptions {
         self
     }
 
+    /// Sets the share of the visible area whose hiding marks the area onset of self-occlusion.
+    pub fn with_hidden_share(mut self, share: Real) -> Self {
+        self.occlusion = self.occlusion.with_hidden_share(share);
+        self
+    }
+
     /// Sets the contact sheet's cell size.
     pub fn with_sheet_cell(mut self, size: usize) -> Self {
         self.sheet_cell = size;
@@ -81,6 +92,7 @@ impl Default for PreviewOptions {
             light: Light::default_preview(),
             supersampling: 2,
             residual_map: None,
+            occlusion: OcclusionOptions::default(),
         }
     }
 }
@@ -262,7 +274,7 @@ pub fn preview_relief_each(
     on_frame: &mut dyn FnMut(Frame) -> Result<()>,
 ) -> Result<PreviewSheet> {
     check(options)?;
-    let figures = relief_figures(relief, options.sheet_cell);
+    let figures = relief_figures(relief, options);
     let mesh = RenderMesh::from_height_field(&relief.field);
     preview_grid_mesh(mesh, figures, animation, options, on_frame)
 }
@@ -278,7 +290,7 @@ pub fn preview_relief_owned(
     on_frame: &mut dyn FnMut(Frame) -> Result<()>,
 ) -> Result<PreviewSheet> {
     check(options)?;
-    let figures = relief_figures(&relief, options.sheet_cell);
+    let figures = relief_figures(&relief, options);
     let Relief { mut field, .. } = relief;
     field.weight = Vec::new();
     let mesh = RenderMesh::from_height_field(&field);
@@ -294,13 +306,14 @@ struct ReliefFigures {
     occlusion: OcclusionReport,
 }
 
-fn relief_figures(relief: &Relief, cell: usize) -> ReliefFigures {
+fn relief_figures(relief: &Relief, options: &PreviewOptions) -> ReliefFigures {
+    let cell = options.sheet_cell;
     let field = &relief.field;
     let g = &field.grid;
     let heat_w = heat_map(g, &field.weight, &field.mask, ColorScale::Sequential, 0.0, 1.0);
     let heat_w = fit(&heat_w, cell);
     let heat_l = heat_map(g, &relief.lambda, &field.mask, ColorScale::Diverging, -1.0, 1.0);
-    ReliefFigures { heat_w, heat_lambda: fit(&heat_l, cell), occlusion: occlusion_onset(field) }
+    ReliefFigures { heat_w, heat_lambda: fit(&heat_l, cell), occlusion: occlusion_onset_with(field, &options.occlusion) }
 }
 
 /// The sweep (each frame handed to `on_frame`) and the contact sheet of a relief's render mesh.

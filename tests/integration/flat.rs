@@ -100,21 +100,26 @@ fn inserts_are_watertight_and_sit_on_their_cut_lines() {
     flat_options.size = PosterSize::Width(60.0);
     let flat =
         make_flat(&relief, &a4(), &printer("prusa-mk4"), &flat_options, &mut PoissonSolver::new()).unwrap();
-    let poster_h = flat.report.poster_mm[1];
     let tmp = TempDir::new("flat-inserts");
+    // Twelve mm apart, the eyes' flanges (5 mm each) and the clearance (1 mm) leave room for two inserts.
+    assert_eq!(flat.inserts.len(), 2);
     for (insert, region) in flat.inserts.iter().zip(&flat.report.regions) {
+        assert_eq!(insert.label, region.label);
+        assert_eq!(region.insert, region.label);
         assert!(insert.report.checks.is_valid(), "{:?}", insert.report.checks);
         let path = tmp.join(&format!("insert-{}.stl", insert.label));
         std::fs::write(&path, hollowface::io::stl::encode_stl(&insert.solid).unwrap()).unwrap();
         check_admesh(&path);
         // Every vertex of the insert's relief (off the poster's plane) lies inside the cut line, 0.1 mm slack,
         // and the raised part spans the cut line's extent to 0.1 mm: the insert is registered to its hole.
+        // The report's cut line is in the STL's frame (y up from the poster's bottom edge).
         let cut = &region.outline_mm;
+        assert!(polygon_area(cut) > 0.0, "counter-clockwise with y up");
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for p in &insert.solid.positions {
             // The relief's vertices: off the plane (the flange) and above the back (z = 0).
             if (p.z - insert.plane_z_mm).abs() > 1e-9 && p.z > 1e-9 {
-                let q = [p.x, poster_h - p.y];
+                let q = [p.x, p.y];
                 assert!(
                     inside(cut, q) || distance_to_polygon(cut, q) <= 0.1,
                     "insert {} vertex {q:?} is {} mm outside its cut line",
@@ -127,6 +132,7 @@ fn inserts_are_watertight_and_sit_on_their_cut_lines() {
         }
         let [x0, y0, x1, y1] = bounds(cut);
         assert!(lo[0] >= x0 - 0.1 && lo[1] >= y0 - 0.1 && hi[0] <= x1 + 0.1 && hi[1] <= y1 + 0.1);
+        assert_eq!(region.bounds_mm, [x0, y0, x1, y1], "the bounds are the cut line's, in the same frame");
         // Registration: the insert's deepest point lies over the relief's deepest cell of the region.
         let deepest =
             insert.solid.positions.iter().filter(|p| p.z > 1e-9).min_by(|a, b| a.z.total_cmp(&b.z)).unwrap();
@@ -136,7 +142,7 @@ fn inserts_are_watertight_and_sit_on_their_cut_lines() {
             for j in 0..g.width {
                 let (x, y) = g.center(i, j);
                 let h = flat.relief.field.height[g.index(i, j)];
-                if inside(cut, [x, poster_h - y]) && h < best {
+                if inside(cut, [x, y]) && h < best {
                     (best, at) = (h, [x, y]);
                 }
             }
@@ -152,15 +158,107 @@ fn inserts_are_watertight_and_sit_on_their_cut_lines() {
             deepest.y
         );
         assert!((insert.plane_z_mm - deepest.z + best).abs() <= insert.report.max_top_error + 1e-9);
-        // The cut line is the disc, at its place on the poster (y down from the top).
+        // The cut line is the disc, at its place on the poster (y up from the bottom, as the source's y).
         let centre = [(x0 + x1) / 2.0, (y0 + y1) / 2.0];
-        assert!(eyes.iter().any(|e| (e[0] - centre[0]).abs() < 0.1 && (40.0 - e[1] - centre[1]).abs() < 0.1));
+        assert!(eyes.iter().any(|e| (e[0] - centre[0]).abs() < 0.1 && (e[1] - centre[1]).abs() < 0.1));
         assert!(((x1 - x0) / 2.0 - radius).abs() < 0.1);
         // The flange: the solid reaches the flange width beyond the cut line.
         let sx = insert.report.size[0];
         assert!(sx >= 2.0 * (radius + flat_options.flange_mm) - 0.2, "{sx}");
         assert!(polygon_area(cut).abs() > 0.0);
     }
+}
+
+/// Two discs of radius 4 mm whose holes are 3 mm apart (centres at 20 and 31 mm) on the two-eye plane.
+fn close_eyes() -> HeightField {
+    let (mut f, _, _) = two_eyes();
+    let g = f.grid;
+    for i in 0..g.height {
+        for j in 0..g.width {
+            let (x, y) = g.center(i, j);
+            let k = g.index(i, j);
+            let near = [20.0, 31.0].iter().any(|cx| (x - cx).powi(2) + (y - 20.0).powi(2) <= 16.0);
+            f.weight[k] = if near { 1.0 } else { 0.0 };
+        }
+    }
+    f
+}
+
+#[test]
+fn close_regions_share_one_insert_whose_footprint_overlaps_nothing() {
+    let options = ReliefOptions::default().with_mode(ReliefMode::Flat);
+    let (relief, _) = make_relief(&close_eyes(), &options, &mut PoissonSolver::new()).unwrap();
+    let mut flat_options = FlatOptions::default();
+    flat_options.size = PosterSize::Width(60.0);
+    let flat =
+        make_flat(&relief, &a4(), &printer("prusa-mk4"), &flat_options, &mut PoissonSolver::new()).unwrap();
+    let report = &flat.report;
+    assert_eq!(report.regions.len(), 2, "two holes");
+    // 3 mm apart, two 5 mm flanges would overlap by 7 mm: one insert behind both holes.
+    assert_eq!(flat.inserts.len(), 1);
+    let insert = &flat.inserts[0];
+    assert_eq!(insert.label, "A+B");
+    assert_eq!(insert.regions, ["A", "B"]);
+    assert_eq!(report.insert_labels, ["A+B"]);
+    assert!(report.regions.iter().all(|r| r.insert == "A+B"));
+    assert!(insert.report.checks.is_valid(), "{:?}", insert.report.checks);
+    let tmp = TempDir::new("flat-joined");
+    let path = tmp.join("insert-A+B.stl");
+    std::fs::write(&path, hollowface::io::stl::encode_stl(&insert.solid).unwrap()).unwrap();
+    check_admesh(&path);
+    // The written STL's bounding box, read back, against the report's bounds (the same frame): both cut
+    // lines inside it with the flange around them (to a cell and a half, where the outline is traced).
+    let stl = std::fs::read(&path).unwrap();
+    let (lo, hi) = stl_bounds(&stl);
+    let union = report.regions.iter().map(|r| r.bounds_mm).fold(
+        [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY],
+        |a, b| [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])],
+    );
+    let flange = flat_options.flange_mm;
+    let cell = flat.relief.field.grid.cell_size;
+    for (got, want) in [
+        (lo[0], union[0] - flange),
+        (lo[1], union[1] - flange),
+        (hi[0], union[2] + flange),
+        (hi[1], union[3] + flange),
+    ] {
+        assert!((got - want).abs() <= 1.5 * cell + 0.05, "STL box {lo:?}–{hi:?} vs bounds {union:?} ± flange");
+    }
+    // Each hole's relief lies inside its own cut line, in the STL's frame.
+    for p in insert.solid.positions.iter().filter(|p| (p.z - insert.plane_z_mm).abs() > 1e-9 && p.z > 1e-9) {
+        let q = [p.x, p.y];
+        assert!(
+            report.regions.iter().any(|r| inside(&r.outline_mm, q) || distance_to_polygon(&r.outline_mm, q) <= 0.1),
+            "vertex {q:?} outside both cut lines"
+        );
+    }
+    // The paper between the holes is covered by the insert's back (one solid behind both).
+    let back = hollowface::flat::back_triangles(&insert.solid.positions, &insert.solid.triangles, 1e-9);
+    let mid = [25.5, 20.0];
+    assert!(back.iter().any(|t| in_triangle(t, mid)), "the bridge between the holes");
+}
+
+/// The bounding box of a binary STL's vertices.
+fn stl_bounds(bytes: &[u8]) -> ([f64; 3], [f64; 3]) {
+    let n = u32::from_le_bytes(bytes[80..84].try_into().unwrap()) as usize;
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for t in 0..n {
+        for v in 0..3 {
+            for a in 0..3 {
+                let at = 84 + t * 50 + 12 + v * 12 + a * 4;
+                let x = f32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as f64;
+                lo[a] = lo[a].min(x);
+                hi[a] = hi[a].max(x);
+            }
+        }
+    }
+    (lo, hi)
+}
+
+fn in_triangle(t: &[[f64; 2]; 3], p: [f64; 2]) -> bool {
+    let side = |a: [f64; 2], b: [f64; 2]| (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+    let (d0, d1, d2) = (side(t[0], t[1]), side(t[1], t[2]), side(t[2], t[0]));
+    (d0 >= 0.0 && d1 >= 0.0 && d2 >= 0.0) || (d0 <= 0.0 && d1 <= 0.0 && d2 <= 0.0)
 }
 
 fn inside(poly: &[[f64; 2]], p: [f64; 2]) -> bool {

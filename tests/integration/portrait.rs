@@ -147,8 +147,21 @@ fn the_command_reaches_the_canvas_depth_and_writes_everything() {
     let target = report["canvas"]["target_depth_mm"].as_f64().unwrap();
     assert!((depth - target).abs() <= 0.02 * target, "depth {depth} vs {target}");
     assert!(report["fit"]["reprojection_mean_relative"].as_f64().unwrap() <= 0.03);
-    // The eyes are the flat print's two raised regions.
+    // The eyes are the flat print's two raised regions. A few millimetres apart, their flanges would
+    // overlap behind the poster (by 75.7 mm² at 1024², with an insert each): they share one insert.
     assert_eq!(report["flat"]["regions"].as_array().unwrap().len(), 2, "{}", report["flat"]);
+    assert_eq!(report["flat"]["insert_labels"], serde_json::json!(["A+B"]), "{}", report["flat"]);
+    // The report's bounds are in the STL's frame: both holes lie inside the insert's footprint.
+    let stl = hollowface::io::stl::decode_stl(&std::fs::read(tmp.join("ml/flat/insert-A+B.stl")).unwrap(), "insert")
+        .unwrap();
+    let (lo, hi) = stl.positions().iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| {
+        ([lo[0].min(p.x), lo[1].min(p.y)], [hi[0].max(p.x), hi[1].max(p.y)])
+    });
+    for region in report["flat"]["regions"].as_array().unwrap() {
+        let b: Vec<f64> = region["bounds_mm"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        assert!(b[0] > lo[0] && b[1] > lo[1] && b[2] < hi[0] && b[3] < hi[1], "{b:?} outside {lo:?}–{hi:?}");
+        assert_eq!(region["insert"], "A+B");
+    }
     // The memory estimate made before the raster is within 25 % of the run's measured peak.
     let memory = &report["memory"];
     if let (Some(estimate), Some(peak)) = (memory["estimate_bytes"].as_f64(), memory["peak_bytes"].as_f64()) {
@@ -162,12 +175,13 @@ fn the_command_reaches_the_canvas_depth_and_writes_everything() {
         "ml/portrait_canvas.png",
         "ml/relief/relief.json",
         "ml/flat/poster.png",
-        "ml/flat/insert-A.stl",
+        "ml/flat/insert-A+B.stl",
         "ml/preview/contact_sheet.png",
     ] {
         assert!(files.contains(&f.to_string()), "{f} missing");
     }
     super::util::check_admesh(&tmp.join("ml/portrait_canvas.stl"));
+    super::util::check_admesh(&tmp.join("ml/flat/insert-A+B.stl"));
 }
 
 #[test]

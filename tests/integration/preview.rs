@@ -103,6 +103,33 @@ fn self_occlusion_onset_is_atan_of_the_inverse_slope() {
     }
 }
 
+#[test]
+fn the_area_onset_of_the_bunny_does_not_depend_on_the_resolution() {
+    // The single-cell onset is one steep edge (an outline step whose slope grows as the cells shrink); the
+    // angle at which 0.5 % of the visible area hides is a property of the shape.
+    let animation = hollowface::demo::bunny_animation().unwrap();
+    let w = solve_weights(&animation, &WeightsOptions::default()).unwrap().values;
+    let onsets = |resolution: usize| {
+        let raster = RasterOptions::default().with_resolution(resolution);
+        let (field, _, _) = rasterize(animation.rest(), &w, &raster).unwrap();
+        let (relief, _) = make_relief(&field, &ReliefOptions::default(), &mut PoissonSolver::new()).unwrap();
+        occlusion_onset(&relief.field)
+    };
+    let (a, b) = (onsets(512), onsets(1024));
+    for (x, y, what) in [
+        (a.yaw_positive_area_degrees, b.yaw_positive_area_degrees, "yaw +"),
+        (a.yaw_negative_area_degrees, b.yaw_negative_area_degrees, "yaw −"),
+        (a.pitch_positive_area_degrees, b.pitch_positive_area_degrees, "pitch +"),
+        (a.pitch_negative_area_degrees, b.pitch_negative_area_degrees, "pitch −"),
+    ] {
+        assert!((x - y).abs() <= 1.0, "{what}: {x:.2}° at 512², {y:.2}° at 1024²");
+        assert!(x < 90.0, "{what}: the bunny hides 0.5 % somewhere below 90°");
+    }
+    assert_eq!(a.hidden_share, 0.005);
+    // The area onset comes after the single-cell one.
+    assert!(b.yaw_area_onset_degrees >= b.yaw_onset_degrees, "{b:?}");
+}
+
 /// The bunny example at a small size, for reference images.
 fn bunny_preview() -> hollowface::preview::Preview {
     let animation = hollowface::demo::bunny_animation().unwrap();

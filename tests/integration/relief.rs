@@ -1,7 +1,8 @@
 //! The relief stage (eqs. 3–5): exactness of the integration and its invariants.
 
-use hollowface::gradient::{divergence, gradients, scale_by_lambda};
-use hollowface::heightfield::{Grid, HeightField};
+use hollowface::gradient::{GradientOptions, divergence, gradients, scale_by_lambda};
+use hollowface::heightfield::{Grid, HeightField, RasterOptions, rasterize};
+use hollowface::weights::{WeightsOptions, solve_weights};
 use hollowface::relief::{Relief, ReliefMode, ReliefOptions, lambda_field, make_relief};
 use hollowface::solver::{PoissonSolver, apply_operator};
 
@@ -125,7 +126,52 @@ fn occlusion_jumps_are_flattened() {
     }
     let options = ReliefOptions::default();
     let (r, report) = make_relief(&f, &options, &mut PoissonSolver::new()).unwrap();
-    assert!(report.gradient.discontinuity_edges > 0);
+    // One jump edge per row the step crosses (the ellipse spans about 28 of the 64 rows).
+    let rows = (0..64).filter(|i| f.mask[i * 64 + 31] && f.mask[i * 64 + 32]).count();
+    assert_eq!(report.gradient.discontinuity_edges, rows);
     assert!(report.depth < 5.0, "the step is gone: depth {}", report.depth);
     assert!(r.field.max_slope() < options.gradient.discontinuity_slope);
+}
+
+#[test]
+fn a_steep_smooth_ramp_keeps_its_slope() {
+    // A mesa 12 high whose smooth rim (a tanh over about 3 units, 6 cells of 0.5) at radius 8 rises with
+    // slopes up to 8: steeper than the threshold, but continuous, so λ ≡ 1 gives it back exactly.
+    let mut f = ellipse_field(96, 96, &|_, _| 0.0);
+    let g = f.grid;
+    for i in 0..g.height {
+        for j in 0..g.width {
+            let (x, y) = g.center(i, j);
+            let r = (x * x + y * y).sqrt();
+            f.height[g.index(i, j)] += 6.0 * (1.0 - ((r - 8.0) / 0.75).tanh());
+        }
+    }
+    let r = solve(&f, ReliefMode::Object, 1e-12);
+    let options = ReliefOptions::default();
+    let (_, report) = make_relief(&f, &options, &mut PoissonSolver::new()).unwrap();
+    assert_eq!(report.gradient.discontinuity_edges, 0, "{:?}", report.gradient);
+    assert!(report.gradient.steep_edges_kept > 0, "the ramp must be steeper than the threshold");
+    check_scaled(&f, &r, 1.0);
+    assert!(r.field.max_slope() > 7.0, "the ramp keeps its slope: {}", r.field.max_slope());
+}
+
+#[test]
+fn the_jump_count_follows_the_outline_on_the_bunny() {
+    // The built-in bunny's jumps (its ears and head in front of its body) form lines: doubling the
+    // resolution doubles their edges. The plain threshold also flags its steep rims, an area that
+    // quadruples.
+    let animation = hollowface::demo::bunny_animation().unwrap();
+    let w = solve_weights(&animation, &WeightsOptions::default()).unwrap().values;
+    let count = |resolution: usize, options: &GradientOptions| {
+        let raster = RasterOptions::default().with_resolution(resolution);
+        let (field, _, _) = rasterize(animation.rest(), &w, &raster).unwrap();
+        gradients(&field, options).1
+    };
+    let (a, b) = (count(512, &GradientOptions::default()), count(1024, &GradientOptions::default()));
+    let growth = b.discontinuity_edges as f64 / a.discontinuity_edges as f64;
+    assert!(a.discontinuity_edges > 100, "{a:?}");
+    assert!((1.6..2.5).contains(&growth), "{a:?} → {b:?}: × {growth}");
+    let plain = GradientOptions::default().with_continuation_ratio(1.0);
+    let (pa, pb) = (count(512, &plain), count(1024, &plain));
+    assert!(pb.discontinuity_edges as f64 > 3.0 * pa.discontinuity_edges as f64, "{pa:?} → {pb:?}");
 }
