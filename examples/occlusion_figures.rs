@@ -20,7 +20,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (field, _, _) = rasterize(animation.rest(), &weights.values, &options)?;
         let plain = GradientOptions::default().with_continuation_ratio(1.0);
         let (_, old) = gradients(&field, &plain);
-        for (name, gradient) in [("plain threshold", plain), ("neighbours turn away", GradientOptions::default())] {
+        for (name, gradient) in
+            [("plain threshold", plain), ("neighbours turn away", GradientOptions::default())]
+        {
             let mut options = ReliefOptions::default();
             options.gradient = gradient;
             let (relief, report) = make_relief_owned(field.clone(), &options, &mut PoissonSolver::new())?;

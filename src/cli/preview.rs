@@ -35,7 +35,10 @@ pub fn options(tuning: &PreviewTuning) -> Result<PreviewOptions> {
     if !(tuning.hidden_share > 0.0 && tuning.hidden_share < 1.0) {
         return Err(Error::new(
             ErrorKind::InvalidOptions,
-            format!("--hidden-share {} must lie strictly between 0 and 1 (0.005 is 0.5 %)", tuning.hidden_share),
+            format!(
+                "--hidden-share {} must lie strictly between 0 and 1 (0.005 is 0.5 %)",
+                tuning.hidden_share
+            ),
         )
         .into());
     }

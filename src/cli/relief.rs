@@ -237,12 +237,13 @@ fn build(
     let demo_field = preview.is_some().then(|| field.clone());
     let (relief, relief_report) = make_relief_owned(field, &options, &mut PoissonSolver::new())?;
     stage.done(format!(
-        "{} mode, λ in [{:.2}, {:.2}], depth {:.4}, {} jumps flattened; solver {} iterations, residual {:.1e}",
+        "{} mode, λ in [{:.2}, {:.2}], depth {:.4}, {} jumps flattened ({} steep edges kept); solver {} iterations, residual {:.1e}",
         mode.name(),
         relief_report.lambda_range[0],
         relief_report.lambda_range[1],
         relief_report.depth,
         relief_report.gradient.discontinuity_edges,
+        relief_report.gradient.steep_edges_kept,
         relief_report.solver.iterations,
         relief_report.solver.relative_residual
     ));

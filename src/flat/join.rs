@@ -13,7 +13,7 @@ use crate::heightfield::RegionCells;
 use crate::math::{Real, Vec3};
 
 /// The least distance between two cut lines' segments (in their units).
-fn outline_distance(a: &[[Real; 2]], b: &[[Real; 2]]) -> Real {
+pub fn outline_distance(a: &[[Real; 2]], b: &[[Real; 2]]) -> Real {
     let mut best = Real::INFINITY;
     for i in 0..a.len() {
         let (p, q) = (a[i], a[(i + 1) % a.len()]);
@@ -100,9 +100,9 @@ pub fn grow(cells: &[bool], width: usize, height: usize, radius: Real) -> Vec<bo
                 continue;
             }
             // Only cells on the set's edge reach beyond it.
-            let edge = [(-1, 0), (1, 0), (0, -1), (0, 1)]
-                .iter()
-                .any(|&(di, dj)| !inside(i + di, j + dj) || !cells[((i + di) as usize) * width + (j + dj) as usize]);
+            let edge = [(-1, 0), (1, 0), (0, -1), (0, 1)].iter().any(|&(di, dj)| {
+                !inside(i + di, j + dj) || !cells[((i + di) as usize) * width + (j + dj) as usize]
+            });
             if !edge {
                 continue;
             }
@@ -138,7 +138,9 @@ pub fn triangles_overlap(a: &[[Real; 2]; 3], b: &[[Real; 2]; 3], tolerance: Real
             }
             let normal = [(p[1] - q[1]) / len, (q[0] - p[0]) / len];
             let project = |u: &[[Real; 2]; 3]| {
-                u.iter().map(|v| v[0] * normal[0] + v[1] * normal[1]).fold((Real::INFINITY, Real::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)))
+                u.iter()
+                    .map(|v| v[0] * normal[0] + v[1] * normal[1])
+                    .fold((Real::INFINITY, Real::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)))
             };
             let ((a0, a1), (b0, b1)) = (project(a), project(b));
             if a1.min(b1) - a0.max(b0) <= tolerance {
@@ -151,11 +153,17 @@ pub fn triangles_overlap(a: &[[Real; 2]; 3], b: &[[Real; 2]; 3], tolerance: Real
 
 /// Checks that no two footprints (each a set of triangles) overlap by more than `tolerance`: an error naming
 /// the two inserts otherwise.
-pub fn check_no_overlap(labels: &[String], footprints: &[Vec<[[Real; 2]; 3]>], tolerance: Real) -> Result<()> {
+pub fn check_no_overlap(
+    labels: &[String],
+    footprints: &[Vec<[[Real; 2]; 3]>],
+    tolerance: Real,
+) -> Result<()> {
     let bounds = |f: &[[[Real; 2]; 3]]| {
-        f.iter().flatten().fold([Real::INFINITY, Real::INFINITY, Real::NEG_INFINITY, Real::NEG_INFINITY], |b, p| {
-            [b[0].min(p[0]), b[1].min(p[1]), b[2].max(p[0]), b[3].max(p[1])]
-        })
+        f.iter()
+            .flatten()
+            .fold([Real::INFINITY, Real::INFINITY, Real::NEG_INFINITY, Real::NEG_INFINITY], |b, p| {
+                [b[0].min(p[0]), b[1].min(p[1]), b[2].max(p[0]), b[3].max(p[1])]
+            })
     };
     let boxes: Vec<[Real; 4]> = footprints.iter().map(|f| bounds(f)).collect();
     for i in 0..footprints.len() {
@@ -164,7 +172,9 @@ pub fn check_no_overlap(labels: &[String], footprints: &[Vec<[[Real; 2]; 3]>], t
             if a[2].min(b[2]) - a[0].max(b[0]) <= tolerance || a[3].min(b[3]) - a[1].max(b[1]) <= tolerance {
                 continue;
             }
-            let overlap = footprints[i].iter().any(|s| footprints[j].iter().any(|t| triangles_overlap(s, t, tolerance)));
+            let overlap = footprints[i]
+                .iter()
+                .any(|s| footprints[j].iter().any(|t| triangles_overlap(s, t, tolerance)));
             if overlap {
                 return Err(Error::new(
                     ErrorKind::Internal,

@@ -10,7 +10,7 @@
 //! inserts' frame, y up from the poster's bottom edge, so that they can be compared with the STLs; the
 //! drawing uses [`Region::page_outline_mm`], y down.
 //!
-//! Regions whose inserts' flanges would overlap behind the poster share one insert ([`join`]); the
+//! Regions whose inserts' flanges would overlap behind the poster share one insert (`join.rs`); the
 //! inserts' backs are checked not to overlap before anything is returned.
 
 mod join;
@@ -339,7 +339,12 @@ pub fn make_flat(
                 label: region_label(k),
                 area_mm2: polygon_area(&page_outline_mm).abs(),
                 height_range_mm: r.height_range,
-                bounds_mm: [page_bounds_mm[0], poster_h - page_bounds_mm[3], page_bounds_mm[2], poster_h - page_bounds_mm[1]],
+                bounds_mm: [
+                    page_bounds_mm[0],
+                    poster_h - page_bounds_mm[3],
+                    page_bounds_mm[2],
+                    poster_h - page_bounds_mm[1],
+                ],
                 outline_mm,
                 insert: String::new(),
                 page_outline_mm,
@@ -413,9 +418,10 @@ fn plate_radius(flange: usize) -> Real {
 }
 
 /// The clearance in cells: [`INSERT_CLEARANCE_MM`], and no more than a joined insert's bridge allows (the
-/// bridge's cells, within half the reach of two regions, must lie within two plate radii of each).
+/// bridge's cells, within half the reach of two regions and two cells, must lie within two plate radii of
+/// each).
 fn clearance_cells(flange: usize, cs: Real) -> usize {
-    let most = (1.8 * plate_radius(flange) - 2.0).floor().max(0.0) as usize;
+    let most = (1.8 * plate_radius(flange) - 4.0).floor().max(0.0) as usize;
     ((INSERT_CLEARANCE_MM / cs).ceil() as usize).min(most)
 }
 
@@ -481,14 +487,23 @@ fn make_insert(
         }
     }
     if group.len() > 1 {
-        // The bridge: cells within half the reach of two of the regions, on the poster's plane (height 0),
-        // so that the flanges grow into one plate.
-        let half = 0.5 * reach_cells(flange_cells, spec.clearance_cells) + 1.0;
-        let near: Vec<Vec<bool>> = own.iter().map(|c| grow(c, w, h, half)).collect();
-        for s in 0..w * h {
-            if !f.mask[s] && near.iter().filter(|n| n[s]).count() >= 2 {
-                f.mask[s] = true;
-                f.height[s] = 0.0;
+        // The bridge between two regions of the group closer than the reach: the cells within half their
+        // distance (and two cells) of both, on the poster's plane (height 0), so that their flanges grow into
+        // one plate; a lens no wider than the flanges around it.
+        let reach = reach_cells(flange_cells, spec.clearance_cells);
+        for a in 0..group.len() {
+            for b in a + 1..group.len() {
+                let d = join::outline_distance(&group[a].outline, &group[b].outline);
+                if d > reach {
+                    continue;
+                }
+                let (na, nb) = (grow(&own[a], w, h, 0.5 * d + 2.0), grow(&own[b], w, h, 0.5 * d + 2.0));
+                for s in 0..w * h {
+                    if !f.mask[s] && na[s] && nb[s] {
+                        f.mask[s] = true;
+                        f.height[s] = 0.0;
+                    }
+                }
             }
         }
     }

@@ -313,7 +313,11 @@ fn relief_figures(relief: &Relief, options: &PreviewOptions) -> ReliefFigures {
     let heat_w = heat_map(g, &field.weight, &field.mask, ColorScale::Sequential, 0.0, 1.0);
     let heat_w = fit(&heat_w, cell);
     let heat_l = heat_map(g, &relief.lambda, &field.mask, ColorScale::Diverging, -1.0, 1.0);
-    ReliefFigures { heat_w, heat_lambda: fit(&heat_l, cell), occlusion: occlusion_onset_with(field, &options.occlusion) }
+    ReliefFigures {
+        heat_w,
+        heat_lambda: fit(&heat_l, cell),
+        occlusion: occlusion_onset_with(field, &options.occlusion),
+    }
 }
 
 /// The sweep (each frame handed to `on_frame`) and the contact sheet of a relief's render mesh.

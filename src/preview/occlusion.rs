@@ -220,14 +220,12 @@ fn hidden_and_facing(field: &HeightField, side: ViewSide, angle_degrees: Real) -
     let blocks: Vec<(isize, usize, isize, isize, isize)> = match side {
         ViewSide::YawPositive => (0..n).map(|i| (i * w + w - 1, 1, 0, -1, w)).collect(),
         ViewSide::YawNegative => (0..n).map(|i| (i * w, 1, 0, 1, w)).collect(),
-        ViewSide::PitchPositive => (0..w)
-            .step_by(LANES)
-            .map(|j| (j, LANES.min((w - j) as usize), 1, w, n))
-            .collect(),
-        ViewSide::PitchNegative => (0..w)
-            .step_by(LANES)
-            .map(|j| ((n - 1) * w + j, LANES.min((w - j) as usize), 1, -w, n))
-            .collect(),
+        ViewSide::PitchPositive => {
+            (0..w).step_by(LANES).map(|j| (j, LANES.min((w - j) as usize), 1, w, n)).collect()
+        }
+        ViewSide::PitchNegative => {
+            (0..w).step_by(LANES).map(|j| ((n - 1) * w + j, LANES.min((w - j) as usize), 1, -w, n)).collect()
+        }
     };
     let sums: Vec<(Real, Real)> = blocks
         .par_iter()

@@ -210,10 +210,13 @@ fn close_regions_share_one_insert_whose_footprint_overlaps_nothing() {
     // lines inside it with the flange around them (to a cell and a half, where the outline is traced).
     let stl = std::fs::read(&path).unwrap();
     let (lo, hi) = stl_bounds(&stl);
-    let union = report.regions.iter().map(|r| r.bounds_mm).fold(
-        [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY],
-        |a, b| [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])],
-    );
+    let union = report
+        .regions
+        .iter()
+        .map(|r| r.bounds_mm)
+        .fold([f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY], |a, b| {
+            [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])]
+        });
     let flange = flat_options.flange_mm;
     let cell = flat.relief.field.grid.cell_size;
     for (got, want) in [
@@ -222,13 +225,19 @@ fn close_regions_share_one_insert_whose_footprint_overlaps_nothing() {
         (hi[0], union[2] + flange),
         (hi[1], union[3] + flange),
     ] {
-        assert!((got - want).abs() <= 1.5 * cell + 0.05, "STL box {lo:?}–{hi:?} vs bounds {union:?} ± flange");
+        assert!(
+            (got - want).abs() <= 1.5 * cell + 0.05,
+            "STL box {lo:?}–{hi:?} vs bounds {union:?} ± flange"
+        );
     }
     // Each hole's relief lies inside its own cut line, in the STL's frame.
     for p in insert.solid.positions.iter().filter(|p| (p.z - insert.plane_z_mm).abs() > 1e-9 && p.z > 1e-9) {
         let q = [p.x, p.y];
         assert!(
-            report.regions.iter().any(|r| inside(&r.outline_mm, q) || distance_to_polygon(&r.outline_mm, q) <= 0.1),
+            report
+                .regions
+                .iter()
+                .any(|r| inside(&r.outline_mm, q) || distance_to_polygon(&r.outline_mm, q) <= 0.1),
             "vertex {q:?} outside both cut lines"
         );
     }

@@ -152,13 +152,18 @@ fn the_command_reaches_the_canvas_depth_and_writes_everything() {
     assert_eq!(report["flat"]["regions"].as_array().unwrap().len(), 2, "{}", report["flat"]);
     assert_eq!(report["flat"]["insert_labels"], serde_json::json!(["A+B"]), "{}", report["flat"]);
     // The report's bounds are in the STL's frame: both holes lie inside the insert's footprint.
-    let stl = hollowface::io::stl::decode_stl(&std::fs::read(tmp.join("ml/flat/insert-A+B.stl")).unwrap(), "insert")
-        .unwrap();
-    let (lo, hi) = stl.positions().iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| {
-        ([lo[0].min(p.x), lo[1].min(p.y)], [hi[0].max(p.x), hi[1].max(p.y)])
-    });
+    let stl = hollowface::io::stl::decode_stl(
+        &std::fs::read(tmp.join("ml/flat/insert-A+B.stl")).unwrap(),
+        "insert",
+    )
+    .unwrap();
+    let (lo, hi) =
+        stl.positions().iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| {
+            ([lo[0].min(p.x), lo[1].min(p.y)], [hi[0].max(p.x), hi[1].max(p.y)])
+        });
     for region in report["flat"]["regions"].as_array().unwrap() {
-        let b: Vec<f64> = region["bounds_mm"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let b: Vec<f64> =
+            region["bounds_mm"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
         assert!(b[0] > lo[0] && b[1] > lo[1] && b[2] < hi[0] && b[3] < hi[1], "{b:?} outside {lo:?}–{hi:?}");
         assert_eq!(region["insert"], "A+B");
     }

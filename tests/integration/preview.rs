@@ -2,6 +2,7 @@
 
 use super::golden::check_png;
 use super::util::{TempDir, hollowface};
+use hollowface::gradient::GradientOptions;
 use hollowface::heightfield::{Grid, HeightField, RasterOptions, rasterize};
 use hollowface::io::image::RgbImage;
 use hollowface::preview::{PreviewOptions, occlusion_onset, preview_relief};
@@ -109,13 +110,18 @@ fn the_area_onset_of_the_bunny_does_not_depend_on_the_resolution() {
     // angle at which 0.5 % of the visible area hides is a property of the shape.
     let animation = hollowface::demo::bunny_animation().unwrap();
     let w = solve_weights(&animation, &WeightsOptions::default()).unwrap().values;
-    let onsets = |resolution: usize| {
+    let onsets = |resolution: usize, options: &ReliefOptions| {
         let raster = RasterOptions::default().with_resolution(resolution);
         let (field, _, _) = rasterize(animation.rest(), &w, &raster).unwrap();
-        let (relief, _) = make_relief(&field, &ReliefOptions::default(), &mut PoissonSolver::new()).unwrap();
+        let (relief, _) = make_relief(&field, options, &mut PoissonSolver::new()).unwrap();
         occlusion_onset(&relief.field)
     };
-    let (a, b) = (onsets(512), onsets(1024));
+    // With every steep edge flattened (the plain threshold) the relief's shape is the same at both sizes:
+    // so is the area onset, each way (22.8° and 22.4° at 512² and 1024² turned left; 4.6° to 9.2° for the
+    // single-cell onset from 4096² to 1024²).
+    let mut plain = ReliefOptions::default();
+    plain.gradient = GradientOptions::default().with_continuation_ratio(1.0);
+    let (a, b) = (onsets(512, &plain), onsets(1024, &plain));
     for (x, y, what) in [
         (a.yaw_positive_area_degrees, b.yaw_positive_area_degrees, "yaw +"),
         (a.yaw_negative_area_degrees, b.yaw_negative_area_degrees, "yaw −"),
@@ -126,8 +132,16 @@ fn the_area_onset_of_the_bunny_does_not_depend_on_the_resolution() {
         assert!(x < 90.0, "{what}: the bunny hides 0.5 % somewhere below 90°");
     }
     assert_eq!(a.hidden_share, 0.005);
-    // The area onset comes after the single-cell one.
-    assert!(b.yaw_area_onset_degrees >= b.yaw_onset_degrees, "{b:?}");
+    // The default relief keeps its steep rims, which hide more: its onsets about both axes agree from
+    // 1024² to 2048² too.
+    let (a, b) = (onsets(1024, &ReliefOptions::default()), onsets(2048, &ReliefOptions::default()));
+    for (x, y, what) in [
+        (a.yaw_area_onset_degrees, b.yaw_area_onset_degrees, "yaw"),
+        (a.pitch_area_onset_degrees, b.pitch_area_onset_degrees, "pitch"),
+    ] {
+        assert!((x - y).abs() <= 1.0, "{what}: {x:.2}° at 1024², {y:.2}° at 2048²");
+        assert!(y >= b.yaw_onset_degrees.min(b.pitch_onset_degrees), "after the single-cell onset: {b:?}");
+    }
 }
 
 /// The bunny example at a small size, for reference images.

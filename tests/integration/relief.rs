@@ -2,9 +2,9 @@
 
 use hollowface::gradient::{GradientOptions, divergence, gradients, scale_by_lambda};
 use hollowface::heightfield::{Grid, HeightField, RasterOptions, rasterize};
-use hollowface::weights::{WeightsOptions, solve_weights};
 use hollowface::relief::{Relief, ReliefMode, ReliefOptions, lambda_field, make_relief};
 use hollowface::solver::{PoissonSolver, apply_operator};
+use hollowface::weights::{WeightsOptions, solve_weights};
 
 /// A masked field: an ellipse covering about 60 % of the grid, and a smooth bump whose support lies inside
 /// a smaller ellipse, so no edge of the field is a discontinuity. `weight(x, y)` sets w per cell.
@@ -158,8 +158,9 @@ fn a_steep_smooth_ramp_keeps_its_slope() {
 #[test]
 fn the_jump_count_follows_the_outline_on_the_bunny() {
     // The built-in bunny's jumps (its ears and head in front of its body) form lines: doubling the
-    // resolution doubles their edges. The plain threshold also flags its steep rims, an area that
-    // quadruples.
+    // resolution doubles their edges (2,045 → 4,467 → 8,955 from 1024² to 4096²; × 2.6 from 512², where
+    // some jumps are still a few cells wide). The plain threshold also flags its steep rims, an area that
+    // quadruples (17,101 → 68,223 → 271,939).
     let animation = hollowface::demo::bunny_animation().unwrap();
     let w = solve_weights(&animation, &WeightsOptions::default()).unwrap().values;
     let count = |resolution: usize, options: &GradientOptions| {
@@ -167,11 +168,11 @@ fn the_jump_count_follows_the_outline_on_the_bunny() {
         let (field, _, _) = rasterize(animation.rest(), &w, &raster).unwrap();
         gradients(&field, options).1
     };
-    let (a, b) = (count(512, &GradientOptions::default()), count(1024, &GradientOptions::default()));
+    let (a, b) = (count(1024, &GradientOptions::default()), count(2048, &GradientOptions::default()));
     let growth = b.discontinuity_edges as f64 / a.discontinuity_edges as f64;
     assert!(a.discontinuity_edges > 100, "{a:?}");
-    assert!((1.6..2.5).contains(&growth), "{a:?} → {b:?}: × {growth}");
+    assert!((1.8..2.4).contains(&growth), "{a:?} → {b:?}: × {growth}");
     let plain = GradientOptions::default().with_continuation_ratio(1.0);
-    let (pa, pb) = (count(512, &plain), count(1024, &plain));
-    assert!(pb.discontinuity_edges as f64 > 3.0 * pa.discontinuity_edges as f64, "{pa:?} → {pb:?}");
+    let (pa, pb) = (count(1024, &plain), count(2048, &plain));
+    assert!(pb.discontinuity_edges as f64 > 3.5 * pa.discontinuity_edges as f64, "{pa:?} → {pb:?}");
 }
