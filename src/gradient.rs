@@ -16,7 +16,10 @@
 //! steep but continuous surface (a rim, a ramp, a wall a few cells wide) has neighbours about as steep as
 //! itself and keeps its gradients, at any resolution; so does the last edge before a round silhouette,
 //! whose slope is at most 1 + √2 ≈ 2.4 times the edge's before it (`h ∝ √d` at the rim). Edges next to the
-//! silhouette count the outside as not continuing the jump.
+//! silhouette count the outside as not continuing the jump. A surface steeper than
+//! [`GradientOptions::vertical_slope`] (50, 88.9°) is seen edge-on: an occluding contour that the raster
+//! spreads over a few cells (each continuing the next), flagged whatever its neighbours; kept, such walls
+//! would take most of a print's depth and hide the relief behind them from a degree off axis.
 
 use crate::heightfield::{Grid, HeightField};
 use crate::math::Real;
@@ -43,6 +46,10 @@ pub struct GradientOptions {
     /// [`GradientOptions::DEFAULT_CONTINUATION_RATIO`]; 0 flags only edges whose neighbours are level or
     /// turn back, and any ratio of 1 or more flags every steep edge (the plain threshold).
     pub continuation_ratio: Real,
+    /// Slopes above this are jumps whatever their neighbours: a surface this steep is seen edge-on, an
+    /// occluding contour spread over a few cells of the raster (the side of an ear), not a rim to keep.
+    /// Default value: [`GradientOptions::DEFAULT_VERTICAL_SLOPE`] (about 88.9°).
+    pub vertical_slope: Real,
 }
 
 impl GradientOptions {
@@ -51,10 +58,20 @@ impl GradientOptions {
     /// Default continuation ratio: a jump's neighbours must be at least three times less steep. The last
     /// edge of a round silhouette is at most 2.4 times as steep as the one before it, so it is kept.
     pub const DEFAULT_CONTINUATION_RATIO: Real = 1.0 / 3.0;
+    /// Default vertical slope. Near a round outline of radius `R` the slope exceeds `S` only within
+    /// `R / (2 S²)` of it, less than a cell of the demo at 4096² for `S` = 50, so these edges follow the
+    /// outline too.
+    pub const DEFAULT_VERTICAL_SLOPE: Real = 50.0;
 
     /// Sets the discontinuity threshold.
     pub fn with_discontinuity_slope(mut self, slope: Real) -> Self {
         self.discontinuity_slope = slope;
+        self
+    }
+
+    /// Sets the vertical slope.
+    pub fn with_vertical_slope(mut self, slope: Real) -> Self {
+        self.vertical_slope = slope;
         self
     }
 
@@ -70,6 +87,7 @@ impl Default for GradientOptions {
         GradientOptions {
             discontinuity_slope: Self::DEFAULT_DISCONTINUITY_SLOPE,
             continuation_ratio: Self::DEFAULT_CONTINUATION_RATIO,
+            vertical_slope: Self::DEFAULT_VERTICAL_SLOPE,
         }
     }
 }
@@ -123,7 +141,9 @@ pub fn gradients(field: &HeightField, options: &GradientOptions) -> (EdgeField, 
         (true, true) => {
             let slope = (field.height[b] - field.height[a]) * inv;
             if slope.abs() > options.discontinuity_slope {
-                if is_jump(field, before, (a, b), after, slope, options) {
+                if slope.abs() > options.vertical_slope
+                    || is_jump(field, before, (a, b), after, slope, options)
+                {
                     report.discontinuity_edges += 1;
                     return;
                 }
@@ -300,6 +320,8 @@ mod tests {
             assert!(report.max_slope > 7.5, "{n}: {report:?}");
             assert!(g.gx.iter().any(|v| *v > 7.5));
         }
+        // (Its last edge before the outline steepens as √(1 / s), to 30 at 1024²: past the vertical slope at
+        // finer cells, where it is flagged as the outline it is.)
         for n in [256, 1024] {
             let mut f = field(n, &|x, y| (0.81 - x * x - y * y).max(0.0).sqrt());
             for (m, h) in f.mask.iter_mut().zip(&f.height) {
@@ -310,7 +332,8 @@ mod tests {
             assert!(report.steep_edges_kept > 0, "{n}: {report:?}");
         }
         // The plain threshold (a ratio of 1) flags the wall, and more of it at finer cells.
-        let plain = GradientOptions::default().with_continuation_ratio(1.0);
+        let plain =
+            GradientOptions::default().with_continuation_ratio(1.0).with_vertical_slope(Real::INFINITY);
         let (a, b) = (
             gradients(&field(512, &wall), &plain).1.discontinuity_edges,
             gradients(&field(1024, &wall), &plain).1.discontinuity_edges,

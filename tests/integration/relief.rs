@@ -158,7 +158,7 @@ fn a_steep_smooth_ramp_keeps_its_slope() {
 #[test]
 fn the_jump_count_follows_the_outline_on_the_bunny() {
     // The built-in bunny's jumps (its ears and head in front of its body) form lines: doubling the
-    // resolution doubles their edges (2,045 → 4,467 → 8,955 from 1024² to 4096²; × 2.6 from 512², where
+    // resolution doubles their edges (2,222 → 4,844 → 10,825 from 1024² to 4096²; × 2.6 from 512², where
     // some jumps are still a few cells wide). The plain threshold also flags its steep rims, an area that
     // quadruples (17,101 → 68,223 → 271,939).
     let animation = hollowface::demo::bunny_animation().unwrap();

@@ -29,10 +29,11 @@ fn a_relief_becomes_a_faithful_low_poly_net_without_overlaps() {
     let craft = make_papercraft(&p, &t, &TextureMapping::None, &options).unwrap();
     let r = &craft.report;
     assert!(craft.triangles.len() <= 502, "{} faces", craft.triangles.len());
-    // Faithful: the low-poly relief stays within 2.5 % of the diagonal of the surface it came from
-    // (measured 1.97 %: its faces are at least 4.5 mm tall, so that their 2 mm numbers fit).
+    // Faithful: the low-poly relief stays within 3 % of the diagonal of the surface it came from
+    // (measured 2.60 %, 1.97 % before the relief kept the bunny's steep continuous rims: its faces are at
+    // least 4.5 mm tall, so that their 2 mm numbers fit).
     let h = r.hausdorff_relative.unwrap();
-    assert!(h < 0.025, "Hausdorff {:.3} % of the diagonal", 100.0 * h);
+    assert!(h < 0.03, "Hausdorff {:.3} % of the diagonal", 100.0 * h);
     assert!((r.size_mm.iter().cloned().fold(0.0, f64::max) - 150.0).abs() < 1e-6);
     // Every check of the net, on the mesh that was unfolded.
     let mesh = (craft.positions.clone(), craft.triangles.clone());
