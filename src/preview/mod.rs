@@ -8,7 +8,10 @@ mod occlusion;
 pub mod viewer;
 
 pub use font::{draw_text, text_height, text_width};
-pub use occlusion::{OcclusionReport, occlusion_onset};
+pub use occlusion::{
+    AREA_SCAN_STEP_DEGREES, OcclusionOptions, OcclusionReport, ViewSide, hidden_share, occlusion_onset,
+    occlusion_onset_with,
+};
 
 use crate::error::{Error, ErrorKind, Result};
 use crate::heatmap::{ColorScale, heat_map};
@@ -49,6 +52,8 @@ pub struct PreviewOptions {
     pub decimation_error_px: Option<Real>,
     /// The print's real size, for a relief's viewing guide. Default value: 100 mm tall.
     pub real_size: viewer::RealSize,
+    /// The self-occlusion measures' options (the share of the visible area for the area onset).
+    pub occlusion: OcclusionOptions,
 }
 
 impl PreviewOptions {
@@ -85,6 +90,12 @@ impl PreviewOptions {
         self
     }
 
+    /// Sets the share of the visible area whose hiding marks the area onset of self-occlusion.
+    pub fn with_hidden_share(mut self, share: Real) -> Self {
+        self.occlusion = self.occlusion.with_hidden_share(share);
+        self
+    }
+
     /// Sets the contact sheet's cell size.
     pub fn with_sheet_cell(mut self, size: usize) -> Self {
         self.sheet_cell = size;
@@ -105,6 +116,7 @@ impl Default for PreviewOptions {
             residual_map: None,
             decimation_error_px: Some(Self::DECIMATION_ERROR_PX),
             real_size: viewer::RealSize::HeightMm(100.0),
+            occlusion: OcclusionOptions::default(),
         }
     }
 }
@@ -396,7 +408,7 @@ fn relief_figures(relief: &Relief, options: &PreviewOptions) -> Result<ReliefFig
     let heat_w = heat_map(g, &field.weight, &field.mask, ColorScale::Sequential, 0.0, 1.0);
     let heat_w = fit(&heat_w, cell);
     let heat_l = heat_map(g, &relief.lambda, &field.mask, ColorScale::Diverging, -1.0, 1.0);
-    let occlusion = occlusion_onset(field);
+    let occlusion = occlusion_onset_with(field, &options.occlusion);
     let guide = viewer::relief_guide(field, options.real_size, Some(&occlusion))?;
     Ok(ReliefFigures { heat_w, heat_lambda: fit(&heat_l, cell), occlusion, guide })
 }
