@@ -31,6 +31,10 @@ pub struct FitOptions {
     pub num_coefficients: Option<usize>,
     /// Fixed expression coefficients added to every instance (default none).
     pub expression: Vec<f64>,
+    /// Fixed shape coefficients (standard-normal) added to every instance: the fitted α are on top of
+    /// them and the prior `η|α|²` acts on the fitted part only. With `num_coefficients: Some(0)` the
+    /// fit keeps this face and fits only the pose (and the [`Trend`]). Default none.
+    pub shape: Vec<f64>,
     /// Alternations of alignment and fit (default 8).
     pub iterations: usize,
     /// Re-estimate the similarity between fits (default true).
@@ -98,6 +102,7 @@ impl Default for FitOptions {
             eta: 1.0,
             num_coefficients: None,
             expression: Vec::new(),
+            shape: Vec::new(),
             iterations: 8,
             realign: true,
             with_scale: true,
@@ -159,7 +164,10 @@ impl<'a> Ctx<'a> {
                 fs.vertex_count()
             )));
         }
-        let base = fs.instance_flat(&[], &o.expression)?;
+        if o.shape.iter().any(|a| !a.is_finite()) {
+            return Err(arg_err("fixed shape coefficients must be finite"));
+        }
+        let base = fs.instance_flat(&o.shape, &o.expression)?;
         let full = fs.rescaled_basis();
         let r = if k == m { full } else { full.columns(0, k).into_owned() };
         Ok(Ctx { fs, r, base, k })
