@@ -246,6 +246,10 @@ pub fn apply_face_prior(
         gradient_step: (0.0025 * diagonal).max(g.cell_size),
         scale_range,
         trend: true,
+        // With the shape known, a quartic bend: Ŝ's bend by its flattened outline is not quadratic (on the
+        // Surrey smile example the quadratic one left a relative Laplacian change of 1.59 at α = 0.2, the
+        // quartic 0.90). Without it, a quadratic one: a freer bend takes part of the face's shape.
+        trend_degree: if identity.is_some() { 4 } else { 2 },
         ..FitOptions::default()
     };
     // A searched pose is refined alone first (no coefficients), so that the shape does not absorb it.

@@ -30,7 +30,10 @@ fn fitted(fs: &FaceSpace, shape: &[f64]) -> Vec<f64> {
     .unwrap();
     let poses = ["happiness", "sadness"]
         .iter()
-        .map(|n| Pose { name: n.to_string(), positions: to_vec3(fs.instance(shape, &expression(fs, n)).unwrap()) })
+        .map(|n| Pose {
+            name: n.to_string(),
+            positions: to_vec3(fs.instance(shape, &expression(fs, n)).unwrap()),
+        })
         .collect();
     let animation = Animation::new(rest.clone(), poses).unwrap();
     let weights = solve_weights(&animation, &WeightsOptions::default()).unwrap();
