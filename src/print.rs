@@ -93,7 +93,7 @@ pub struct PrintReport {
     /// The object's width and height in mm (without the margin): its outline's, the cells of the mask.
     pub object_mm: [Real; 2],
     /// The raised part's extent along the asked side, mm (cells more than the maximum error off the plane),
-    /// when a height or width was asked: the object is grown by up to [`VISIBLE_GROWTH_MAX`] so that this is
+    /// when a height or width was asked: the object is grown or shrunk by up to [`VISIBLE_GROWTH_MAX`] so that this is
     /// the asked size (the relief's rim, within the error of the plane, is not seen).
     pub visible_mm: Option<Real>,
     /// The thickness compression (absent for height maps kept as they are).
@@ -123,8 +123,9 @@ pub struct Print {
     pub report: PrintReport,
 }
 
-/// The most the object is grown so that its raised part has the asked size (a rim a few cells wide); a
-/// raised part smaller than that is left as it is, with a warning.
+/// The most the object is grown (or shrunk) so that its raised part has the asked size: a rim a few cells
+/// wide within the error of the plane, or a steep rim whose edge, between its last cell and the plane, lies
+/// beyond the outline's cell centres. A raised part smaller than that is left as it is, with a warning.
 pub const VISIBLE_GROWTH_MAX: Real = 0.05;
 
 /// For an asked height or width, the growth `k` that makes the raised part (the surface more than
@@ -170,7 +171,7 @@ fn visible_growth(field: &HeightField, tolerance: Real, size: PrintSize) -> Opti
             hi = hi.max(at as Real + crossing(after));
         }
     }
-    if !(hi > lo) || mlo >= mhi {
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) || mlo >= mhi {
         return None;
     }
     Some(((mhi - mlo) as Real / (hi - lo), (hi - lo) * g.cell_size))
@@ -518,11 +519,14 @@ fn build_print(
                         visible * k
                     ),
                 ));
-            } else if k > 1.0 {
+            } else {
+                // A raised part beyond its outline (a steep rim ends a cell out) shrinks it, on a coarse
+                // grid by at most the same 5 %.
+                let k = k.max(1.0 - VISIBLE_GROWTH_MAX);
                 let g = &mut relief_mm.field.grid;
                 (g.cell_size, g.origin_x, g.origin_y) = (g.cell_size * k, g.origin_x * k, g.origin_y * k);
             }
-            let k = if k > 1.0 + VISIBLE_GROWTH_MAX { 1.0 } else { k.max(1.0) };
+            let k = if k > 1.0 + VISIBLE_GROWTH_MAX { 1.0 } else { k.max(1.0 - VISIBLE_GROWTH_MAX) };
             (object_mm.map(|v| v * k), Some(visible * k))
         }
         None => (object_mm, None),

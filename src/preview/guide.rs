@@ -16,7 +16,7 @@
 //!   `D = (DETAIL_SHARE · H) / tan(1′)`). Never below the nearest distance.
 //! - **Walking range and eye heights.** At a distance `D`, up to `D tan(yaw onset)` to either side and eye
 //!   heights within `D tan(pitch onset)` of the piece's centre, where the relief is seen without hiding
-//!   part of itself (the preview's occlusion onsets; [`DEFAULT_ONSET_DEG`] when none is known).
+//!   part of itself (the preview's area onsets of self-occlusion; [`DEFAULT_ONSET_DEG`] when none is known).
 //! - **Stereo.** Two eyes `I` = [`EYE_SEPARATION_MM`] apart (the adult mean, Dodgson 2004) see the depth `d`
 //!   with a relative disparity of about `I d / D²`: given at the recommended distance, to show how much
 //!   the second eye tells the brain that the piece is hollow.

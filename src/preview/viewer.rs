@@ -171,7 +171,9 @@ pub fn real_size(field: &HeightField, size: RealSize) -> Result<(Real, [Real; 3]
     Ok((scale, [cols as Real * s * scale, rows as Real * s * scale, (hi - lo) * scale]))
 }
 
-/// The viewing guide of a relief at a real size, from its occlusion onsets when known.
+/// The viewing guide of a relief at a real size, from its occlusion onsets when known: the area onsets
+/// (the angles at which a share of the visible area is hidden), which do not depend on the grid's
+/// resolution as the single-cell onsets do.
 pub fn relief_guide(
     field: &HeightField,
     size: RealSize,
@@ -182,8 +184,8 @@ pub fn relief_guide(
         width_mm: object_mm[0],
         height_mm: object_mm[1],
         depth_mm: object_mm[2],
-        yaw_onset_degrees: occlusion.map(|o| o.yaw_onset_degrees),
-        pitch_onset_degrees: occlusion.map(|o| o.pitch_onset_degrees),
+        yaw_onset_degrees: occlusion.map(|o| o.yaw_area_onset_degrees),
+        pitch_onset_degrees: occlusion.map(|o| o.pitch_area_onset_degrees),
     }))
 }
 

@@ -149,7 +149,10 @@ fn printed_stls_pass_admesh() {
             (raised_height(&tmp.join(stl), tolerance), r["object_mm"][1].as_f64().unwrap() / 159.0);
         assert!((r["visible_mm"].as_f64().unwrap() - asked).abs() < 1e-6, "{stl}: {r}");
         let object = r["object_mm"][1].as_f64().unwrap();
-        assert!((asked..=asked * 1.05).contains(&object), "{stl}: outline {object} mm for {asked} mm asked");
+        assert!(
+            (asked * 0.95..=asked * 1.05).contains(&object),
+            "{stl}: outline {object} mm for {asked} mm asked"
+        );
         assert!(
             (raised - asked).abs() <= cell,
             "{stl}: the raised part is {raised:.3} mm tall for {asked} mm asked"
