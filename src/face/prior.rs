@@ -5,7 +5,7 @@
 use super::align::{LandmarkMap, align_landmarks, umeyama};
 use super::deform::{DeformOptions, DeformReport, FaceBlocks, deform_at, deform_on_blocks};
 use super::place::{SearchOptions, search_placement};
-use super::project::{FitOptions, fit_face_space, fit_face_space_points};
+use super::project::{FitOptions, fit_face_space};
 use super::space::FaceSpace;
 use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::gradient::{FLAT_DOWN, FLAT_RIGHT};
@@ -172,20 +172,8 @@ pub fn apply_face_prior(
     if points.len() < 3 {
         return Err(Error::new(ErrorKind::InvalidMesh, "the relief is too small for a face prior"));
     }
-    // Tolerances in the surface's units, from its size (the face space's defaults are for millimetres).
-    let (lo, hi) = points.iter().fold(([Real::INFINITY; 3], [Real::NEG_INFINITY; 3]), |(lo, hi), p| {
-        (
-            [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
-            [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
-        )
-    });
-    let diagonal = dist2(&lo, &hi).sqrt();
-    // The prior weight η in the surface's units² on standard-normal coefficients (η Σ αⱼ², σ units).
-    let eta = (0.005 * diagonal).powi(2);
     let mean = fs.mean_vertices();
     let mut scale_range = None;
-    // On the instance path the shape is the source's own (fitted to its 3-D vertices), not Ŝ's.
-    let mut identity: Option<Vec<Real>> = None;
     let (alignment, initial, mut alignment_rms) = match &prior.alignment {
         Alignment::Correspondence(target) => {
             if target.len() != mean.len() {
@@ -202,14 +190,7 @@ pub fn apply_face_prior(
             let rms = (mean.iter().zip(target).map(|(m, p)| dist2(&t.apply(*m), p)).sum::<Real>()
                 / mean.len() as Real)
                 .sqrt();
-            // Ŝ is the source bent by its flattened outline: a shape fitted to its heights would take the
-            // bend as identity. The source's vertices give the shape; the heights then give the pose and bend.
-            let pairs: Vec<(usize, [Real; 3])> = target.iter().copied().enumerate().collect();
-            let options = FitOptions { eta, num_coefficients: prior.coefficients, ..FitOptions::default() };
-            let shape = fit_face_space_points(fs, &pairs, &options)
-                .map_err(|e| face_err("fitting the face space to the source's vertices", e))?;
-            identity = Some(shape.coefficients);
-            ("correspondence", shape.transform, rms)
+            ("correspondence", t, rms)
         }
         Alignment::Landmarks { map, points } => {
             let t = align_landmarks(&mean, map, points, true)
@@ -237,19 +218,21 @@ pub fn apply_face_prior(
             ("search", found.transform, Real::NAN)
         }
     };
+    // Tolerances in the surface's units, from its size (the face space's defaults are for millimetres).
+    let (lo, hi) = points.iter().fold(([Real::INFINITY; 3], [Real::NEG_INFINITY; 3]), |(lo, hi), p| {
+        (
+            [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+            [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+        )
+    });
+    let diagonal = dist2(&lo, &hi).sqrt();
     let fit_options = FitOptions {
-        eta,
-        // With the shape known, the heights fit only the pose and the bend.
-        num_coefficients: if identity.is_some() { Some(0) } else { prior.coefficients },
-        shape: identity.clone().unwrap_or_default(),
+        eta: (0.005 * diagonal).powi(2),
+        num_coefficients: prior.coefficients,
         trim_floor: 0.0025 * diagonal,
         gradient_step: (0.0025 * diagonal).max(g.cell_size),
         scale_range,
         trend: true,
-        // With the shape known, a quartic bend: Ŝ's bend by its flattened outline is not quadratic (on the
-        // Surrey smile example the quadratic one left a relative Laplacian change of 1.59 at α = 0.2, the
-        // quartic 0.90). Without it, a quadratic one: a freer bend takes part of the face's shape.
-        trend_degree: if identity.is_some() { 4 } else { 2 },
         ..FitOptions::default()
     };
     // A searched pose is refined alone first (no coefficients), so that the shape does not absorb it.
@@ -270,8 +253,7 @@ pub fn apply_face_prior(
             face_err("fitting the face space", e)
         }
     })?;
-    let coefficients = identity.unwrap_or_else(|| fit.coefficients.clone());
-    let face = fs.instance(&coefficients, &[]).map_err(|e| face_err("the fitted face", e))?;
+    let face = fs.instance(&fit.coefficients, &[]).map_err(|e| face_err("the fitted face", e))?;
     let placed: Vec<Vec3> = face
         .iter()
         .map(|v| {
@@ -310,7 +292,7 @@ pub fn apply_face_prior(
         fit_rms: [fit.rms_before, fit.rms_after],
         fit_iterations: fit.iterations,
         fit_vertices: fit.vertices_used,
-        coefficients: coefficients.iter().take(10).copied().collect(),
+        coefficients: fit.coefficients.iter().take(10).copied().collect(),
         deform,
         footprint_of_surface: checks.of_surface,
         footprint_of_face: checks.of_face,
