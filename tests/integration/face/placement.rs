@@ -160,8 +160,7 @@ fn the_prior_places_a_front_crop_of_the_mean() {
     let Some(fs) = space() else { return };
     let animation = front_crop(&fs);
     assert!(animation.rest().vertex_count() < fs.vertex_count() * 9 / 10);
-    // 39.8 % measured with the face-relative pull merged (45 % before it); issue 20 asks for 40 %.
-    assert_acts("front crop", &prior_on(&fs, &animation).unwrap(), 0.35);
+    assert_acts("front crop", &prior_on(&fs, &animation).unwrap(), 0.4);
 }
 
 #[test]
