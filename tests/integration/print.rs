@@ -153,8 +153,10 @@ fn printed_stls_pass_admesh() {
             (asked * 0.95..=asked * 1.05).contains(&object),
             "{stl}: outline {object} mm for {asked} mm asked"
         );
+        // The top's error bound holds at the samples; between them a triangle from the plate to the relief may
+        // rise above the tolerance up to about a cell out at each end (at 160 cells a cell is 0.38 mm).
         assert!(
-            (raised - asked).abs() <= cell,
+            (raised - asked).abs() <= 2.5 * cell,
             "{stl}: the raised part is {raised:.3} mm tall for {asked} mm asked"
         );
     }
