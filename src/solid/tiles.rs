@@ -19,7 +19,6 @@ use super::tin::{Budget, COMPACT_ROUNDING, Sample, Tin, refine_on};
 use crate::error::{Error, ErrorKind, Result};
 use crate::math::Real;
 use rayon::prelude::*;
-use spade::Point2;
 use std::collections::HashMap;
 
 /// The side of a tile, in cells: the grid is cut into tiles when it is wider or taller than one and a half.
@@ -196,7 +195,7 @@ fn refine_tile<S: Height>(
     let (x0, x1, y0, y1) = (lines.xs[i], lines.xs[i + 1], lines.ys[j], lines.ys[j + 1]);
     let inside = seeds.iter().filter(|&&(x, y)| x0 < x && x < x1 && y0 < y && y < y1 && !lines.on_line(x, y));
     let points: Vec<(usize, usize)> = lines.boundary(i, j).into_iter().chain(inside.copied()).collect();
-    let sample = |x: usize, y: usize| Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] };
+    let sample = |x: usize, y: usize| Sample::at(x, y, width, z);
     let mut dt = Lean::rectangle([sample(x0, y0), sample(x1, y0), sample(x1, y1), sample(x0, y1)])?;
     for &(x, y) in &points {
         dt.insert(sample(x, y))?;

@@ -23,6 +23,13 @@ pub(super) struct Sample {
     pub(super) z: f64,
 }
 
+impl Sample {
+    /// Grid sample `(x, y)` of the row-major heights `z`, `width` samples a row.
+    pub(super) fn at(x: usize, y: usize, width: usize, z: &[f64]) -> Sample {
+        Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] }
+    }
+}
+
 impl HasPosition for Sample {
     type Scalar = f64;
     fn position(&self) -> Point2<f64> {
@@ -495,11 +502,7 @@ pub(super) fn refine_on<S: Height>(
         // The split face is most of the new star: its samples load while the insertion runs.
         prefetch_triangle(&t.corners(face)?, width, height, scan_z);
         jobs.clear();
-        if !t.insert_in(
-            face,
-            Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] },
-            &mut jobs,
-        )? {
+        if !t.insert_in(face, Sample::at(x, y, width, z), &mut jobs)? {
             // Already a vertex (cannot happen with exact arithmetic): keep its error, never loop on it.
             skipped_error = skipped_error.max(c.error);
             queue.set(face, None);
@@ -547,7 +550,7 @@ pub fn triangulate_seeded(
     if super::tiles::tiled(width, height) {
         return super::tiles::triangulate_tiled(width, height, z, seeds, max_error, max_triangles);
     }
-    let sample = |x: usize, y: usize| Sample { p: Point2::new(x as f64, y as f64), z: z[y * width + x] };
+    let sample = |x: usize, y: usize| Sample::at(x, y, width, z);
     let (r, b) = (width - 1, height - 1);
     let mut dt = Lean::rectangle([sample(0, 0), sample(r, 0), sample(r, b), sample(0, b)])?;
     for &(x, y) in seeds.iter().filter(|&&(x, y)| x < width && y < height) {
