@@ -286,16 +286,26 @@ pub struct CompressionTuning {
     pub compression: CompressionArg,
     /// The detail method's gain: the fine relief keeps about this many times the height linear scaling would
     /// leave it (lowered where the detail alone would take more than 85 % of the depth).
-    #[arg(long, value_name = "K", default_value_t = 2.5)]
+    #[arg(long, value_name = "K", default_value_t = 3.5)]
     pub detail_gain: f64,
     /// The detail method's base width (a Gaussian's σ) in mm: relief finer than this is detail.
     #[arg(long, value_name = "MM", default_value_t = 4.0)]
     pub detail_width_mm: f64,
+    /// The detail method's rim: detail steeper than this many times its median slope is a steep rim, whose
+    /// step goes to the base (flattened by eq. 8) so that it does not take the fine relief's depth; `inf`
+    /// for none.
+    #[arg(long, value_name = "K", default_value_t = 10.0)]
+    pub detail_rim: f64,
 }
 
 impl Default for CompressionTuning {
     fn default() -> Self {
-        CompressionTuning { compression: CompressionArg::Detail, detail_gain: 2.5, detail_width_mm: 4.0 }
+        CompressionTuning {
+            compression: CompressionArg::Detail,
+            detail_gain: 3.5,
+            detail_width_mm: 4.0,
+            detail_rim: 10.0,
+        }
     }
 }
 

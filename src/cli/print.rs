@@ -105,7 +105,8 @@ pub fn compression(tuning: &super::args::CompressionTuning) -> (CompressionMetho
         super::args::CompressionArg::Linear => CompressionMethod::Linear,
     };
     let mut detail = DetailOptions::default();
-    (detail.gain, detail.base_sigma) = (tuning.detail_gain, tuning.detail_width_mm);
+    (detail.gain, detail.base_sigma, detail.rim) =
+        (tuning.detail_gain, tuning.detail_width_mm, tuning.detail_rim);
     (method, detail)
 }
 

@@ -31,7 +31,7 @@ use crate::heightfield::HeightField;
 use crate::math::Real;
 use crate::relief::Relief;
 use crate::solver::{PoissonOptions, PoissonSolver};
-use targets::{Detail, Eq8, Slopes, divergence_of, eq8_factor};
+use targets::{Detail, Eq8, Slopes, divergence_of, eq8_factor, median_detail_slope};
 
 /// How [`compress_to_depth`] makes a relief shallower.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -72,13 +72,19 @@ pub struct DetailOptions {
     /// How much more the detail is scaled than linear scaling to the same depth would scale it (about the
     /// detail retained). The detail alone may take at most 85 % of the depth, so that the base keeps the
     /// shape: where it would take more, the gain is lowered (the report gives the one used). Default value:
-    /// 2.5.
+    /// 3.5.
     pub gain: Real,
+    /// Where detail ends and a rim begins, as a multiple of the median detail slope: detail steeper than
+    /// this (the steep rims where one part stands in front of another, whose step is all "detail" against a
+    /// blurred base) keeps that slope as detail and gives the rest of its step to the base, which eq. 8
+    /// flattens, so that a relief whose depth is mostly in its rims still keeps its fine relief. Infinite
+    /// for none. Default value: 10.
+    pub rim: Real,
 }
 
 impl Default for DetailOptions {
     fn default() -> Self {
-        DetailOptions { base_sigma: 4.0, gain: 2.5 }
+        DetailOptions { base_sigma: 4.0, gain: 3.5, rim: 10.0 }
     }
 }
 
@@ -251,14 +257,14 @@ pub fn compress_to_depth_owned(
         ));
     }
     let method = options.method;
-    let DetailOptions { base_sigma, gain } = options.detail;
+    let DetailOptions { base_sigma, gain, rim } = options.detail;
     if method == CompressionMethod::Detail
-        && !(base_sigma.is_finite() && base_sigma > 0.0 && gain.is_finite() && gain >= 0.0)
+        && !(base_sigma.is_finite() && base_sigma > 0.0 && gain.is_finite() && gain >= 0.0 && rim > 0.0)
     {
         return Err(Error::new(
             ErrorKind::InvalidOptions,
             format!(
-                "the detail method's base width {base_sigma} (--detail-width-mm) must be positive and its gain {gain} (--detail-gain) not negative"
+                "the detail method's base width {base_sigma} (--detail-width-mm) and rim {rim} (--detail-rim) must be positive and its gain {gain} (--detail-gain) not negative"
             ),
         ));
     }
@@ -278,7 +284,11 @@ pub fn compress_to_depth_owned(
         let g = field.grid;
         let base = (method == CompressionMethod::Detail)
             .then(|| blur_on_plane(g.width, g.height, &field.height, &field.mask, base_sigma / g.cell_size));
-        let mut s = Solves { field, unknown: relief.solve_mask(), base, solver, options, count: 0 };
+        let rim = match &base {
+            Some(b) => rim * median_detail_slope(&Slopes::of(field), &field.height, b),
+            None => Real::INFINITY,
+        };
+        let mut s = Solves { field, unknown: relief.solve_mask(), base, solver, options, count: 0, rim };
         let mut h = field.height.clone();
         let scale = if s.base.is_some() {
             detail_gain = s.detail_gain(gain, uncompressed, &mut h)?;
@@ -332,6 +342,8 @@ struct Solves<'a> {
     solver: &'a mut PoissonSolver,
     options: &'a CompressOptions,
     count: usize,
+    /// The detail slope beyond which the detail is a rim ([`DetailOptions::rim`] times the median).
+    rim: Real,
 }
 
 impl Solves<'_> {
@@ -342,7 +354,7 @@ impl Solves<'_> {
         let slopes = Slopes::of(field);
         let b = match &self.base {
             Some(base) => {
-                let t = Detail { slopes, heights: &field.height, base, beta, gain: scale };
+                let t = Detail { slopes, heights: &field.height, base, beta, gain: scale, rim: self.rim };
                 divergence_of(g.width, g.cell_size, &self.unknown, &t)
             }
             None => divergence_of(

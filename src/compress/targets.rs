@@ -80,11 +80,14 @@ pub(crate) fn eq8_factor(beta: Real, d: Real) -> Real {
 }
 
 /// What the detail method asks of one edge: the base slope `b` compressed by eq. 8 on its magnitude
-/// (`base_mag`), plus the detail `g − b` scaled by `gain`. Both are positive multiples of the relief's own
-/// base and detail, so each keeps λ's sign.
+/// (`base_mag`), plus the detail `g − b` scaled by `gain`. Detail steeper than `rim` (a steep rim, not fine
+/// relief) keeps `±rim` as detail and gives the rest to the base, which eq. 8 flattens. Both parts are
+/// positive multiples of the relief's own base and detail, so each keeps λ's sign.
 #[inline]
-pub(crate) fn detail_slope(beta: Real, g: Real, b: Real, base_mag: Real, gain: Real) -> Real {
-    b * eq8_factor(beta, base_mag) + (g - b) * gain
+pub(crate) fn detail_slope(beta: Real, g: Real, b: Real, base_mag: Real, gain: Real, rim: Real) -> Real {
+    let detail = (g - b).clamp(-rim, rim);
+    let base = g - detail;
+    base * eq8_factor(beta, base_mag.max(base.abs())) + detail * gain
 }
 
 /// The target slope of every edge for one β, given as two functions of the edge index.
@@ -129,6 +132,8 @@ pub(crate) struct Detail<'a> {
     pub beta: Real,
     /// The detail's scale factor.
     pub gain: Real,
+    /// The detail slope beyond which the detail is a rim and goes to the base ([`detail_slope`]).
+    pub rim: Real,
 }
 
 impl EdgeTargets for Detail<'_> {
@@ -139,7 +144,7 @@ impl EdgeTargets for Detail<'_> {
             return 0.0; // also every edge that leaves the mask or the grid
         }
         let b = s.x(base, a);
-        detail_slope(self.beta, g, b, b.hypot(s.y_beside_x(base, a)), self.gain)
+        detail_slope(self.beta, g, b, b.hypot(s.y_beside_x(base, a)), self.gain, self.rim)
     }
 
     fn y(&self, a: usize) -> Real {
@@ -149,7 +154,7 @@ impl EdgeTargets for Detail<'_> {
             return 0.0;
         }
         let b = s.y(base, a);
-        detail_slope(self.beta, g, b, b.hypot(s.x_beside_y(base, a)), self.gain)
+        detail_slope(self.beta, g, b, b.hypot(s.x_beside_y(base, a)), self.gain, self.rim)
     }
 }
 
@@ -180,4 +185,26 @@ pub(crate) fn divergence_of(w: usize, cell_size: Real, unknown: &[bool], t: &imp
         }
     });
     b
+}
+
+/// The median magnitude of the detail slopes (`heights` less `base`) on the masked edges, from at most
+/// about a million of them taken at a fixed stride (0 where no edge is masked).
+pub(crate) fn median_detail_slope(s: &Slopes, heights: &[Real], base: &[f32]) -> Real {
+    let n = heights.len();
+    let stride = (2 * n / 1_000_000).max(1);
+    let mut d: Vec<f32> = (0..2 * n)
+        .into_par_iter()
+        .step_by(stride)
+        .filter_map(|e| {
+            let a = e / 2;
+            let (g, b) =
+                if e % 2 == 0 { (s.x(heights, a), s.x(base, a)) } else { (s.y(heights, a), s.y(base, a)) };
+            (g != 0.0).then_some((g - b).abs() as f32)
+        })
+        .collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    *d.select_nth_unstable_by(mid, f32::total_cmp).1 as Real
 }

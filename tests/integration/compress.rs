@@ -129,9 +129,9 @@ fn the_detail_method_beats_linear_scaling_on_the_demo_relief() {
     let tmp = TempDir::new("compress-demo");
     let out = hollowface(tmp.path(), &["demo", "-q", "--angles", "0", "-o", "d"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    // 1.30 since the relief keeps the bunny's steep but continuous rims (slopes 5 to 50), which take more
-    // of the depth for the base than the flattened rims did (1.5 then).
-    check_beats_linear_and_eq8("demo", &scaled_relief(&tmp.join("d"), 100.0), 2.5, 1.25);
+    // The relief keeps the bunny's steep but continuous rims (slopes 5 to 50): 1.30 before their steps went
+    // to the base (`DetailOptions::rim`).
+    check_beats_linear_and_eq8("demo", &scaled_relief(&tmp.join("d"), 100.0), 2.5, 1.5);
 }
 
 #[test]
