@@ -268,6 +268,11 @@ pub fn compress_to_depth_owned(
             ),
         ));
     }
+    // The solves read no weight (the flat print's solve mask is made first): they are held in f32 meanwhile,
+    // a twelfth of the print's peak memory, and come back rounded to 24 bits (a weight map's file has 16).
+    let unknown = relief.solve_mask();
+    let weight: Vec<f32> = relief.field.weight.iter().map(|&w| w as f32).collect();
+    relief.field.weight = Vec::new(); // (collected apart: an in-place collect would keep the f64 allocation)
     let field = &relief.field;
     let (lo, hi) = field.height_range();
     let uncompressed = hi - lo;
@@ -288,7 +293,7 @@ pub fn compress_to_depth_owned(
             Some(b) => rim * median_detail_slope(&Slopes::of(field), &field.height, b),
             None => Real::INFINITY,
         };
-        let mut s = Solves { field, unknown: relief.solve_mask(), base, solver, options, count: 0, rim };
+        let mut s = Solves { field, unknown, base, solver, options, count: 0, rim };
         let mut h = field.height.clone();
         let scale = if s.base.is_some() {
             detail_gain = s.detail_gain(gain, uncompressed, &mut h)?;
@@ -298,12 +303,15 @@ pub fn compress_to_depth_owned(
         };
         let (beta, depth) = search_beta(uncompressed, options, &mut h, &mut |b, h| s.solve(b, scale, h))?;
         solves = s.count;
+        // The measures below blur two fields of the grid's size: free what the solves held first.
+        s.solver.release_work_buffers();
         (beta, depth, h)
     };
     let (reversed_slopes, reversed_share) = measure::reversed_slopes(field, &h);
     let base_reversed_share = measure::base_reversed_share(field, &h, base_sigma);
     let plane_crossings = measure::plane_crossings(field, &h, 0.01 * uncompressed);
     relief.field.height = h;
+    relief.field.weight = weight.into_iter().map(Real::from).collect();
     let out = relief;
     let detail_after = band_pass_rms(&out.field, &options.band);
     let linear = detail_before * depth / uncompressed.max(Real::MIN_POSITIVE);

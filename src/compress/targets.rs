@@ -188,10 +188,10 @@ pub(crate) fn divergence_of(w: usize, cell_size: Real, unknown: &[bool], t: &imp
 }
 
 /// The median magnitude of the detail slopes (`heights` less `base`) on the masked edges, from at most
-/// about a million of them taken at a fixed stride (0 where no edge is masked).
+/// about 200,000 of them taken at a fixed stride (0 where no edge is masked).
 pub(crate) fn median_detail_slope(s: &Slopes, heights: &[Real], base: &[f32]) -> Real {
     let n = heights.len();
-    let stride = (2 * n / 1_000_000).max(1);
+    let stride = (2 * n / 200_000).max(1);
     let mut d: Vec<f32> = (0..2 * n)
         .into_par_iter()
         .step_by(stride)

@@ -319,6 +319,15 @@ impl PoissonSolver {
         Self::default()
     }
 
+    /// Frees the iteration's four buffers of the grid's size (the iterate, residual, search direction and
+    /// its image), which every solve fills anew, and keeps the multigrid set-up that a solve of the same
+    /// system reuses: for a caller that holds the solver while it does other work with large buffers.
+    pub fn release_work_buffers(&mut self) {
+        for v in [&mut self.x, &mut self.r, &mut self.p, &mut self.q] {
+            *v = Vec::new();
+        }
+    }
+
     /// Solves `A x = b` on the masked cells of a `width × height` grid.
     ///
     /// All slices are row-major with one value per cell (row 0 at the top).
@@ -1034,6 +1043,19 @@ mod tests {
             assert!(r.level_count >= 4);
             assert!(r.iterations < 40, "{r:?}");
         }
+    }
+
+    /// A solve after the work buffers were freed gives the same bits, and the set-up is kept.
+    #[test]
+    fn released_buffers_change_no_solution() {
+        let c = case(90, 70, |i, j| (i + 2 * j) % 13 != 0);
+        let mut solver = PoissonSolver::new();
+        let (first, _) = check_with(&c, &PoissonOptions::default(), &mut solver);
+        solver.release_work_buffers();
+        assert!(solver.x.capacity() + solver.r.capacity() + solver.p.capacity() + solver.q.capacity() == 0);
+        assert!(solver.setup.is_some());
+        let (again, _) = check_with(&c, &PoissonOptions::default(), &mut solver);
+        assert!(first.iter().zip(&again).all(|(a, b)| a.to_bits() == b.to_bits()));
     }
 
     /// The default tolerance is met with a zero initial guess.

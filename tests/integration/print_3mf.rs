@@ -151,8 +151,16 @@ fn three_mf_prints_are_closed_millimetre_meshes_placed_as_the_stl() {
             "{lo:?} {hi:?} vs {slo:?} {shi:?}"
         );
     }
-    assert!(lo.iter().all(|&v| v.abs() < 1e-4) && (hi[1] - lo[1] - 66.0).abs() < 1.0, "{lo:?} {hi:?}");
+    // The plate is the object (its raised part 60 mm tall, the outline within 5 % of that) and the 3 mm
+    // margins.
     let r = report(&tmp.join("m/bunny.json"));
+    let object = r["print"]["object_mm"][1].as_f64().unwrap();
+    let visible = r["print"]["visible_mm"].as_f64().unwrap();
+    assert!((visible - 60.0).abs() < 1e-6 && (object - 60.0).abs() <= 3.0, "{visible} {object}");
+    assert!(
+        lo.iter().all(|&v| v.abs() < 1e-4) && (hi[1] - lo[1] - (object + 6.0)).abs() < 1.0,
+        "{lo:?} {hi:?}"
+    );
     assert_eq!(r["output"]["format"], "3mf");
     assert_eq!(r["output"]["triangle_count"], triangles.len());
     assert_eq!(r["output"]["colour"], serde_json::Value::Null);
