@@ -680,7 +680,11 @@ mod tests {
                 (&a.field.height, &a.field.mask, &a.field.weight),
                 (&b.field.height, &b.field.mask, &b.field.weight)
             );
-            assert_eq!((&a.field.albedo, &a.lambda), (&b.field.albedo, &b.lambda));
+            assert_eq!((&a.field.albedo, a.lambda.len()), (&b.field.albedo, b.lambda.len()));
+            // λ formed again from the weights, which the compression holds in f32, where it follows from them.
+            assert!(
+                a.lambda.iter().zip(&b.lambda).all(|(x, y)| (x - y).abs() < 1e-6 && x.signum() == y.signum())
+            );
             assert_eq!(
                 (&kept.solid.positions, &kept.solid.triangles),
                 (&owned.solid.positions, &owned.solid.triangles)

@@ -243,7 +243,8 @@ pub fn compress_to_depth(
 
 /// [`compress_to_depth`] on a relief it takes: the compressed relief reuses its buffers, and each solve's
 /// right-hand side is formed from the heights directly (no edge fields are held; the detail method holds
-/// its base in `f32`).
+/// its base in `f32`, and the weights, which no solve reads, in `f32` while the solves run: they come back
+/// rounded to 24 bits, more than a weight map's file keeps).
 pub fn compress_to_depth_owned(
     mut relief: Relief,
     options: &CompressOptions,
