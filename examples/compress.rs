@@ -1,7 +1,7 @@
 //! Compares the compression methods on one relief at the same depth: the detail each keeps against linear
 //! scaling, the cells that crossed the background plane, and the time.
 //!
-//! `cargo run --release --example compress -- RELIEF_DIR|HEIGHTMAP.png HEIGHT_MM DEPTH_MM [BASE_SIGMA_MM] [GAIN]`
+//! `cargo run --release --example compress -- RELIEF_DIR|HEIGHTMAP.png HEIGHT_MM DEPTH_MM [BASE_SIGMA_MM] [GAIN] [RIM]`
 //! A relief folder is scaled so that its object is `HEIGHT_MM` tall; a height map gets `HEIGHT_MM` as its
 //! width and a quarter of it as its uncompressed depth. Both are then compressed to `DEPTH_MM`.
 
@@ -13,7 +13,7 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     anyhow::ensure!(
         args.len() >= 3,
-        "usage: compress RELIEF_DIR|HEIGHTMAP.png HEIGHT_MM DEPTH_MM [BASE_SIGMA_MM] [GAIN]"
+        "usage: compress RELIEF_DIR|HEIGHTMAP.png HEIGHT_MM DEPTH_MM [BASE_SIGMA_MM] [GAIN] [RIM]"
     );
     let (size, depth): (f64, f64) = (args[1].parse()?, args[2].parse()?);
     let path = std::path::Path::new(&args[0]);
@@ -51,6 +51,7 @@ fn main() -> anyhow::Result<()> {
     );
     let base_sigma: Option<f64> = args.get(3).map(|s| s.parse()).transpose()?;
     let gain: Option<f64> = args.get(4).map(|s| s.parse()).transpose()?;
+    let rim: Option<f64> = args.get(5).map(|s| s.parse()).transpose()?;
     for method in CompressionMethod::ALL {
         let mut solver = PoissonSolver::new();
         let mut options = CompressOptions::new(depth).with_method(method);
@@ -59,6 +60,9 @@ fn main() -> anyhow::Result<()> {
         }
         if let Some(k) = gain {
             options = options.with_detail_gain(k);
+        }
+        if let Some(k) = rim {
+            options.detail.rim = k;
         }
         let t = Instant::now();
         let (out, r) = compress_to_depth(&relief, &options, &mut solver)?;

@@ -504,6 +504,17 @@ fn build_print(
             depth_mm = cap;
         }
     }
+    if let Some(c) =
+        compression.as_ref().filter(|c| c.method == CompressionMethod::Detail && c.detail_retained < 1.0)
+    {
+        warnings.push(crate::Warning::new(
+            "print",
+            format!(
+                "the detail compression kept only {:.2} of the detail linear scaling would keep (the relief's depth is mostly steps narrower than --detail-width-mm): try --compression linear, or a smaller --detail-width-mm",
+                c.detail_retained
+            ),
+        ));
+    }
     let max_error =
         options.max_error_mm.unwrap_or_else(|| default_max_error_mm(printer, relief_mm.field.grid.cell_size));
     // A height map kept as it is keeps its size too (its black border is part of the picture).

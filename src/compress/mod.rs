@@ -302,7 +302,17 @@ pub fn compress_to_depth_owned(
         } else {
             0.0
         };
-        let (beta, depth) = search_beta(uncompressed, options, &mut h, &mut |b, h| s.solve(b, scale, h))?;
+        let (beta, depth) =
+            match search_beta(uncompressed, options, &mut h, &mut |b, h| s.solve(b, scale, h))? {
+                Some(found) => found,
+                None => {
+                    // The base whole and the detail scaled as asked stay under the target: scale the detail up
+                    // instead (to 1 / gain over linear scaling, the relief itself), the base kept whole.
+                    let (k, depth) = search_detail_scale(&mut s, scale, uncompressed, &mut h)?;
+                    detail_gain = k * uncompressed / target;
+                    (0.0, depth)
+                }
+            };
         solves = s.count;
         // The measures below blur two fields of the grid's size: free what the solves held first.
         s.solver.release_work_buffers();
@@ -408,26 +418,26 @@ fn plane_outside(h: &mut [Real], unknown: &[bool], mask: &[bool]) -> Real {
 /// Finds β whose solve (`solve_with`, which leaves its heights in `h`) lands on the target depth, by regula
 /// falsi (Illinois) on `f(x) = ln depth(e^x) − ln target`, `x = ln β`, from a bracket found by steps of 8×:
 /// the depth falls smoothly and monotonically with β, so few solves are needed. Leaves `h` solved for the
-/// β returned, with its depth.
+/// β returned, with its depth. `None` where even a β under [`MIN_BETA`] (next to no compression) leaves the
+/// relief shallower than the target, as the detail method's scaled detail can (a relief whose depth is
+/// mostly steps narrower than the base width).
 fn search_beta(
     uncompressed: Real,
     options: &CompressOptions,
     h: &mut [Real],
     solve_with: &mut impl FnMut(Real, &mut [Real]) -> Result<Real>,
-) -> Result<(Real, Real)> {
+) -> Result<Option<(Real, Real)>> {
     let target = options.target_depth;
     let f = |depth: Real| (depth.max(Real::MIN_POSITIVE) / target).ln();
-    let mut last = 1.0;
     let mut x_hi = 0.0f64;
     let mut f_hi = f(solve_with(1.0, h)?);
     let (mut x_lo, mut f_lo) = (Real::NEG_INFINITY, f(uncompressed));
-    let mut steps = 0;
+    let (mut steps, mut last) = (1, x_hi);
     while f_hi > 0.0 && steps < options.max_steps {
         (x_lo, f_lo) = (x_hi, f_hi);
         x_hi += 8f64.ln();
-        last = x_hi.exp();
-        f_hi = f(solve_with(last, h)?);
-        steps += 1;
+        f_hi = f(solve_with(x_hi.exp(), h)?);
+        (steps, last) = (steps + 1, x_hi);
         if f_hi > 0.0 && f_lo - f_hi < 1e-4 {
             return Err(Error::new(
                 ErrorKind::Solver,
@@ -441,23 +451,69 @@ fn search_beta(
     while x_lo == Real::NEG_INFINITY && steps < options.max_steps {
         // β = 1 already compresses too much: step down until the depth exceeds the target.
         let x = x_hi - 8f64.ln();
-        last = x.exp();
-        let fx = f(solve_with(last, h)?);
-        steps += 1;
+        let fx = f(solve_with(x.exp(), h)?);
+        (steps, last) = (steps + 1, x);
         if fx > 0.0 {
             (x_lo, f_lo) = (x, fx);
+        } else if x.exp() < MIN_BETA {
+            return Ok(None);
         } else {
             (x_hi, f_hi) = (x, fx);
         }
     }
-    let (mut beta, mut depth) = (x_hi.exp(), target * f_hi.exp());
+    let bracket = [(x_lo, f_lo), (x_hi, f_hi)];
+    let (x, depth) = illinois(bracket, options, (steps, last), &mut |x| solve_with(x.exp(), h))?;
+    Ok(Some((x.exp(), depth)))
+}
+
+/// For a relief the detail method cannot bring down to the target with the detail scaled by `scale` (the
+/// depth stays under the target even with the base whole), the detail's scale between `scale` and 1 (the
+/// relief as it is) whose solve with the base whole lands on the target, and its depth.
+fn search_detail_scale(
+    s: &mut Solves,
+    scale: Real,
+    uncompressed: Real,
+    h: &mut [Real],
+) -> Result<(Real, Real)> {
+    let target = s.options.target_depth;
+    let f = |depth: Real| (depth.max(Real::MIN_POSITIVE) / target).ln();
+    let low = f(s.solve(0.0, scale, h)?);
+    if low > 0.0 {
+        return Err(Error::new(
+            ErrorKind::Solver,
+            format!(
+                "compression did not reach the depth {target:.4}: it jumps past it between β = 0 and {MIN_BETA:e}"
+            ),
+        ));
+    }
+    let bracket = [(1.0, f(uncompressed)), (scale, low)];
+    let options = s.options;
+    illinois(bracket, options, (s.count, scale), &mut |k| s.solve(0.0, k, h))
+}
+
+/// The β under which compression is taken for none.
+const MIN_BETA: Real = 1e-6;
+
+/// Regula falsi (Illinois) on `f(x) = ln depth(x) − ln target` between two points where `f` is positive
+/// (the first) and negative (the second), in either order on `x`, after `steps` solves of which the last
+/// was at `last`. Returns `x` and its depth, with the last solve `depth(x)`'s.
+fn illinois(
+    bracket: [(Real, Real); 2],
+    options: &CompressOptions,
+    (mut steps, mut last): (usize, Real),
+    depth_at: &mut impl FnMut(Real) -> Result<Real>,
+) -> Result<(Real, Real)> {
+    let target = options.target_depth;
+    let [(mut x_lo, mut f_lo), (mut x_hi, mut f_hi)] = bracket;
+    let (mut best, mut depth) = (x_hi, target * f_hi.exp());
     let mut side = 0i32;
     while (depth - target).abs() > options.tolerance * target && steps < options.max_steps {
         let x = (x_lo * f_hi - x_hi * f_lo) / (f_hi - f_lo);
-        let x = if x.is_finite() && x > x_lo && x < x_hi { x } else { 0.5 * (x_lo + x_hi) };
-        last = x.exp();
-        let fx = f(solve_with(last, h)?);
-        (beta, depth) = (last, target * fx.exp());
+        let inside = x.is_finite() && x > x_lo.min(x_hi) && x < x_lo.max(x_hi);
+        let x = if inside { x } else { 0.5 * (x_lo + x_hi) };
+        depth = depth_at(x)?;
+        let fx = (depth.max(Real::MIN_POSITIVE) / target).ln();
+        (best, last) = (x, x);
         steps += 1;
         if fx > 0.0 {
             (x_lo, f_lo) = (x, fx);
@@ -473,17 +529,17 @@ fn search_beta(
             side = -1;
         }
     }
-    if last != beta {
-        // The last solve was another β of the bracket: solve again for the chosen one.
-        depth = solve_with(beta, h)?;
+    if last != best {
+        // The last solve was another point of the bracket: solve again for the chosen one.
+        depth = depth_at(best)?;
     }
     if (depth - target).abs() > 2.0 * options.tolerance * target {
         return Err(Error::new(
             ErrorKind::Solver,
-            format!("compression did not reach the depth {target:.4} (got {depth:.4} with β = {beta:.4e})"),
+            format!("compression did not reach the depth {target:.4} (got {depth:.4} at {best:.4e})"),
         ));
     }
-    Ok((beta, depth))
+    Ok((best, depth))
 }
 
 #[cfg(test)]

@@ -73,7 +73,7 @@ pub(crate) fn eq8_factor(beta: Real, d: Real) -> Real {
     if beta == Real::INFINITY && d > 1e-12 {
         0.0
     } else if beta > 0.0 && d > 1e-12 {
-        (1.0 + beta * d).ln() / (beta * d)
+        (beta * d).ln_1p() / (beta * d)
     } else {
         1.0
     }
@@ -207,4 +207,28 @@ pub(crate) fn median_detail_slope(s: &Slopes, heights: &[Real], base: &[f32]) ->
     }
     let mid = d.len() / 2;
     *d.select_nth_unstable_by(mid, f32::total_cmp).1 as Real
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Eq. 8's factor is 1 for a vanishing β d (not the 0 that `ln(1 + x)` rounds to under 1e-16).
+    #[test]
+    fn a_vanishing_beta_leaves_the_slope() {
+        for beta in [1e-60, 1e-20, 1e-9] {
+            assert!((eq8_factor(beta, 3.0) - 1.0).abs() < 1e-8, "{beta}");
+        }
+        assert!((eq8_factor(1.0, 1.0) - std::f64::consts::LN_2).abs() < 1e-15);
+    }
+
+    /// Detail within the rim keeps its gain; beyond it the excess goes to the base and is compressed.
+    #[test]
+    fn detail_beyond_the_rim_goes_to_the_base() {
+        assert_eq!(detail_slope(0.0, 0.5, 0.2, 0.2, 3.0, 1.0), 0.2 + 3.0 * (0.5 - 0.2));
+        let (g, b) = (10.0, 1.0);
+        let kept = detail_slope(5.0, g, b, b, 3.0, 2.0);
+        assert!((kept - (8.0 * eq8_factor(5.0, 8.0) + 3.0 * 2.0)).abs() < 1e-12);
+        assert!(detail_slope(5.0, -g, -b, b, 3.0, 2.0) == -kept);
+    }
 }

@@ -7,6 +7,7 @@
 use crate::util::{TempDir, hollowface, shared_data};
 use hollowface::compress::{CompressOptions, CompressReport, CompressionMethod, compress_to_depth};
 use hollowface::heightfield::{Grid, HeightField};
+use hollowface::print::{PrintDepth, PrintOptions, PrintSize, fit_to_printer};
 use hollowface::relief::{Relief, ReliefMode};
 use hollowface::solver::PoissonSolver;
 use std::path::Path;
@@ -110,6 +111,56 @@ fn the_detail_method_keeps_more_detail_than_linear_scaling_and_eq8_and_the_hollo
     }
     // The large shape keeps its orientation (λ's sign on the parts) as eq. 8 keeps it.
     assert!(report.base_reversed_share < 0.05, "base slopes reversed: {}", report.base_reversed_share);
+}
+
+/// A 100 × 75 mm plane (0.5 mm cells, all of it the object) with raised bars 1.5 to 6 mm wide and 5 to 20 mm
+/// tall, like a logo or lettering: its depth is all in steps narrower than the base width.
+fn steps_relief() -> Relief {
+    let (w, h) = (200, 150);
+    let grid = Grid { width: w, height: h, cell_size: 0.5, origin_x: 0.0, origin_y: 75.0 };
+    let mut field = HeightField::empty(grid);
+    field.mask.iter_mut().for_each(|m| *m = true);
+    for bar in 0..12usize {
+        let (j0, width, i0, length) = (8 + 15 * bar, 3 + bar % 4 * 3, 10 + bar % 3 * 20, 60 + bar % 2 * 40);
+        for i in i0..(i0 + length).min(h) {
+            for j in j0..(j0 + width).min(w) {
+                field.height[i * w + j] = 5.0 + (bar % 4) as f64 * 5.0;
+            }
+        }
+    }
+    let lambda = vec![1.0; w * h];
+    Relief { field, lambda, mode: ReliefMode::Object }
+}
+
+#[test]
+fn the_detail_method_reaches_the_depth_of_a_relief_made_of_narrow_steps() {
+    // The base (blurred at 4 mm) of narrow bars is shallow: with the detail scaled by its gain over linear
+    // scaling, even the whole base can stay under a deep target, where the search ended in an error (and
+    // eq. 8's factor rounded to 0 for β d under 1e-16). The detail's scale is raised instead.
+    let relief = steps_relief();
+    let mut kept = Vec::new();
+    for depth in [2.5, 6.0, 15.0] {
+        let (out, report) = compress(&relief, CompressionMethod::Detail, depth);
+        let (lo, hi) = out.field.height_range();
+        assert!(((hi - lo) - depth).abs() <= 0.02 * depth, "{depth}: {lo} .. {hi}, {report:?}");
+        assert!(report.detail_retained > 0.5 && report.plane_crossings == 0, "{report:?}");
+        eprintln!(
+            "narrow steps at {depth} mm: β {:.3e}, detail gain {:.2}, kept {:.3}",
+            report.beta, report.detail_gain, report.detail_retained
+        );
+        kept.push(report.detail_retained);
+    }
+    // Such a relief keeps less than linear scaling at a shallow depth: the print says so and what to do.
+    assert!(kept[0] < 1.0, "{kept:?}");
+    let Ok(hollowface::profile::Profile::Printer(printer)) =
+        hollowface::io::profile::find_profile("prusa-mk4")
+    else {
+        panic!("prusa-mk4 is a printer")
+    };
+    let options = PrintOptions::new(PrintSize::Height(75.0), PrintDepth::Millimetres(2.5));
+    let print = fit_to_printer(&relief, &printer, &options, &mut PoissonSolver::new()).unwrap();
+    let warned = print.report.warnings.iter().any(|w| w.message.contains("try --compression linear"));
+    assert!(warned, "{:?}", print.report.warnings);
 }
 
 /// A relief folder scaled so that its object is `height_mm` tall (as `print --height-mm` would).
