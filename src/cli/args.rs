@@ -219,7 +219,8 @@ pub struct PreviewTuning {
     /// The print's width in mm, for the viewer and the viewing guide.
     #[arg(long, value_name = "MM")]
     pub width_mm: Option<f64>,
-    /// The share of the relief's visible area (0 to 1) whose hiding marks the area onset of self-occlusion.
+    /// The share of the object's visible area (0 to 1; the background plane not counted) whose hiding marks
+    /// the area onset of self-occlusion.
     #[arg(long, default_value_t = hollowface::preview::OcclusionOptions::DEFAULT_HIDDEN_SHARE)]
     pub hidden_share: f64,
 }

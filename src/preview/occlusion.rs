@@ -18,13 +18,17 @@
 //!   point nearer the viewer has a larger `f`: a running maximum of `f` from the viewer's side. `f` is linear
 //!   on each segment between two cell centres; a segment faces the viewer where `f` falls away from the
 //!   viewer, its projected length on the view plane is its fall in `f`, and the part of it below the running
-//!   maximum of the cells nearer the viewer is hidden (exact, not sampled). The share is the hidden
-//!   projected area over the whole grid over the projected area of the object's segments (those with a cell
-//!   in the mask) that face the viewer; each line's area is its projected length times the cell size
-//!   across it. The angle is found by stepping θ from the single-cell onset (below which nothing is hidden)
-//!   in [`AREA_SCAN_STEP_DEGREES`] steps to the first step whose share reaches the target, then by bisection
-//!   within that step to 0.001°. As the cells shrink, a step at an outline keeps its area, so this angle
-//!   converges where the single-cell onset falls.
+//!   maximum of the cells nearer the viewer is hidden (exact, not sampled). The share is measured on the
+//!   object alone: its hidden projected area over its projected area that faces the viewer, where the
+//!   object is its cells' squares (a segment between two cell centres crosses half of each cell, and each
+//!   half counts where its cell is in the mask); each line's area is its projected length times the cell
+//!   size across it, so both are areas in the model's units, whatever the cell size. The background plane
+//!   hidden behind a raised outline is not counted: a real object hides what lies behind it too, and the
+//!   rim of a smooth body seen edge-on (the last cells at its outline, steep and growing steeper as the
+//!   cells shrink) would make that area grow with the resolution. The angle is found by stepping θ from the
+//!   single-cell onset (below which nothing is hidden) in [`AREA_SCAN_STEP_DEGREES`] steps to the first step
+//!   whose share reaches the target, then by bisection within that step to 0.001°. As the cells shrink, a
+//!   step at an outline keeps its area, so this angle converges where the single-cell onset falls.
 
 use crate::heightfield::HeightField;
 use crate::math::Real;
@@ -194,8 +198,9 @@ fn area_onset(field: &HeightField, side: ViewSide, start: Real, share: Real) -> 
 }
 
 /// The share of the object's visible area that the surface hides from an orthographic viewer turned by
-/// `angle_degrees` towards `side` (see the module docs): hidden projected area over the projected area of
-/// the object's segments that face the viewer; 0 when nothing of the object faces the viewer.
+/// `angle_degrees` towards `side` (see the module docs): the object's hidden projected area over its
+/// projected area that faces the viewer (the object being its masked cells' squares; the background plane
+/// counts in neither); 0 when nothing of the object faces the viewer.
 pub fn hidden_share(field: &HeightField, side: ViewSide, angle_degrees: Real) -> Real {
     let (hidden, visible) = hidden_and_facing(field, side, angle_degrees);
     if visible > 0.0 { hidden / visible } else { 0.0 }
@@ -205,8 +210,8 @@ pub fn hidden_share(field: &HeightField, side: ViewSide, angle_degrees: Real) ->
 /// reads contiguous memory).
 const LANES: usize = 16;
 
-/// The hidden projected length over the whole grid and the facing projected length of the object's
-/// segments, summed over the lines (in `f` units; times the cell size they are areas).
+/// The object's hidden and facing projected lengths, summed over the lines (in `f` units; times the cell
+/// size they are areas).
 fn hidden_and_facing(field: &HeightField, side: ViewSide, angle_degrees: Real) -> (Real, Real) {
     let g = &field.grid;
     let (w, n) = (g.width as isize, g.height as isize);
@@ -239,7 +244,8 @@ fn hidden_and_facing(field: &HeightField, side: ViewSide, angle_degrees: Real) -
 
 /// One block of lines walked from the viewer's side: `f = h sin θ + k s cos θ` at the `k`-th cell from the
 /// viewer (`t = −k s`), the running maximum `m` of the cells nearer the viewer, and each segment from the
-/// nearer cell `b` to the farther `a`: facing the viewer where `f_a > f_b`, hidden below `m`.
+/// nearer cell `b` to the farther `a`: facing the viewer where `f_a > f_b`, hidden below `m`, each counted
+/// on the object's part of it ([`object_part`]).
 #[allow(clippy::too_many_arguments)]
 fn walk_block(
     field: &HeightField,
@@ -271,16 +277,27 @@ fn walk_block(
             let fa = height(a) * sn + dk;
             let fall = fa - fb[l];
             if fall > 0.0 {
-                hidden += (mb[l] - fb[l]).clamp(0.0, fall);
-                if field.mask[a] || field.mask[b] {
-                    facing += fall;
-                }
+                let (hid, face) = object_part(fall, mb[l] - fb[l], field.mask[b], field.mask[a]);
+                hidden += hid;
+                facing += face;
             }
             fb[l] = fa;
             mb[l] = mb[l].max(fa);
         }
     }
     (hidden, facing)
+}
+
+/// The object's part of one facing segment from the nearer cell `b` to the farther `a`, whose projection
+/// on the view plane is `fall` long and whose first `depth` (clamped to the segment) lies below the
+/// running maximum: (hidden, facing) projected lengths. The segment crosses half of each cell's square, so
+/// each half counts where its cell is in the mask; `f` is linear along it, so the hidden part is the one
+/// nearer the viewer, on `b`'s half first.
+fn object_part(fall: Real, depth: Real, in_b: bool, in_a: bool) -> (Real, Real) {
+    let (hidden, half) = (depth.clamp(0.0, fall), 0.5 * fall);
+    let near = if in_b { (hidden.min(half), half) } else { (0.0, 0.0) };
+    let far = if in_a { ((hidden - half).max(0.0), half) } else { (0.0, 0.0) };
+    (near.0 + far.0, near.1 + far.1)
 }
 
 #[cfg(test)]
@@ -365,6 +382,47 @@ mod tests {
         assert!((report.yaw_positive_degrees - (s / height).atan().to_degrees()).abs() < 1e-9);
         assert_eq!(report.yaw_negative_area_degrees, 90.0);
         assert_eq!(report.pitch_area_onset_degrees, 90.0, "nothing rises along y");
+    }
+
+    #[test]
+    fn the_plane_behind_an_outline_is_not_the_object() {
+        // An object of height `z` on one half of a line, the background plane (unmasked) on the other.
+        let (n, s, height) = (1000, 0.01, 0.5);
+        let line = |z: Real, object_on_right: bool| {
+            let on_object = |j: usize| (j >= n / 2) == object_on_right;
+            let mut f = rows(&(0..n).map(|j| if on_object(j) { z } else { 0.0 }).collect::<Vec<_>>(), 3, s);
+            for (k, m) in f.mask.iter_mut().enumerate() {
+                *m = on_object(k % n);
+            }
+            f
+        };
+        // Raised nearer a viewer turned towards +x: the plane behind its edge is hidden (the step test's
+        // shadow), but it is not the object, which hides nothing of itself.
+        let raised = line(height, true);
+        assert_eq!(hidden_share(&raised, ViewSide::YawPositive, 30.0), 0.0);
+        let report = occlusion_onset(&raised);
+        assert!(report.yaw_positive_degrees < 2.0 && report.yaw_positive_area_degrees == 90.0, "{report:?}");
+        // Sunk below the plane (a hollow, the plane's edge nearer the viewer): the object's floor behind the
+        // edge is hidden, H tan θ − s of it, over the object's n/2 − 1 whole segments (the edge's segment,
+        // half on the object, faces away).
+        let hollow = line(-height, false);
+        for angle in [10.0_f64, 30.0] {
+            let expected = (height * angle.to_radians().tan() - s) / ((n / 2 - 1) as Real * s);
+            let share = hidden_share(&hollow, ViewSide::YawPositive, angle);
+            assert!((share - expected).abs() < 1e-9, "{angle}°: {share} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn a_facing_segment_counts_the_halves_of_its_cells_in_the_object() {
+        // Hidden over its first 0.75 of 1: the near half whole and half the far one.
+        assert_eq!(object_part(1.0, 0.75, true, true), (0.75, 1.0));
+        assert_eq!(object_part(1.0, 0.75, true, false), (0.5, 0.5));
+        assert_eq!(object_part(1.0, 0.75, false, true), (0.25, 0.5));
+        assert_eq!(object_part(1.0, 0.75, false, false), (0.0, 0.0));
+        // The depth is clamped to the segment.
+        assert_eq!(object_part(2.0, -1.0, true, true), (0.0, 2.0));
+        assert_eq!(object_part(2.0, 5.0, false, true), (1.0, 1.0));
     }
 
     #[test]

@@ -107,7 +107,8 @@ fn self_occlusion_onset_is_atan_of_the_inverse_slope() {
 #[test]
 fn the_area_onset_of_the_bunny_does_not_depend_on_the_resolution() {
     // The single-cell onset is one steep edge (an outline step whose slope grows as the cells shrink); the
-    // angle at which 0.5 % of the visible area hides is a property of the shape.
+    // angle at which 0.5 % of the object's visible area hides is a property of the shape (the object's own
+    // area in mm², the background plane hidden behind a raised outline not counted).
     let animation = hollowface::demo::bunny_animation().unwrap();
     let w = solve_weights(&animation, &WeightsOptions::default()).unwrap().values;
     let onsets = |resolution: usize, options: &ReliefOptions| {
@@ -117,8 +118,8 @@ fn the_area_onset_of_the_bunny_does_not_depend_on_the_resolution() {
         occlusion_onset(&relief.field)
     };
     // With every steep edge flattened (the plain threshold) the relief's shape is the same at both sizes:
-    // so is the area onset, each way (22.8° and 22.4° at 512² and 1024² turned left; 4.6° to 9.2° for the
-    // single-cell onset from 4096² to 1024²).
+    // so is the area onset, each way (22.7°, 22.6°, 22.5° about the vertical axis at 1024², 2048², 4096²,
+    // where the single-cell onset falls from 9.2° to 4.6°).
     let mut plain = ReliefOptions::default();
     plain.gradient = GradientOptions::default().with_continuation_ratio(1.0);
     let (a, b) = (onsets(512, &plain), onsets(1024, &plain));
@@ -133,7 +134,8 @@ fn the_area_onset_of_the_bunny_does_not_depend_on_the_resolution() {
     }
     assert_eq!(a.hidden_share, 0.005);
     // The default relief keeps its steep rims, which hide more: its onsets about both axes agree from
-    // 1024² to 2048² too.
+    // 1024² to 2048² too (13.2° and 12.8° about the vertical axis, 15.7° and 15.3° about the horizontal;
+    // 12.5° and 15.5° at 4096²).
     let (a, b) = (onsets(1024, &ReliefOptions::default()), onsets(2048, &ReliefOptions::default()));
     for (x, y, what) in [
         (a.yaw_area_onset_degrees, b.yaw_area_onset_degrees, "yaw"),
