@@ -1,6 +1,6 @@
 //! Measurement: on the built-in bunny at several resolutions, the occlusion jumps flagged (the plain slope
 //! threshold against the rule that asks the neighbours to turn away) and the self-occlusion onsets of the
-//! relief (one cell, and the angle at which 0.5 % of the visible area is hidden).
+//! relief (one cell, and the angle at which 0.5 % of the object's visible area is hidden).
 //!
 //! `cargo run --release --example occlusion_figures -- 1024 2048 4096`
 
