@@ -26,16 +26,24 @@
 //!   hidden behind a raised outline is not counted: a real object hides what lies behind it too, and the
 //!   rim of a smooth body seen edge-on (the last cells at its outline, steep and growing steeper as the
 //!   cells shrink) would make that area grow with the resolution. The angle is found by stepping θ from the
-//!   single-cell onset (below which nothing is hidden) in [`AREA_SCAN_STEP_DEGREES`] steps to the first step
-//!   whose share reaches the target, then by bisection within that step to 0.001°. As the cells shrink, a
+//!   single-cell onset (below which nothing is hidden) to the first step whose share reaches the target, the
+//!   steps [`AREA_SCAN_STEP_DEGREES`] at first and doubling up to [`AREA_SCAN_MAX_STEP_DEGREES`] (what is
+//!   hidden at θ stays hidden at any larger θ, the sight lines only getting lower, so only the facing area's
+//!   change can make the share fall), then within that step to [`AREA_ONSET_TOLERANCE_DEGREES`] by regula falsi. As the cells shrink, a
 //!   step at an outline keeps its area, so this angle converges where the single-cell onset falls.
 
 use crate::heightfield::HeightField;
 use crate::math::Real;
 use rayon::prelude::*;
 
-/// The step of the area onset's scan over θ, in degrees.
+/// The first step of the area onset's scan over θ, in degrees.
 pub const AREA_SCAN_STEP_DEGREES: Real = 1.0;
+
+/// The largest step of the area onset's scan over θ, in degrees.
+pub const AREA_SCAN_MAX_STEP_DEGREES: Real = 4.0;
+
+/// How closely the area onset is found, in degrees.
+pub const AREA_ONSET_TOLERANCE_DEGREES: Real = 0.01;
 
 /// Options of [`occlusion_onset_with`].
 #[non_exhaustive]
@@ -177,22 +185,57 @@ fn area_onset(field: &HeightField, side: ViewSide, start: Real, share: Real) -> 
     if start >= 90.0 || !(share.is_finite() && share > 0.0) {
         return if share <= 0.0 { start } else { 90.0 };
     }
-    let reaches = |theta: Real| hidden_share(field, side, theta) >= share;
-    let (mut lo, mut hi) = (start, start);
-    loop {
-        let next = (hi + AREA_SCAN_STEP_DEGREES).min(89.999);
+    let excess = |theta: Real| hidden_share(field, side, theta) - share;
+    // At `start` nothing is hidden.
+    let (mut lo, mut hi, mut e_lo) = (start, start, -share);
+    let mut step = AREA_SCAN_STEP_DEGREES;
+    let e_hi = loop {
+        let next = (hi + step).min(89.999);
         if next <= hi {
             return 90.0;
         }
-        if reaches(next) {
+        let e = excess(next);
+        if e >= 0.0 {
             hi = next;
+            break e;
+        }
+        (lo, hi, e_lo) = (next, next, e);
+        step = (2.0 * step).min(AREA_SCAN_MAX_STEP_DEGREES);
+    };
+    refine_onset((lo, e_lo), (hi, e_hi), &excess)
+}
+
+/// The angle within `lo .. hi` (where `excess` is negative and not) at which `excess` crosses 0, to
+/// [`AREA_ONSET_TOLERANCE_DEGREES`]: regula falsi (Illinois) on the smooth share, falling back on bisection
+/// where it stalls; the end of the bracket that reaches the share.
+fn refine_onset(
+    (mut lo, mut e_lo): (Real, Real),
+    (mut hi, mut e_hi): (Real, Real),
+    excess: &impl Fn(Real) -> Real,
+) -> Real {
+    let mut side = 0i32;
+    for _ in 0..60 {
+        if hi - lo <= AREA_ONSET_TOLERANCE_DEGREES {
             break;
         }
-        (lo, hi) = (next, next);
-    }
-    while hi - lo > 1e-3 {
-        let mid = 0.5 * (lo + hi);
-        if reaches(mid) { hi = mid } else { lo = mid }
+        let guess = lo + (hi - lo) * (-e_lo / (e_hi - e_lo));
+        // Keep each try a little inside the bracket, so that one side's end moves every time.
+        let margin = 0.25 * AREA_ONSET_TOLERANCE_DEGREES;
+        let mid = if guess.is_finite() { guess.clamp(lo + margin, hi - margin) } else { 0.5 * (lo + hi) };
+        let e = excess(mid);
+        if e >= 0.0 {
+            (hi, e_hi) = (mid, e);
+            if side == 1 {
+                e_lo /= 2.0;
+            }
+            side = 1;
+        } else {
+            (lo, e_lo) = (mid, e);
+            if side == -1 {
+                e_hi /= 2.0;
+            }
+            side = -1;
+        }
     }
     hi
 }
@@ -377,7 +420,10 @@ mod tests {
         // The area onset at 0.5 %: tan θ = (0.005 (n − 2) s + s) / H.
         let report = occlusion_onset(&f);
         let expected = ((0.005 * facing + s) / height).atan().to_degrees();
-        assert!((report.yaw_positive_area_degrees - expected).abs() < 2e-3, "{report:?}");
+        assert!(
+            (report.yaw_positive_area_degrees - expected).abs() <= AREA_ONSET_TOLERANCE_DEGREES,
+            "{report:?}"
+        );
         // The single-cell onset is the step's edge, far earlier.
         assert!((report.yaw_positive_degrees - (s / height).atan().to_degrees()).abs() < 1e-9);
         assert_eq!(report.yaw_negative_area_degrees, 90.0);
