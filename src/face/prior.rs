@@ -5,7 +5,7 @@
 use super::align::{LandmarkMap, align_landmarks, umeyama};
 use super::deform::{DeformOptions, DeformReport, FaceBlocks, deform_at, deform_on_blocks};
 use super::place::{SearchOptions, search_placement};
-use super::project::{FitOptions, fit_face_space};
+use super::project::{FitOptions, fit_face_space, fit_face_space_points};
 use super::space::FaceSpace;
 use crate::error::{Error, ErrorKind, Result, Warning};
 use crate::gradient::{FLAT_DOWN, FLAT_RIGHT};
@@ -69,8 +69,14 @@ pub struct PriorReport {
     pub fit_iterations: usize,
     /// Face-space vertices used by the fit.
     pub fit_vertices: usize,
-    /// The first (up to ten) fitted coefficients, in standard deviations.
+    /// The first (up to ten) shape coefficients of the face, in standard deviations: on the correspondence
+    /// path the source's identity (fitted to its 3-D vertices), otherwise those fitted to Ŝ's heights.
     pub coefficients: Vec<Real>,
+    /// The first (up to ten) shape coefficients of the face the pull goes towards, fitted to Ŝ's heights
+    /// with a quadratic bend beside them: they also take the part of Ŝ's bend by its flattened outline
+    /// that the quadratic bend leaves, so on the correspondence path they differ from `coefficients`
+    /// (the mean face: −3.06σ on the first component); elsewhere they are `coefficients`.
+    pub pulled_coefficients: Vec<Real>,
     /// The deformation towards the face: distances before and after, the change of the Laplacian detail.
     pub deform: DeformReport,
     /// The fraction of the surface's cells the fitted face covers (its footprint).
@@ -172,8 +178,20 @@ pub fn apply_face_prior(
     if points.len() < 3 {
         return Err(Error::new(ErrorKind::InvalidMesh, "the relief is too small for a face prior"));
     }
+    // Tolerances in the surface's units, from its size (the face space's defaults are for millimetres).
+    let (lo, hi) = points.iter().fold(([Real::INFINITY; 3], [Real::NEG_INFINITY; 3]), |(lo, hi), p| {
+        (
+            [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
+            [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
+        )
+    });
+    let diagonal = dist2(&lo, &hi).sqrt();
+    // The prior weight η in the surface's units² on standard-normal coefficients (η Σ αⱼ², σ units).
+    let eta = (0.005 * diagonal).powi(2);
     let mean = fs.mean_vertices();
     let mut scale_range = None;
+    // On the instance path the shape is the source's own (fitted to its 3-D vertices), not Ŝ's.
+    let mut identity: Option<Vec<Real>> = None;
     let (alignment, initial, mut alignment_rms) = match &prior.alignment {
         Alignment::Correspondence(target) => {
             if target.len() != mean.len() {
@@ -190,6 +208,14 @@ pub fn apply_face_prior(
             let rms = (mean.iter().zip(target).map(|(m, p)| dist2(&t.apply(*m), p)).sum::<Real>()
                 / mean.len() as Real)
                 .sqrt();
+            // Ŝ is the source bent by its flattened outline: a shape fitted to its heights takes the bend as
+            // identity (the mean face gives −3.06σ on the first component). The source's own vertices give
+            // its identity, for the report; the pull goes towards the face fitted to Ŝ's heights.
+            let pairs: Vec<(usize, [Real; 3])> = target.iter().copied().enumerate().collect();
+            let options = FitOptions { eta, num_coefficients: prior.coefficients, ..FitOptions::default() };
+            let shape = fit_face_space_points(fs, &pairs, &options)
+                .map_err(|e| face_err("fitting the face space to the source's vertices", e))?;
+            identity = Some(shape.coefficients);
             ("correspondence", t, rms)
         }
         Alignment::Landmarks { map, points } => {
@@ -218,16 +244,14 @@ pub fn apply_face_prior(
             ("search", found.transform, Real::NAN)
         }
     };
-    // Tolerances in the surface's units, from its size (the face space's defaults are for millimetres).
-    let (lo, hi) = points.iter().fold(([Real::INFINITY; 3], [Real::NEG_INFINITY; 3]), |(lo, hi), p| {
-        (
-            [lo[0].min(p[0]), lo[1].min(p[1]), lo[2].min(p[2])],
-            [hi[0].max(p[0]), hi[1].max(p[1]), hi[2].max(p[2])],
-        )
-    });
-    let diagonal = dist2(&lo, &hi).sqrt();
+    // The heights fit, on every path: the pose, the shape and a quadratic bend. Ŝ's bend by its flattened
+    // outline is not quadratic, and the shape takes what the bend leaves of it, so the face the pull goes
+    // towards follows Ŝ. The identity is not the pull's face: on the Surrey smile example a pose-and-bend
+    // fit with the identity held left a relative Laplacian change of 1.59 at α = 0.2 with a quadratic bend
+    // and 0.90 with a quartic one, against 0.21 this way; with the identity as the fit's start and prior
+    // centre the Mona Lisa's pull fell from 27 % to 22 % of the distance.
     let fit_options = FitOptions {
-        eta: (0.005 * diagonal).powi(2),
+        eta,
         num_coefficients: prior.coefficients,
         trim_floor: 0.0025 * diagonal,
         gradient_step: (0.0025 * diagonal).max(g.cell_size),
@@ -292,7 +316,8 @@ pub fn apply_face_prior(
         fit_rms: [fit.rms_before, fit.rms_after],
         fit_iterations: fit.iterations,
         fit_vertices: fit.vertices_used,
-        coefficients: fit.coefficients.iter().take(10).copied().collect(),
+        coefficients: identity.as_ref().unwrap_or(&fit.coefficients).iter().take(10).copied().collect(),
+        pulled_coefficients: fit.coefficients.iter().take(10).copied().collect(),
         deform,
         footprint_of_surface: checks.of_surface,
         footprint_of_face: checks.of_face,

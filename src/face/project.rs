@@ -31,6 +31,10 @@ pub struct FitOptions {
     pub num_coefficients: Option<usize>,
     /// Fixed expression coefficients added to every instance (default none).
     pub expression: Vec<f64>,
+    /// Fixed shape coefficients (standard-normal) added to every instance: the fitted α are on top of
+    /// them and the prior `η|α|²` acts on the fitted part only. With `num_coefficients: Some(0)` the
+    /// fit keeps this face and fits only the pose (and the [`Trend`]). Default none.
+    pub shape: Vec<f64>,
     /// Alternations of alignment and fit (default 8).
     pub iterations: usize,
     /// Re-estimate the similarity between fits (default true).
@@ -60,25 +64,40 @@ pub struct FitOptions {
     /// heights of a relief's perceived surface are the source's bent by its flattened outline). Default
     /// false.
     pub trend: bool,
+    /// Heights with `trend`: the highest degree of its polynomial, 2 (a quadratic bend) or more; a higher
+    /// degree follows more of a bend but also more of a face's own shape, so it suits a fit whose shape is
+    /// known. Default 2.
+    pub trend_degree: i32,
 }
 
-/// A quadratic bend of a height field, `Σ τₖ φₖ(u, v)` with `φ = (u², uv, v²)`, `u = (x − cx) / L`,
-/// `v = (y − cy) / L` (the constant and linear parts are the pose's).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+/// A smooth bend of a height field, `Σ τₖ φₖ(u, v)` with `φ` the monomials `uᵃ vᵇ` of degree 2 to
+/// `degree` (`u², uv, v²`, then `u³, u²v, …`), `u = (x − cx) / L`, `v = (y − cy) / L` (the constant and
+/// linear parts are the pose's).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Trend {
     /// `(cx, cy)`.
     pub centre: [f64; 2],
     /// `L`.
     pub length: f64,
-    /// `τ`.
-    pub coefficients: [f64; 3],
+    /// The highest degree (2: a quadratic bend).
+    pub degree: i32,
+    /// `τ`, one per monomial.
+    pub coefficients: Vec<f64>,
+}
+
+/// The exponents `(a, b)` of the trend's monomials of degree 2 to `degree`, in order.
+fn trend_exponents(degree: i32) -> impl Iterator<Item = (i32, i32)> {
+    (2..=degree).flat_map(|d| (0..=d).map(move |b| (d - b, b)))
 }
 
 impl Trend {
+    fn uv(&self, x: f64, y: f64) -> (f64, f64) {
+        ((x - self.centre[0]) / self.length, (y - self.centre[1]) / self.length)
+    }
     /// `φ(u, v)` at `(x, y)`.
-    pub fn basis(&self, x: f64, y: f64) -> [f64; 3] {
-        let (u, v) = ((x - self.centre[0]) / self.length, (y - self.centre[1]) / self.length);
-        [u * u, u * v, v * v]
+    pub fn basis(&self, x: f64, y: f64) -> Vec<f64> {
+        let (u, v) = self.uv(x, y);
+        trend_exponents(self.degree).map(|(a, b)| u.powi(a) * v.powi(b)).collect()
     }
     /// The bend at `(x, y)`.
     pub fn at(&self, x: f64, y: f64) -> f64 {
@@ -86,9 +105,11 @@ impl Trend {
     }
     /// Its slope at `(x, y)`.
     fn slope(&self, x: f64, y: f64) -> [f64; 2] {
-        let (u, v) = ((x - self.centre[0]) / self.length, (y - self.centre[1]) / self.length);
-        let [a, b, c] = self.coefficients;
-        [(2.0 * a * u + b * v) / self.length, (b * u + 2.0 * c * v) / self.length]
+        let (u, v) = self.uv(x, y);
+        let p = |e: i32, t: f64| if e == 0 { 0.0 } else { f64::from(e) * t.powi(e - 1) };
+        trend_exponents(self.degree).zip(&self.coefficients).fold([0.0; 2], |[gx, gy], ((a, b), t)| {
+            [gx + t * p(a, u) * v.powi(b) / self.length, gy + t * u.powi(a) * p(b, v) / self.length]
+        })
     }
 }
 
@@ -98,6 +119,7 @@ impl Default for FitOptions {
             eta: 1.0,
             num_coefficients: None,
             expression: Vec::new(),
+            shape: Vec::new(),
             iterations: 8,
             realign: true,
             with_scale: true,
@@ -109,6 +131,7 @@ impl Default for FitOptions {
             tolerance: 1e-9,
             scale_range: None,
             trend: false,
+            trend_degree: 2,
         }
     }
 }
@@ -159,7 +182,10 @@ impl<'a> Ctx<'a> {
                 fs.vertex_count()
             )));
         }
-        let base = fs.instance_flat(&[], &o.expression)?;
+        if o.shape.iter().any(|a| !a.is_finite()) {
+            return Err(arg_err("fixed shape coefficients must be finite"));
+        }
+        let base = fs.instance_flat(&o.shape, &o.expression)?;
         let full = fs.rescaled_basis();
         let r = if k == m { full } else { full.columns(0, k).into_owned() };
         Ok(Ctx { fs, r, base, k })
@@ -490,7 +516,7 @@ fn heights_step(
     a: &[f64],
     o: &FitOptions,
     trend: Option<&Trend>,
-) -> Result<(Vec<f64>, Similarity, [f64; 3]), FaceSpaceError> {
+) -> Result<(Vec<f64>, Similarity, Vec<f64>), FaceSpaceError> {
     let n_pose = if !o.realign {
         0
     } else if o.with_scale {
@@ -498,7 +524,7 @@ fn heights_step(
     } else {
         6
     };
-    let np = n_pose + if trend.is_some() { 3 } else { 0 };
+    let np = n_pose + trend.map_or(0, |t| t.coefficients.len());
     let centre = s.iter().fold(Vector3::zeros(), |acc, s| acc + s.p) / s.len().max(1) as f64;
     let sr: Matrix3<f64> = t.rotation * t.scale;
     let mut ne = Normal::new(c.k, np);
@@ -535,7 +561,7 @@ fn heights_step(
     ne.add_rows(&jac, &res);
     let (da, dp) = ne.solve(a, o.eta)?;
     let a2 = a.iter().zip(&da).map(|(a, d)| a + d).collect();
-    let dt = if trend.is_some() { [dp[n_pose], dp[n_pose + 1], dp[n_pose + 2]] } else { [0.0; 3] };
+    let dt = if trend.is_some() { dp[n_pose..].to_vec() } else { Vec::new() };
     Ok((a2, update_pose(t, &dp[..n_pose], &centre), dt))
 }
 
@@ -572,6 +598,9 @@ pub fn fit_face_space<F: Fn(f64, f64) -> Option<f64> + Sync>(
     if opts.gradient_step.is_nan() || opts.gradient_step <= 0.0 {
         return Err(arg_err("gradient_step must be > 0"));
     }
+    if opts.trend && !(2..=8).contains(&opts.trend_degree) {
+        return Err(arg_err("trend_degree must be 2 to 8"));
+    }
     let mut a = vec![0.0; c.k];
     let mut t = *initial;
     let first = sample_heights(&c, &height, &t, &a, opts, false, None);
@@ -583,7 +612,8 @@ pub fn fit_face_space<F: Fn(f64, f64) -> Option<f64> + Sync>(
         let centre = first.iter().fold([0.0; 2], |c, s| [c[0] + s.p.x / n, c[1] + s.p.y / n]);
         let r2 =
             first.iter().map(|s| (s.p.x - centre[0]).powi(2) + (s.p.y - centre[1]).powi(2)).sum::<f64>() / n;
-        Trend { centre, length: r2.sqrt().max(f64::MIN_POSITIVE), coefficients: [0.0; 3] }
+        let coefficients = vec![0.0; trend_exponents(opts.trend_degree).count()];
+        Trend { centre, length: r2.sqrt().max(f64::MIN_POSITIVE), degree: opts.trend_degree, coefficients }
     });
     let rms_before = rms_heights(&first);
     let mut rms = rms_before;

@@ -6,6 +6,7 @@ mod common;
 mod eos_reader;
 mod facespace;
 mod format;
+mod identity;
 mod placement;
 mod prior;
 mod project;

@@ -165,3 +165,52 @@ fn bad_arguments_are_errors() {
     let a = fit_points(&fs, &t, &id, &FitOptions { num_coefficients: Some(2), eta: 0.0, ..o }).unwrap();
     assert!((a[0] - 1.0).abs() < 1e-9 && (a[1] + 1.0).abs() < 1e-9, "{a:?}");
 }
+
+/// Heights with the shape held (`FitOptions::shape`, no free coefficients) and a bend of degree 4
+/// (`FitOptions::trend_degree`): a known face bent by a quartic bowl is fitted to within a small fraction
+/// of the bend, which a quadratic bend cannot follow.
+#[test]
+fn a_held_shape_and_a_quartic_bend_fit_a_bent_face() {
+    let fs = super::common::synthetic_model(30, 38, 15, 9);
+    let alpha = known_coefficients(fs.num_components(), 33);
+    let t = pose();
+    let inst = t.apply_all(&fs.instance(&alpha, &[]).unwrap());
+    let grid = HeightGrid::rasterise(&inst, &fs.triangles, 0.25);
+    let n = inst.len() as f64;
+    let (cx, cy) = inst.iter().fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
+    let size = inst.iter().map(|p| (p[0] - cx).hypot(p[1] - cy)).fold(0.0, f64::max);
+    // A bowl of depth 0.1 of the face's size at its rim, quartic with a saddle term.
+    let bend = |x: f64, y: f64| {
+        let (u, v) = ((x - cx) / size, (y - cy) / size);
+        0.1 * size * (u.powi(4) + 0.5 * u * u * v * v + 0.8 * v.powi(4) - 0.3 * u.powi(3))
+    };
+    let heights = |x: f64, y: f64| grid.sample(x, y).map(|z| z + bend(x, y));
+    let held = FitOptions {
+        eta: 0.01,
+        num_coefficients: Some(0),
+        shape: alpha.clone(),
+        trend: true,
+        iterations: 30,
+        ..Default::default()
+    };
+    let rms = |degree: i32| {
+        let r =
+            fit_face_space(&fs, heights, &t, &FitOptions { trend_degree: degree, ..held.clone() }).unwrap();
+        assert!(r.coefficients.is_empty(), "{:?}", r.coefficients);
+        let trend = r.trend.expect("a trend");
+        assert_eq!(
+            (trend.degree, trend.coefficients.len()),
+            (degree, (3..=degree + 1).sum::<i32>() as usize)
+        );
+        println!(
+            "degree {degree}: rms {:.4} -> {:.4}, scale {:.4} (true {:.4})",
+            r.rms_before, r.rms_after, r.transform.scale, t.scale
+        );
+        r.rms_after
+    };
+    let (quadratic, quartic) = (rms(2), rms(4));
+    assert!(quartic < 0.25 * quadratic, "quartic {quartic} against quadratic {quadratic}");
+    // A degree outside 2 to 8 is refused.
+    assert!(fit_face_space(&fs, heights, &t, &FitOptions { trend_degree: 1, ..held.clone() }).is_err());
+    assert!(fit_face_space(&fs, heights, &t, &FitOptions { trend_degree: 9, ..held }).is_err());
+}
