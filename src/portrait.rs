@@ -16,17 +16,35 @@ use crate::mesh::{Animation, Material, Mesh, MeshParts, Pose, Texture};
 /// Which example poses a portrait gets.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PortraitPoses {
-    /// Expressions added to the fitted face, each a pose: `(name, weight)` (the smile is `happiness`).
+    /// Expressions added to the fitted face, each a pose: `(name, weight)` (the smile is `happiness`). The
+    /// weight is added to the picture's own (fitted) expression: `happiness +1` on a face fitted with
+    /// anger 1.04 is that anger with the smile on top.
     pub expressions: Vec<(String, Real)>,
     /// Eyes that follow you: two poses with the eyes turned by ± this angle about their centres, degrees.
     pub eye_angle_deg: Option<Real>,
 }
+
+/// One expression of the face space and its fitted weight in the picture.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FittedExpression {
+    /// The expression's name (a PCA expression model's components are named by their index).
+    pub name: String,
+    /// Its coefficient (a blendshape weight ≥ 0, or a PCA coefficient in standard deviations).
+    pub weight: Real,
+}
+
+/// Rest-expression weights below this (in absolute value) are not named as what the picture shows.
+pub const SHOWN_EXPRESSION_MIN: Real = 0.05;
 
 /// A face space fitted to a picture and placed in its frame.
 #[derive(Clone, Debug)]
 pub struct PortraitFit {
     /// The landmark fit (camera, coefficients, reprojection errors in pixels).
     pub fit: LandmarkFit,
+    /// The rest expression, what the picture shows: the expressions the fit gave a weight of at least
+    /// [`SHOWN_EXPRESSION_MIN`] in absolute value, the largest first (fitted jointly with the identity,
+    /// `fit.expression`). The poses add their expressions on top of it.
+    pub rest_expression: Vec<FittedExpression>,
     /// The fitted face's vertices in the picture's frame (pixels, y up, z towards the viewer).
     pub face: Vec<Vec3>,
     /// The poses' faces in the same frame, with their names.
@@ -72,6 +90,7 @@ pub fn fit_portrait(
         Some(Expression::Pca(p)) => (0..p.num_components()).map(|k| k.to_string()).collect(),
         None => Vec::new(),
     };
+    let rest_expression = shown_expressions(&names, &fit.expression);
     let mut out = Vec::new();
     for (name, weight) in &poses.expressions {
         let k = names.iter().position(|n| n == name).ok_or_else(|| {
@@ -127,7 +146,39 @@ pub fn fit_portrait(
     };
     let (a, b) = (centre(36..42), centre(42..48));
     let inter_ocular_px = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
-    Ok(PortraitFit { mm_per_px: 1.0 / cam.scale, fit, face, poses: out, eye_poses: eyes, inter_ocular_px })
+    Ok(PortraitFit {
+        mm_per_px: 1.0 / cam.scale,
+        fit,
+        rest_expression,
+        face,
+        poses: out,
+        eye_poses: eyes,
+        inter_ocular_px,
+    })
+}
+
+/// The named expressions with a weight of at least [`SHOWN_EXPRESSION_MIN`] in absolute value, the
+/// largest first (ties in the face space's order).
+fn shown_expressions(names: &[String], weights: &[Real]) -> Vec<FittedExpression> {
+    let mut shown: Vec<FittedExpression> = names
+        .iter()
+        .zip(weights)
+        .filter(|(_, w)| w.abs() >= SHOWN_EXPRESSION_MIN)
+        .map(|(name, &weight)| FittedExpression { name: name.clone(), weight })
+        .collect();
+    shown.sort_by(|a, b| b.weight.abs().total_cmp(&a.weight.abs()));
+    shown
+}
+
+/// What a fitted rest expression shows, in words: `anger 1.04`, `anger 1.04 and sadness 0.20`, or
+/// `no expression` (every weight under [`SHOWN_EXPRESSION_MIN`]).
+pub fn describe_expression(shown: &[FittedExpression]) -> String {
+    let parts: Vec<String> = shown.iter().map(|e| format!("{} {:.2}", e.name, e.weight)).collect();
+    match parts.as_slice() {
+        [] => "no expression".to_string(),
+        [one] => one.clone(),
+        [first @ .., last] => format!("{} and {last}", first.join(", ")),
+    }
 }
 
 /// A portrait's scene: the textured face on the picture's plane, and its poses.
@@ -266,6 +317,19 @@ mod tests {
         let pose = &scene.animation.poses()[0];
         assert_eq!(&pose.positions[4..], &rest.positions()[4..]);
         assert_eq!(rest.albedo_at(3, [1.0, 0.0, 0.0]).unwrap(), [10.0 / 255.0, 20.0 / 255.0, 30.0 / 255.0]);
+    }
+
+    #[test]
+    fn the_shown_expression_is_named_largest_first() {
+        let names: Vec<String> = ["anger", "happiness", "sadness"].iter().map(|s| s.to_string()).collect();
+        let shown = shown_expressions(&names, &[0.2, 0.01, 1.04]);
+        assert_eq!(shown.iter().map(|e| e.name.as_str()).collect::<Vec<_>>(), ["sadness", "anger"]);
+        assert_eq!(describe_expression(&shown), "sadness 1.04 and anger 0.20");
+        assert_eq!(describe_expression(&shown[1..]), "anger 0.20");
+        assert_eq!(describe_expression(&shown_expressions(&names, &[0.0; 3])), "no expression");
+        // A PCA model's negative coefficients count by their size.
+        let three = shown_expressions(&names, &[-0.5, 0.3, 0.1]);
+        assert_eq!(describe_expression(&three), "anger -0.50, happiness 0.30 and sadness 0.10");
     }
 
     #[test]

@@ -17,7 +17,9 @@ use hollowface::io::landmarks::decode_landmarks;
 use hollowface::io::output::OutputSet;
 use hollowface::io::profile::find_profile;
 use hollowface::mesh::{Animation, Pose, Texture};
-use hollowface::portrait::{PortraitPoses, check_landmarks, fit_portrait, portrait_scene};
+use hollowface::portrait::{
+    PortraitPoses, check_landmarks, describe_expression, fit_portrait, portrait_scene,
+};
 use hollowface::print::{PrintDepth, PrintOptions, PrintSize, fit_to_printer};
 use hollowface::relief::{ReliefMode, ReliefOptions, make_relief};
 use hollowface::solver::PoissonSolver;
@@ -107,8 +109,9 @@ pub fn run_portrait(args: &PortraitArgs, ui: &Ui) -> Result<Value> {
     let pf = fit_portrait(&space, &map, contour_refs, &points, h, &poses, &LandmarkFitOptions::default())?;
     let fit = &pf.fit;
     let (yaw, pitch, roll) = fit.camera.euler_deg();
+    let shows = describe_expression(&pf.rest_expression);
     stage.done(format!(
-        "reprojection error {:.2} px mean ({:.2} % of the {:.1} px between the eyes), yaw {yaw:.1}°, pitch {pitch:.1}°, roll {roll:.1}°, {:.3} px/mm",
+        "reprojection error {:.2} px mean ({:.2} % of the {:.1} px between the eyes), yaw {yaw:.1}°, pitch {pitch:.1}°, roll {roll:.1}°, {:.3} px/mm; the picture shows {shows} (the poses add theirs to it)",
         fit.reprojection_mean_px,
         100.0 * fit.reprojection_mean_px / pf.inter_ocular_px,
         pf.inter_ocular_px,
@@ -240,6 +243,8 @@ pub fn run_portrait(args: &PortraitArgs, ui: &Ui) -> Result<Value> {
             "camera": { "scale_px_per_mm": fit.camera.scale, "yaw_pitch_roll_degrees": [yaw, pitch, roll], "tx": fit.camera.tx, "ty": fit.camera.ty },
             "shape": fit.shape,
             "expression": fit.expression,
+            "rest_expression": pf.rest_expression,
+            "shows": shows,
             "iterations": fit.iterations,
         },
         "poses": pf.poses.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>(),

@@ -36,7 +36,11 @@
 //!    noise variance of `λ_shape` px² against the `N(0, I)` prior). Identity and expression are
 //!    solved *jointly*; blendshape weights are constrained `β ≥ 0` (active-set NNLS, as eos' NNLS
 //!    blendshape fit); a PCA expression model's coefficients are free, prior `λ_expression |β|²`.
-//! 4. Steps 1–3 alternate `iterations` times (stopping early when the cost no longer changes).
+//! 4. Steps 1–3 alternate `iterations` times (stopping early when the cost no longer changes). When the
+//!    jaw is matched to the outline, the alternation is run a second time after a first pass of steps 2–3
+//!    on the fixed correspondences alone, and the run with the lower cost is kept: the nearest outline
+//!    vertices are only the right ones once the face is close (an open mouth's chin matched on the mean's
+//!    closed one is a fixed point 4 px off on a noise-free synthetic picture of surprise).
 //!
 //! The fitted face is `space.instance(&fit.shape, &fit.expression)`.
 //!
@@ -574,6 +578,50 @@ fn solve_qp_nonneg(
 /// One correspondence: iBUG index (0-based) and vertex.
 type Corr = (usize, u32);
 
+/// Where one run of [`fit_landmarks`]' alternation ended.
+struct Run {
+    cam: Cam,
+    alpha: DVector<f64>,
+    beta: DVector<f64>,
+    corr: Vec<Corr>,
+    done: usize,
+    cost: f64,
+}
+
+/// Shape and expression coefficients with the camera fixed, `x' − t − s R₂ base = s R₂ (S α + B β)`:
+/// regularised least squares, blendshape weights (`nonneg`) kept ≥ 0.
+fn solve_coefficients(
+    rows: &Rows,
+    corr: &[Corr],
+    x: &[Vector2<f64>],
+    cam: &Cam,
+    k: usize,
+    options: &LandmarkFitOptions,
+    nonneg: bool,
+) -> Result<(DVector<f64>, DVector<f64>), FaceSpaceError> {
+    let (n, ne) = (corr.len(), rows.expr.ncols());
+    let nu = k + ne;
+    let mut a = DMatrix::zeros(2 * n, nu);
+    let mut b = DVector::zeros(2 * n);
+    let sr = cam.r.fixed_rows::<2>(0) * cam.s; // 2 × 3
+    for (i, &(_, v)) in corr.iter().enumerate() {
+        let j = rows.index[&v];
+        let rhs = x[i] - cam.t - sr * rows.base[j];
+        b[2 * i] = rhs.x;
+        b[2 * i + 1] = rhs.y;
+        a.view_mut((2 * i, 0), (2, k)).copy_from(&(sr * rows.shape.fixed_rows::<3>(3 * j)));
+        if ne > 0 {
+            a.view_mut((2 * i, k), (2, ne)).copy_from(&(sr * rows.expr.fixed_rows::<3>(3 * j)));
+        }
+    }
+    let mut h = a.tr_mul(&a);
+    for c in 0..nu {
+        h[(c, c)] += if c < k { options.lambda_shape } else { options.lambda_expression };
+    }
+    let sol = solve_qp_nonneg(&h, &a.tr_mul(&b), if nonneg { k } else { nu })?;
+    Ok((sol.rows(0, k).into_owned(), sol.rows(k, ne).into_owned()))
+}
+
 /// Fits camera, shape and (optionally) expression coefficients to 68 iBUG landmarks.
 ///
 /// * `map`: iBUG number → vertex, and the contour landmark numbers (`ibug_to_sfm.txt`).
@@ -656,8 +704,6 @@ pub fn fit_landmarks(
     all_verts.extend_from_slice(cl);
     let rows = Rows::new(space, &all_verts, k, fit_expr);
     let ne = rows.expr.ncols();
-    let mut alpha = DVector::zeros(k);
-    let mut beta = DVector::zeros(ne);
     // y-up image frame.
     let xs: Vec<Vector2<f64>> = points.iter().map(|p| Vector2::new(p[0], -p[1])).collect();
 
@@ -696,63 +742,48 @@ pub fn fit_landmarks(
             .collect()
     };
 
-    let (x0, p0) = gather(&fixed, &alpha, &beta);
-    let mut cam = estimate_camera(&x0, &p0)?;
-    let mut corr = fixed.clone();
-    let mut last_cost = f64::INFINITY;
-    let mut done = 0;
-    for _ in 0..options.iterations {
-        done += 1;
-        corr = fixed.clone();
-        corr.extend(contour_corr(&cam, &alpha, &beta));
-        let (x, p) = gather(&corr, &alpha, &beta);
-        cam = estimate_camera(&x, &p)?;
-        // Shape and expression, camera fixed: x' − t − s R₂ base = s R₂ (S α + B β).
-        let n = corr.len();
-        let nu = k + ne;
-        let mut a = DMatrix::zeros(2 * n, nu);
-        let mut b = DVector::zeros(2 * n);
-        let sr = cam.r.fixed_rows::<2>(0) * cam.s; // 2 × 3
-        for (i, &(_, v)) in corr.iter().enumerate() {
-            let j = rows.index[&v];
-            let rhs = x[i] - cam.t - sr * rows.base[j];
-            b[2 * i] = rhs.x;
-            b[2 * i + 1] = rhs.y;
-            let blk_s = rows.shape.fixed_rows::<3>(3 * j);
-            let ps = sr * blk_s; // 2 × K
-            a.view_mut((2 * i, 0), (2, k)).copy_from(&ps);
-            if ne > 0 {
-                let pe = sr * rows.expr.fixed_rows::<3>(3 * j);
-                a.view_mut((2 * i, k), (2, ne)).copy_from(&pe);
+    // One run of the alternation, optionally after a first pass on the fixed correspondences alone.
+    let alternate = |first_pass: bool| -> Result<Run, FaceSpaceError> {
+        let (mut alpha, mut beta) = (DVector::zeros(k), DVector::zeros(ne));
+        let (x0, p0) = gather(&fixed, &alpha, &beta);
+        let mut cam = estimate_camera(&x0, &p0)?;
+        let (mut corr, mut cost, mut done) = (fixed.clone(), f64::INFINITY, 0);
+        for round in 0..options.iterations + usize::from(first_pass) {
+            corr = fixed.clone();
+            if !(first_pass && round == 0) {
+                done += 1;
+                corr.extend(contour_corr(&cam, &alpha, &beta));
+            }
+            let (x, p) = gather(&corr, &alpha, &beta);
+            cam = estimate_camera(&x, &p)?;
+            (alpha, beta) = solve_coefficients(&rows, &corr, &x, &cam, k, options, nonneg)?;
+            let js = corr.iter().map(|c| rows.index[&c.1]).collect();
+            let (lambda_shape, lambda_expr) = (options.lambda_shape, options.lambda_expression);
+            let problem = Problem { rows: &rows, x, js, lambda_shape, lambda_expr, nonneg };
+            problem.refine(&mut cam, &mut alpha, &mut beta, 50);
+            let last = std::mem::replace(&mut cost, problem.cost(&cam, &alpha, &beta));
+            if !cost.is_finite() {
+                return Err(err("degenerate configuration: the fit diverged (non-finite cost)"));
+            }
+            if done > 0 && (last - cost).abs() <= 1e-10 * cost.max(1e-300) {
+                break;
             }
         }
-        let mut h = a.tr_mul(&a);
-        for c in 0..nu {
-            h[(c, c)] += if c < k { options.lambda_shape } else { options.lambda_expression };
-        }
-        let g = a.tr_mul(&b);
-        let sol = solve_qp_nonneg(&h, &g, if nonneg { k } else { nu })?;
-        alpha = sol.rows(0, k).into_owned();
-        beta = sol.rows(k, ne).into_owned();
-        let problem = Problem {
-            rows: &rows,
-            x,
-            js: corr.iter().map(|c| rows.index[&c.1]).collect(),
-            lambda_shape: options.lambda_shape,
-            lambda_expr: options.lambda_expression,
-            nonneg,
-        };
-        problem.refine(&mut cam, &mut alpha, &mut beta, 50);
-        let cost = problem.cost(&cam, &alpha, &beta);
-        if !cost.is_finite() {
-            return Err(err("degenerate configuration: the fit diverged (non-finite cost)"));
-        }
-        let converged = (last_cost - cost).abs() <= 1e-10 * cost.max(1e-300);
-        last_cost = cost;
-        if converged {
-            break;
+        Ok(Run { cam, alpha, beta, corr, done, cost })
+    };
+    // With the jaw matched to the outline, the alternation is also run after a first pass without it,
+    // and the lower cost kept: the outline vertices nearest the jaw landmarks are only the right ones once
+    // the face is close (on noise-free synthetic pictures of fear, disgust and surprise, whose open mouth
+    // was matched on the mean's closed one, the plain run stopped 4 px off), while on the Mona Lisa the
+    // plain run ends lower.
+    let mut run = alternate(false)?;
+    if use_contours {
+        let other = alternate(true)?;
+        if other.cost < run.cost {
+            run = other;
         }
     }
+    let Run { cam, alpha, beta, corr, done, .. } = run;
 
     let mut per = vec![f64::NAN; IBUG_LANDMARKS];
     let mut verts = vec![None; IBUG_LANDMARKS];
@@ -844,7 +875,12 @@ mod tests {
     /// model outline vertices (the map has none), 61 and 65 (unmapped) are far-off junk that must be
     /// ignored.
     fn synthetic(d: &Sfm, alpha: &[f64], cam: &ScaledOrthographic) -> Vec<[f64; 2]> {
-        let v = d.space.instance(alpha, &[]).unwrap();
+        synthetic_expressing(d, alpha, &[], cam)
+    }
+
+    /// [`synthetic`] of the face with the expression weights `beta`.
+    fn synthetic_expressing(d: &Sfm, alpha: &[f64], beta: &[f64], cam: &ScaledOrthographic) -> Vec<[f64; 2]> {
+        let v = d.space.instance(alpha, beta).unwrap();
         let mut pts = vec![[5000.0, -5000.0]; 68];
         for &(ib, vx) in &d.map.mappings {
             pts[ib as usize - 1] = project(cam, v[vx as usize]);
@@ -925,6 +961,31 @@ mod tests {
         for (j, &c) in pick.iter().enumerate() {
             assert_eq!(fit.landmark_vertices[j], Some(d.right[c]), "jaw landmark {}", j + 1);
         }
+    }
+
+    /// The picture's own expression, fitted jointly with the identity: each of the six blendshapes at
+    /// weight 1 on the ten-coefficient face, and one at 0.5, comes back as the largest weight, within 0.25.
+    #[test]
+    fn the_pictures_expression_is_recovered() {
+        let Some(d) = sfm() else { return };
+        let Some(Expression::Blendshapes(shapes)) = &d.space.expression else { panic!("blendshapes") };
+        let cam = ScaledOrthographic::from_euler_deg(10.0, 5.0, 3.0, 3.0, 260.0, 390.0);
+        let cases = (0..shapes.len()).map(|k| (k, 1.0)).chain([(0, 0.5)]);
+        let mut wrong = Vec::new();
+        for (k, weight) in cases {
+            let mut beta = vec![0.0; shapes.len()];
+            beta[k] = weight;
+            let pts = synthetic_expressing(&d, &true_alpha(), &beta, &cam);
+            let fit = fit_landmarks(&d.space, &d.map, Some((&d.right, &d.left)), &pts, &synthetic_options())
+                .unwrap();
+            let got: Vec<String> = fit.expression.iter().map(|e| format!("{e:.3}")).collect();
+            println!("{} {weight}: fitted {got:?}, rms {:.3} px", shapes[k].name, fit.reprojection_rms_px);
+            let others = fit.expression.iter().enumerate().filter(|&(j, _)| j != k).map(|(_, e)| *e);
+            if (fit.expression[k] - weight).abs() >= 0.25 || others.fold(0.0f64, f64::max) >= 0.25 {
+                wrong.push(format!("{} {weight}: fitted {got:?}", shapes[k].name));
+            }
+        }
+        assert!(wrong.is_empty(), "{wrong:?}");
     }
 
     #[test]

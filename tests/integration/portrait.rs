@@ -147,6 +147,15 @@ fn the_command_reaches_the_canvas_depth_and_writes_everything() {
     let target = report["canvas"]["target_depth_mm"].as_f64().unwrap();
     assert!((depth - target).abs() <= 0.02 * target, "depth {depth} vs {target}");
     assert!(report["fit"]["reprojection_mean_relative"].as_f64().unwrap() <= 0.03);
+    // The picture's own expression, fitted with the identity, is named in the report and the summary
+    // (the Mona Lisa: anger 1.04; the smile and the sadness are added on top of it).
+    let shown = &report["fit"]["rest_expression"][0];
+    let weight = shown["weight"].as_f64().unwrap();
+    assert!(shown["name"] == "anger" && (0.9..1.2).contains(&weight), "{}", report["fit"]);
+    let shows = format!("anger {weight:.2}");
+    assert_eq!(report["fit"]["shows"], shows.as_str(), "{}", report["fit"]);
+    let summary = String::from_utf8_lossy(&out.stderr);
+    assert!(summary.contains(&format!("the picture shows {shows}")), "{summary}");
     // The eyes are the flat print's two raised regions. A few millimetres apart, their flanges would
     // overlap behind the poster (by 75.7 mm² at 1024², with an insert each): they share one insert.
     assert_eq!(report["flat"]["regions"].as_array().unwrap().len(), 2, "{}", report["flat"]);
