@@ -2,16 +2,25 @@
 //! `min |L h − L ĥ|² + α |h − h_F|²` over the face's footprint (h = ĥ outside it).
 //!
 //! **Normalisation.** Eq. 7 as written depends on the units, the grid's resolution and the face's size.
-//! With the unit-spaced 5-point Laplacian `L` on the footprint and the difference `e = h_F − ĥ`, we weight
-//! the distance term by `ν²`, where `ν = eᵀ L e / eᵀ e` is the difference's own spatial scale (its Rayleigh
-//! quotient: the eigenvalue of L at the typical wavelength of e). A difference of exactly that scale is then
-//! pulled `α / (1 + α)` of the way (17 % for α = 0.2, 9 % to 23 % over the paper's range [0.1, 0.3]),
-//! smoother parts of it more and finer parts (detail: noses, lips, creases) less. The weighting is free of
-//! units. Measured on a grid of whole cells it still depends on the cells (the difference's jump to 0 at
-//! the footprint's edge weighs more on finer cells), so the face prior measures and solves it on blocks of
-//! a fixed size relative to the face (`deform_on_blocks`): on the Surrey smile example α = 0.2 then cuts
-//! the distance to the fitted face by 38–39 % with a relative Laplacian change (on the blocks) of 0.20–0.22
-//! at 256² to 2048²: visible, not dominating.
+//! With the unit-spaced 5-point Laplacian `L` on the footprint we weight the distance term by `ν²`, `ν` a
+//! spatial scale (an eigenvalue of L): a difference of exactly that scale is pulled `α / (1 + α)` of the way
+//! (17 % for α = 0.2), smoother parts of it more and finer parts (detail: noses, lips, creases) less. The
+//! weighting is free of units. [`deform_towards`] takes for ν the Rayleigh quotient `eᵀ L e / eᵀ e` of the
+//! difference `e = h_F − ĥ` itself. The face prior does not: that makes the pull's strength depend on e's
+//! spectrum (a picture's noisy difference, or one that jumps at the footprint's edge, is pulled otherwise
+//! than a smooth one, and on the Surrey faces ν ranged over 0.39–0.67 of a block), and a third of the
+//! distance to the face was left on eos' reference mesh and the Mona Lisa. It measures and solves on blocks
+//! of a fixed size relative to the face (`deform_on_blocks`; measured on whole cells the difference's jump
+//! at the footprint's edge weighs more on finer cells) and ties ν to the face alone: `ν = 22 ν_F`, with
+//! `ν_F = 1ᵀ L 1 / 1ᵀ 1` the Rayleigh quotient of the footprint's own indicator (its outline over its area,
+//! about 0.05 of a block for a face 128 blocks across), the same for any difference on the same face. On
+//! the four faces of issue 20 at α = 0.2 (the previous figures, with ν from e and a fade over 4 of 128
+//! blocks, in brackets) the distance to the fitted face falls by 40.2 % on eos' `sfm_reference.obj` (30 %),
+//! 62.6 % on a front crop of the mean (44 %), 46.9 % on the mean with shuffled vertices (39 %) and 42.2 % on
+//! the Mona Lisa at 512 (27 %; relative Laplacian change 0.95, 0.66); on the Surrey smile example by
+//! 43.9 %, 45.7 % and 47.7 % at 256², 1024² and 2048² (35–38 %) with a relative Laplacian change (on the
+//! blocks) of 0.34, 0.29 and 0.27 (0.21, 0.17): visible, not dominating. The crease along λ = 0 is no
+//! worse than without the prior (0.84–0.94 times its largest second difference).
 //!
 //! **Solve.** With `d = h − ĥ` (0 outside the footprint) and `β = α ν²`, the normal equations are
 //! `(L² + β) d = β e`. They are
@@ -165,9 +174,9 @@ fn deform_coarse(
 }
 
 /// The pull on the face's own grid: blocks of `factor × factor` cells (block means of the surface and the
-/// face on the footprint in), the difference's scale ν measured there, the displacement solved there and
-/// faded out over `fade` blocks towards the seam blocks (those holding a `seam` cell, where it is 0), then
-/// brought back to every footprint cell by a cubic B-spline (C², so eq. 11 sees no kinks of the
+/// face on the footprint in), the scale ν measured there (from the footprint), the displacement solved there
+/// and faded out over `fade` blocks towards the seam blocks (those holding a `seam` cell, where it is 0),
+/// then brought back to every footprint cell by a cubic B-spline (C², so eq. 11 sees no kinks of the
 /// interpolation) and faded to exactly 0 on the seam cells over the spline's reach of two blocks. On any
 /// resolution of the same face the blocks see the same surface, so ν, the solve and the fade are the same;
 /// the Laplacian figures of the report are measured on the blocks too (the displacement leaves detail finer
@@ -226,8 +235,8 @@ pub(crate) fn deform_on_blocks(
             t * t * (3.0 - 2.0 * t)
         })
         .collect();
-    // ν of the difference on the blocks: the same on every resolution of the same face.
-    let nu = difference_scale(cw, ch, &cs, &cf, &coarse_mask);
+    // ν from the face's own footprint on the blocks: the same for any difference, on any resolution.
+    let nu = FOOTPRINT_SCALE_FACTOR * footprint_scale(cw, ch, &coarse_mask);
     let coarse_options = DeformOptions { max_resolution: usize::MAX, ..options.clone() };
     let (moved, coarse_report) =
         deform_at(cw, ch, &cs, &cf, &coarse_mask, &coarse_options, solver, Some(nu), false)?;
@@ -270,6 +279,19 @@ pub(crate) fn deform_on_blocks(
         ..measure(width, height, surface, face, &out, footprint, options.alpha)
     };
     Ok((out, report))
+}
+
+/// The face prior's ν in units of the footprint's own scale ([`footprint_scale`]): the smallest whole
+/// factor that takes the distance to the fitted face down by 40 % at α = 0.2 on the four faces of issue 20
+/// (eos' reference mesh 40.2 %, the smile example 43.9 % at 256², the Mona Lisa 42.2 %; 21 leaves the
+/// reference mesh at 40.0 %).
+pub(crate) const FOOTPRINT_SCALE_FACTOR: Real = 22.0;
+
+/// The Rayleigh quotient `1ᵀ L 1 / 1ᵀ 1` of the footprint's indicator: the footprint's edges to cells off it
+/// per footprint cell, its outline over its area, about 5 / size for a round footprint `size` cells across.
+fn footprint_scale(width: usize, height: usize, footprint: &[bool]) -> Real {
+    let (zeros, ones) = (vec![0.0; width * height], vec![1.0; width * height]);
+    difference_scale(width, height, &zeros, &ones, footprint)
 }
 
 /// The RMS of the 5-point Laplacian of `before` and of `after − before` over the blocks whose four
@@ -800,7 +822,8 @@ mod tests {
             assert!((0..w * h).filter(|&c| !m[c]).all(|c| out[c] == s[c]), "k = {k}");
             assert_eq!(r.solve_resolution, 96, "k = {k}");
             let pull = 1.0 - r.distance_after / r.distance_before;
-            assert!(pull > 0.2 && pull < 0.8, "k = {k}: {r:?}");
+            // ν from the footprint: this difference, smooth over the whole footprint, is pulled 81 %.
+            assert!(pull > 0.2 && pull < 0.9, "k = {k}: {r:?}");
             figures.push((pull, r.relative_laplacian_change));
         }
         let ((p2, l2), (p4, l4)) = (figures[0], figures[1]);

@@ -136,11 +136,12 @@ fn sample(field: &Surface, x: Real, y: Real) -> Option<Real> {
 const FACE_SOLVE_CELLS: usize = 128;
 
 /// Width of the pull's fade towards a seam, as a fraction of the face's size (the longer side of its
-/// footprint): 4 blocks of 128. The fade is C¹ on the blocks and the spline C², so on the Surrey smile
-/// example no ledge shows across the forehead where the fitted face ends; on the Mona Lisa, whose fitted
-/// face differs from Ŝ most near its outline, a fade over 6 of 128 kept the distance to the face at 3.06 →
-/// 2.18 (29 %) at 512, over 4 it goes to 1.98 (35 %).
-const SEAM_FADE: Real = 4.0 / 128.0;
+/// footprint): 2 blocks of 128 (the least the fade takes). The fade is C¹ on the blocks and the spline C².
+/// The fitted face differs from Ŝ most near its outline, where the fade holds the pull back: with ν from
+/// the footprint (`deform_on_blocks`), over 4 of 128 the distance to the face fell by 35 % on eos'
+/// reference mesh and the Mona Lisa (at ν = 24 ν_F), over 2 by 40 % and 42 % (at 22 ν_F); the crease along
+/// λ = 0 stays 0.84–0.94 times the one without the prior on the smile examples.
+const SEAM_FADE: Real = 2.0 / 128.0;
 
 /// Pulls the surface `height` (Ŝ, heights on the masked cells of the relief grid) towards the closest face
 /// of the face space. Returns the new heights (equal to Ŝ outside the face's footprint) and the figures.

@@ -151,8 +151,8 @@ fn assert_acts(what: &str, prior: &PriorReport, reduction: f64) {
 fn the_prior_places_eos_reference_mesh() {
     let Some(fs) = space() else { return };
     let Some(animation) = reference(&fs) else { return };
-    // 30 % measured with the face-relative pull (44 % with the pull before it); issue 20 asks for 40 %.
-    assert_acts("sfm_reference.obj", &prior_on(&fs, &animation).unwrap(), 0.25);
+    // Issue 20's 40 %: measured 1.738 -> 1.039 (40.2 %) with ν from the footprint's own scale.
+    assert_acts("sfm_reference.obj", &prior_on(&fs, &animation).unwrap(), 0.4);
 }
 
 #[test]
@@ -166,9 +166,8 @@ fn the_prior_places_a_front_crop_of_the_mean() {
 #[test]
 fn the_prior_places_the_mean_with_shuffled_vertices() {
     let Some(fs) = space() else { return };
-    // Measured: 0.90 → 0.58 (36 %) at 256², short of issue 20's 40 %: the fit is closer here than on the
-    // other two (scale 1.03), and what is left is finer, which eq. 7 pulls less; the pull is issue 20's items 2–4.
-    assert_acts("shuffled mean", &prior_on(&fs, &shuffled(&fs)).unwrap(), 0.3);
+    // Measured: 0.831 → 0.441 (46.9 %) at 256².
+    assert_acts("shuffled mean", &prior_on(&fs, &shuffled(&fs)).unwrap(), 0.4);
 }
 
 #[test]

@@ -118,7 +118,7 @@ fn alpha_acts_the_same_at_every_resolution() {
     // The same relative Laplacian change (within 20 %) and the same pull.
     assert!((high.1 / low.1 - 1.0).abs() <= 0.2, "relative Laplacian change {} vs {}", low.1, high.1);
     assert!((high.0 / low.0 - 1.0).abs() <= 0.2, "pull {} vs {}", low.0, high.0);
-    assert!(low.0 > 0.25 && low.1 < 1.0, "visible, not dominating: {figures:?}");
+    assert!(low.0 > 0.4 && low.1 < 1.0, "visible, not dominating: {figures:?}");
 }
 
 #[test]
@@ -195,9 +195,9 @@ fn the_prior_acts_on_a_portrait() {
     );
     // The face is about a fifth of the picture's height: the pull is solved on a grid of its own.
     assert!(d.solve_resolution >= 85, "{d:?}");
-    // The prior acts (issue 20 asks for 40 %; 35 % was reached with the pull alone, 27 % with the
-    // placement's bend fitted beside the face, see the README), and boundedly.
-    assert!(pull >= 0.25, "{d:?}");
+    // The prior acts as issue 20 asks, by 40 % (measured 42.2 %, relative Laplacian change 0.95), and
+    // boundedly.
+    assert!(pull >= 0.4, "{d:?}");
     assert!(d.relative_laplacian_change < 1.0, "{d:?}");
     assert!(with <= 1.5 * without, "{with} against {without}");
 }
