@@ -10,17 +10,19 @@
 //! spectrum (a picture's noisy difference, or one that jumps at the footprint's edge, is pulled otherwise
 //! than a smooth one, and on the Surrey faces ν ranged over 0.39–0.67 of a block), and a third of the
 //! distance to the face was left on eos' reference mesh and the Mona Lisa. It measures and solves on blocks
-//! of a fixed size relative to the face (`deform_on_blocks`; measured on whole cells the difference's jump
-//! at the footprint's edge weighs more on finer cells) and ties ν to the face alone: `ν = 22 ν_F`, with
-//! `ν_F = 1ᵀ L 1 / 1ᵀ 1` the Rayleigh quotient of the footprint's own indicator (its outline over its area,
-//! about 0.05 of a block for a face 128 blocks across), the same for any difference on the same face. On
-//! the four faces of issue 20 at α = 0.2 (the previous figures, with ν from e and a fade over 4 of 128
-//! blocks, in brackets) the distance to the fitted face falls by 40.2 % on eos' `sfm_reference.obj` (30 %),
-//! 62.6 % on a front crop of the mean (44 %), 46.9 % on the mean with shuffled vertices (39 %) and 42.2 % on
-//! the Mona Lisa at 512 (27 %; relative Laplacian change 0.95, 0.66); on the Surrey smile example by
-//! 43.9 %, 45.7 % and 47.7 % at 256², 1024² and 2048² (35–38 %) with a relative Laplacian change (on the
-//! blocks) of 0.34, 0.29 and 0.27 (0.21, 0.17): visible, not dominating. The crease along λ = 0 is no
-//! worse than without the prior (0.84–0.94 times its largest second difference).
+//! of a fixed size relative to the face (`deform_on_blocks`: blocks of any real width, so that the face
+//! covers the same blocks on any grid; measured on whole cells the difference's jump at the footprint's
+//! edge weighs more on finer cells), fades towards the seams over a width measured on the cells, and ties ν
+//! to the face alone: `ν = 22 ν_F`, with `ν_F = 1ᵀ L 1 / 1ᵀ 1` the Rayleigh quotient of the footprint's own
+//! indicator (its outline over its area, about 0.05 of a block for a face 128 blocks across), the same for
+//! any difference on the same face. At α = 0.2 the distance to the fitted face falls by 40.9 % on eos'
+//! `sfm_reference.obj` (256²), 56 % on a front crop of the mean, 46 % on the mean with shuffled vertices
+//! and 42.2 % on the Mona Lisa at 512 (relative Laplacian change 0.95); on the Surrey smile example by
+//! 42.7 % and 47.6 % at 256² and 2048² with a relative Laplacian change (on the blocks) of 0.337 and 0.271
+//! (0.264 and 0.274 at 512² and 1024²): visible, not dominating. What is left between 256² and the finer
+//! grids is in Ŝ itself: at the mouth's corners, where the lips' slit lies on λ = 0, eq. 10 gives a Ŝ up
+//! to 9 mm off the 2048² one at 256² (1.7 mm RMS over the face; 0.6 mm at 512²), which the pull then
+//! moves. The crease along λ = 0 is 0.84–1.10 times the plain relief's largest second difference.
 //!
 //! **Solve.** With `d = h − ĥ` (0 outside the footprint) and `β = α ν²`, the normal equations are
 //! `(L² + β) d = β e`. They are
@@ -32,6 +34,7 @@
 
 use rayon::prelude::*;
 
+use super::blocks::Blocks;
 use crate::error::{Error, ErrorKind, Result};
 use crate::math::Real;
 use crate::solver::{PoissonOptions, PoissonSolver};
@@ -109,56 +112,20 @@ fn deform_coarse(
     measured: bool,
 ) -> Result<(Vec<Real>, DeformReport)> {
     let f = width.max(height).div_ceil(options.max_resolution.max(8));
-    let (cw, ch) = (width.div_ceil(f), height.div_ceil(f));
-    let mut sum = vec![[0.0; 2]; cw * ch];
-    let mut count = vec![0usize; cw * ch];
-    // One coarse row (f fine rows) per task.
-    sum.par_chunks_mut(cw).zip(count.par_chunks_mut(cw)).enumerate().for_each(|(ci, (sum, count))| {
-        for i in ci * f..((ci + 1) * f).min(height) {
-            for j in 0..width {
-                let c = i * width + j;
-                if footprint[c] {
-                    sum[j / f][0] += surface[c];
-                    sum[j / f][1] += face[c];
-                    count[j / f] += 1;
-                }
-            }
-        }
-    });
-    let coarse_mask: Vec<bool> = count.iter().map(|&n| 2 * n >= f * f).collect();
-    let mean = |k: usize, which: usize| if count[k] > 0 { sum[k][which] / count[k] as Real } else { 0.0 };
-    let cs: Vec<Real> = (0..cw * ch).map(|k| mean(k, 0)).collect();
-    let cf: Vec<Real> = (0..cw * ch).map(|k| mean(k, 1)).collect();
+    let blocks = Blocks::new(width, height, f as Real);
+    let (cw, ch) = (blocks.cw, blocks.ch);
+    let (means, covered) = blocks.means(footprint, [surface, face]);
+    let coarse_mask: Vec<bool> = covered.iter().map(|&a| a >= 0.5).collect();
+    let cs: Vec<Real> = means.iter().map(|m| m[0]).collect();
+    let cf: Vec<Real> = means.iter().map(|m| m[1]).collect();
     let coarse_options = DeformOptions { max_resolution: usize::MAX, ..options.clone() };
     // The unit-spaced Laplacian of cells f times larger is f² times the fine one.
     let coarse_nu = nu * (f * f) as Real;
     let (moved, coarse_report) =
         deform_at(cw, ch, &cs, &cf, &coarse_mask, &coarse_options, solver, Some(coarse_nu), true)?;
     let d: Vec<Real> = (0..cw * ch).map(|k| if coarse_mask[k] { moved[k] - cs[k] } else { 0.0 }).collect();
-    // Coarse cell centres sit at fine (f − 1) / 2 + f·k: the two coarse neighbours of each fine row or
-    // column and the weight of the second, once per row and per column.
-    let taps = |n: usize, coarse: usize| -> Vec<(usize, usize, Real)> {
-        (0..n)
-            .map(|i| {
-                let x = ((i as Real + 0.5) / f as Real - 0.5).clamp(0.0, (coarse - 1) as Real);
-                let x0 = x.floor() as usize;
-                (x0, (x0 + 1).min(coarse - 1), x - x0 as Real)
-            })
-            .collect()
-    };
-    let (columns, rows) = (taps(width, cw), taps(height, ch));
-    let mut out = vec![0.0; surface.len()];
-    out.par_chunks_mut(width).zip(surface.par_chunks(width)).enumerate().for_each(|(i, (row, surface))| {
-        let (y0, y1, fy) = rows[i];
-        let (d0, d1) = (&d[y0 * cw..(y0 + 1) * cw], &d[y1 * cw..(y1 + 1) * cw]);
-        for (j, ((v, &s), &(x0, x1, fx))) in row.iter_mut().zip(surface).zip(&columns).enumerate() {
-            *v = s;
-            if footprint[i * width + j] {
-                *v += (1.0 - fy) * ((1.0 - fx) * d0[x0] + fx * d0[x1])
-                    + fy * ((1.0 - fx) * d1[x0] + fx * d1[x1]);
-            }
-        }
-    });
+    let mut out = surface.to_vec();
+    blocks.bilinear_add(&d, footprint, &mut out);
     let figures = if measured {
         measure(width, height, surface, face, &out, footprint, options.alpha)
     } else {
@@ -173,14 +140,15 @@ fn deform_coarse(
     Ok((out, report))
 }
 
-/// The pull on the face's own grid: blocks of `factor × factor` cells (block means of the surface and the
-/// face on the footprint in), the scale ν measured there (from the footprint), the displacement solved there
-/// and faded out over `fade` blocks towards the seam blocks (those holding a `seam` cell, where it is 0),
-/// then brought back to every footprint cell by a cubic B-spline (C², so eq. 11 sees no kinks of the
-/// interpolation) and faded to exactly 0 on the seam cells over the spline's reach of two blocks. On any
-/// resolution of the same face the blocks see the same surface, so ν, the solve and the fade are the same;
-/// the Laplacian figures of the report are measured on the blocks too (the displacement leaves detail finer
-/// than a block as it is).
+/// The pull on the face's own grid: blocks `scale` cells wide (any real scale, so a face spans the same
+/// number of blocks on any grid; area-weighted means of the surface and the face on the footprint in), the
+/// scale ν measured there (from the footprint), the displacement solved there and faded out towards the
+/// `seam` cells (a smoothstep of the distance to them over `fade` blocks, measured on the cells and averaged
+/// over each block, so the fade has the same width on any grid), then brought back to every footprint cell
+/// by a cubic B-spline (C², so eq. 11 sees no kinks of the interpolation) and faded to exactly 0 on the seam
+/// cells over the spline's reach of two blocks. On any resolution of the same face
+/// the blocks see the same surface, so ν, the solve and the fade are the same; the Laplacian figures of the
+/// report are measured on the blocks too (the displacement leaves detail finer than a block as it is).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn deform_on_blocks(
     width: usize,
@@ -190,51 +158,32 @@ pub(crate) fn deform_on_blocks(
     footprint: &[bool],
     seam: &[bool],
     options: &DeformOptions,
-    blocks: FaceBlocks,
+    face_blocks: FaceBlocks,
     solver: &mut PoissonSolver,
 ) -> Result<(Vec<Real>, DeformReport)> {
     let n = width * height;
     if surface.len() != n || face.len() != n || footprint.len() != n || seam.len() != n {
         return Err(Error::new(ErrorKind::Internal, "deformation grids do not match"));
     }
-    let f = blocks.factor.max(1);
-    let (cw, ch) = (width.div_ceil(f), height.div_ceil(f));
-    let mut sum = vec![[0.0; 2]; cw * ch];
-    let mut count = vec![0usize; cw * ch];
-    let mut seam_block = vec![false; cw * ch];
-    // One block row (f rows) per task.
-    sum.par_chunks_mut(cw)
-        .zip(count.par_chunks_mut(cw))
-        .zip(seam_block.par_chunks_mut(cw))
-        .enumerate()
-        .for_each(|(ci, ((sum, count), seam_block))| {
-            for i in ci * f..((ci + 1) * f).min(height) {
-                for j in 0..width {
-                    let c = i * width + j;
-                    if footprint[c] {
-                        sum[j / f][0] += surface[c];
-                        sum[j / f][1] += face[c];
-                        count[j / f] += 1;
-                    }
-                    seam_block[j / f] |= seam[c];
-                }
-            }
-        });
-    let coarse_mask: Vec<bool> = count.iter().map(|&k| 2 * k >= f * f).collect();
-    let mean = |k: usize, which: usize| if count[k] > 0 { sum[k][which] / count[k] as Real } else { 0.0 };
-    let cs: Vec<Real> = (0..cw * ch).map(|k| mean(k, 0)).collect();
-    let cf: Vec<Real> = (0..cw * ch).map(|k| mean(k, 1)).collect();
-    // The fade: 0 on the seam blocks, a smoothstep of the Chebyshev distance over `fade` blocks.
-    let fade = blocks.fade.max(1.0);
-    let cap = fade.ceil().min((u16::MAX - 1) as Real) as u16;
-    let distance = seam_distance(cw, ch, &seam_block, cap);
-    let weight: Vec<Real> = distance
-        .iter()
+    let blocks = Blocks::new(width, height, face_blocks.scale);
+    let (cw, ch) = (blocks.cw, blocks.ch);
+    // The fade: a smoothstep of the Chebyshev distance to the seam cells, over `fade` blocks, measured on
+    // the cells (the same width on any grid) and averaged over the blocks with the surface and the face.
+    let fade_cells = face_blocks.fade.max(1.0) * blocks.scale;
+    let cap = fade_cells.ceil().min((u16::MAX - 1) as Real) as u16;
+    let ramp: Vec<Real> = seam_distance(width, height, seam, cap)
+        .par_iter()
         .map(|&d| {
-            let t = (Real::from(d) / fade).clamp(0.0, 1.0);
+            let t = (Real::from(d) / fade_cells).clamp(0.0, 1.0);
             t * t * (3.0 - 2.0 * t)
         })
         .collect();
+    let (means, covered) = blocks.means(footprint, [surface, face, &ramp]);
+    drop(ramp);
+    let coarse_mask: Vec<bool> = covered.iter().map(|&a| a >= 0.5).collect();
+    let cs: Vec<Real> = means.iter().map(|m| m[0]).collect();
+    let cf: Vec<Real> = means.iter().map(|m| m[1]).collect();
+    let weight: Vec<Real> = means.iter().map(|m| m[2]).collect();
     // ν from the face's own footprint on the blocks: the same for any difference, on any resolution.
     let nu = FOOTPRINT_SCALE_FACTOR * footprint_scale(cw, ch, &coarse_mask);
     let coarse_options = DeformOptions { max_resolution: usize::MAX, ..options.clone() };
@@ -243,31 +192,22 @@ pub(crate) fn deform_on_blocks(
     let d: Vec<Real> =
         (0..cw * ch).map(|k| if coarse_mask[k] { weight[k] * (moved[k] - cs[k]) } else { 0.0 }).collect();
     let mut out = surface.to_vec();
-    if f == 1 {
+    if blocks.scale == 1.0 {
         out.par_iter_mut().zip(&d).zip(footprint).for_each(|((v, &d), &m)| {
             if m {
                 *v += d;
             }
         });
     } else {
-        bspline_add(width, height, f, cw, ch, &d, footprint, &mut out);
+        blocks.bspline_add(&d, footprint, &mut out);
         // The spline reaches two blocks out: over the last two blocks' width towards the seam cells, where
         // the faded displacement is already small, a fade on the cells makes every seam cell keep its height.
-        fade_towards(width, height, surface, &mut out, seam, 2 * f);
+        fade_towards(width, height, surface, &mut out, seam, (2.0 * blocks.scale).ceil() as usize);
     }
     // The detail and its change at the blocks' scale (interior blocks, the 5-point stencil): the same on
     // every resolution; finer detail is not touched by the displacement, a C² spline of the blocks.
-    let mut moved_sum = vec![0.0; cw * ch];
-    for i in 0..height {
-        for j in 0..width {
-            let c = i * width + j;
-            if footprint[c] {
-                moved_sum[(i / f) * cw + j / f] += out[c];
-            }
-        }
-    }
-    let co: Vec<Real> =
-        (0..cw * ch).map(|k| if count[k] > 0 { moved_sum[k] / count[k] as Real } else { 0.0 }).collect();
+    let (moved_means, _) = blocks.means(footprint, [&out]);
+    let co: Vec<Real> = moved_means.iter().map(|m| m[0]).collect();
     let [detail, change] = block_laplacians(cw, ch, &cs, &co, &coarse_mask);
     let report = DeformReport {
         iterations: coarse_report.iterations,
@@ -317,66 +257,13 @@ fn block_laplacians(cw: usize, ch: usize, before: &[Real], after: &[Real], mask:
     [rms(sums[1]), rms(sums[2])]
 }
 
-/// How the pull is solved on a face: blocks of `factor × factor` cells, the fade `fade` blocks wide.
+/// How the pull is solved on a face: blocks `scale` cells wide, the fade `fade` blocks wide.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct FaceBlocks {
-    /// Cells per block side (1: the grid itself).
-    pub factor: usize,
+    /// Cells per block side, 1 or more (1: the grid itself).
+    pub scale: Real,
     /// The fade's width towards the seam, in blocks.
     pub fade: Real,
-}
-
-/// The uniform cubic B-spline's weights at `t ∈ [0, 1)` for the nodes −1, 0, 1, 2.
-fn bspline_weights(t: Real) -> [Real; 4] {
-    let s = 1.0 - t;
-    [
-        s * s * s / 6.0,
-        (3.0 * t * t * t - 6.0 * t * t + 4.0) / 6.0,
-        (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0,
-        t * t * t / 6.0,
-    ]
-}
-
-/// Adds the cubic B-spline of the block values `d` (nodes at the blocks' centres, indices clamped at the
-/// edges) to `out` on the footprint cells.
-#[allow(clippy::too_many_arguments)]
-fn bspline_add(
-    width: usize,
-    height: usize,
-    f: usize,
-    cw: usize,
-    ch: usize,
-    d: &[Real],
-    footprint: &[bool],
-    out: &mut [Real],
-) {
-    // Per fine row or column: the first node and the four weights.
-    let taps = |n: usize, coarse: usize| -> Vec<([usize; 4], [Real; 4])> {
-        (0..n)
-            .map(|i| {
-                let x = (i as Real + 0.5) / f as Real - 0.5;
-                let x0 = x.floor();
-                let w = bspline_weights(x - x0);
-                let node = |k: isize| (x0 as isize + k).clamp(0, coarse as isize - 1) as usize;
-                ([node(-1), node(0), node(1), node(2)], w)
-            })
-            .collect()
-    };
-    let (columns, rows) = (taps(width, cw), taps(height, ch));
-    out.par_chunks_mut(width).enumerate().for_each(|(i, row)| {
-        let (ry, wy) = rows[i];
-        let mut line = vec![0.0; cw];
-        for (r, w) in ry.iter().zip(wy) {
-            for (l, v) in line.iter_mut().zip(&d[r * cw..(r + 1) * cw]) {
-                *l += w * v;
-            }
-        }
-        for (j, (v, (cx, wx))) in row.iter_mut().zip(&columns).enumerate() {
-            if footprint[i * width + j] {
-                *v += cx.iter().zip(wx).map(|(&c, w)| w * line[c]).sum::<Real>();
-            }
-        }
-    });
 }
 
 /// The figures of a deformation `surface → out` on the footprint: distances to the face before and after,
@@ -788,13 +675,13 @@ mod tests {
 
     /// The smooth case at `k` times the cells: a surface with ripples, a face of another shape, an elliptic
     /// footprint whose top quarter is a seam (surface the face does not cover).
-    fn blocks_case(k: usize) -> (usize, usize, Vec<Real>, Vec<Real>, Vec<bool>, Vec<bool>) {
-        let (w, h) = (96 * k, 80 * k);
+    fn blocks_case(k: Real) -> (usize, usize, Vec<Real>, Vec<Real>, Vec<bool>, Vec<bool>) {
+        let (w, h) = ((96.0 * k).round() as usize, (80.0 * k).round() as usize);
         let (mut s, mut f, mut m, mut seam) =
             (vec![0.0; w * h], vec![0.0; w * h], vec![false; w * h], vec![false; w * h]);
         for i in 0..h {
             for j in 0..w {
-                let (x, y) = ((j as Real + 0.5) / k as Real - 48.0, (i as Real + 0.5) / k as Real - 40.0);
+                let (x, y) = ((j as Real + 0.5) / k - 48.0, (i as Real + 0.5) / k - 40.0);
                 let (x, y) = (x / 40.0, y / 32.0);
                 let c = i * w + j;
                 let r2 = x * x + y * y;
@@ -811,9 +698,10 @@ mod tests {
     #[test]
     fn the_pull_on_blocks_is_the_same_at_any_resolution_and_keeps_the_seam() {
         let mut figures = Vec::new();
-        for k in [2, 4] {
+        // Whole and fractional cells per block.
+        for k in [2.0, 2.5, 4.0] {
             let (w, h, s, f, m, seam) = blocks_case(k);
-            let blocks = FaceBlocks { factor: k, fade: 4.0 };
+            let blocks = FaceBlocks { scale: k, fade: 4.0 };
             let options = DeformOptions::with_alpha(0.2);
             let (out, r) =
                 deform_on_blocks(w, h, &s, &f, &m, &seam, &options, blocks, &mut PoissonSolver::new())
@@ -826,25 +714,10 @@ mod tests {
             assert!(pull > 0.2 && pull < 0.9, "k = {k}: {r:?}");
             figures.push((pull, r.relative_laplacian_change));
         }
-        let ((p2, l2), (p4, l4)) = (figures[0], figures[1]);
-        assert!((p4 / p2 - 1.0).abs() < 0.05, "{figures:?}");
-        assert!((l4 / l2 - 1.0).abs() < 0.1, "{figures:?}");
-    }
-
-    #[test]
-    fn the_spline_is_exact_on_linear_displacements() {
-        // A cubic B-spline of nodes on a line is that line, away from the clamped edges.
-        let (f, cw, ch) = (4, 12, 10);
-        let (w, h) = (f * cw, f * ch);
-        let d: Vec<Real> = (0..cw * ch).map(|k| 0.5 * (k % cw) as Real - 0.25 * (k / cw) as Real).collect();
-        let mut out = vec![1.0; w * h];
-        bspline_add(w, h, f, cw, ch, &d, &vec![true; w * h], &mut out);
-        for i in 2 * f..h - 2 * f {
-            for j in 2 * f..w - 2 * f {
-                let (x, y) = ((j as Real + 0.5) / f as Real - 0.5, (i as Real + 0.5) / f as Real - 0.5);
-                let expected = 1.0 + 0.5 * x - 0.25 * y;
-                assert!((out[i * w + j] - expected).abs() < 1e-12, "({i}, {j})");
-            }
+        let (p2, l2) = figures[0];
+        for &(p, l) in &figures[1..] {
+            assert!((p / p2 - 1.0).abs() < 0.05, "{figures:?}");
+            assert!((l / l2 - 1.0).abs() < 0.1, "{figures:?}");
         }
     }
 

@@ -8,17 +8,20 @@
 //! * [`align`]: similarity transforms (Umeyama), ICP, the iBUG-68 landmark maps.
 //! * [`place`]: the face space placed on any face surface without landmarks (a search, then the fit).
 //! * [`project`]: regularised least-squares fits of the model's coefficients (eq. 6).
-//! * [`deform`]: the Laplacian-coordinates pull towards the fitted face (eq. 7).
+//! * [`deform`]: the Laplacian-coordinates pull towards the fitted face (eq. 7), on blocks of the face's own
+//!   size (`blocks`: area-weighted means over blocks of any real width, and the way back).
 //!
 //! Everything here is pure: bytes or values in, values out.
 
 pub mod align;
+mod blocks;
 pub mod deform;
 pub mod eos;
 pub mod error;
 pub mod eyes;
 pub mod fit2d;
 pub mod format;
+mod holes;
 pub mod place;
 pub mod prior;
 pub mod project;

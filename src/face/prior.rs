@@ -4,6 +4,7 @@
 
 use super::align::{LandmarkMap, align_landmarks, umeyama};
 use super::deform::{DeformOptions, DeformReport, FaceBlocks, deform_at, deform_on_blocks};
+use super::holes::{MAX_HOLE_SHARE, fill_small_holes};
 use super::place::{SearchOptions, search_placement};
 use super::project::{FitOptions, fit_face_space, fit_face_space_points};
 use super::space::FaceSpace;
@@ -83,6 +84,9 @@ pub struct PriorReport {
     pub footprint_of_surface: Real,
     /// The fraction of the fitted face's render on the grid that lies on the surface.
     pub footprint_of_face: Real,
+    /// Cells inside the face that its render missed (small holes, at most 0.5 % of the footprint each),
+    /// pulled with the face around them.
+    pub holes_filled: usize,
     /// The fit's RMS height residual as a fraction of the fitted face's size (its diagonal).
     pub relative_fit_rms: Real,
     /// What looked wrong with the placement or the fit (also printed by the command line).
@@ -130,10 +134,13 @@ fn sample(field: &Surface, x: Real, y: Real) -> Option<Real> {
     Some(total)
 }
 
-/// Cells of the pull's solve grid across the face (the longer side of the face's footprint): the blocks
-/// are `round(face / FACE_SOLVE_CELLS)` cells wide, so the face spans 85 to 190 blocks on any grid finer
-/// than that (the displacement is smooth, DESIGN §4.4).
-const FACE_SOLVE_CELLS: usize = 128;
+/// The pull's blocks (`deform_on_blocks`): `√(footprint's cells) / FACE_SOLVE_SIDE` cells wide (a real
+/// number, at least 1), so the face's footprint covers 103² blocks on any grid fine enough (a face 128 blocks
+/// tall, for the Surrey faces; the displacement is smooth, DESIGN §4.4). The footprint's area, unlike its
+/// bounding box, does not move with a stray cell at its outline. With whole cells per block, sized from the
+/// bounding box, the Surrey smile's face spanned 115 to 131 blocks from 256² to 2048², and the relative
+/// Laplacian change moved with that rounding.
+const FACE_SOLVE_SIDE: Real = 103.0;
 
 /// Width of the pull's fade towards a seam, as a fraction of the face's size (the longer side of its
 /// footprint): 2 blocks of 128 (the least the fade takes). The fade is C¹ on the blocks and the spline C².
@@ -288,7 +295,8 @@ pub fn apply_face_prior(
         .collect();
     // The face's heights where it covers the surface, the surface's own elsewhere.
     let mut h_face = depth_onto(&g, &placed, &facing_viewer(&placed, &fs.triangles));
-    let footprint: Vec<bool> = h_face.par_iter().zip(field.mask).map(|(z, &m)| m && z.is_finite()).collect();
+    let mut footprint: Vec<bool> =
+        h_face.par_iter().zip(field.mask).map(|(z, &m)| m && z.is_finite()).collect();
     let checks = check_placement(&h_face, &footprint, mask, &placed, &fit, alignment)?;
     // The face as the surface sees it: with the bend of the surface the fit found beside it (Ŝ is the
     // source's shape bent by its flattened outline; the pull is towards the face's shape, not away from the bend).
@@ -307,6 +315,10 @@ pub fn apply_face_prior(
             *z = h;
         }
     });
+    // Cells the render misses inside the face are pulled like the face around them, not seams.
+    let max_hole = (MAX_HOLE_SHARE * footprint.iter().filter(|&&f| f).count() as Real) as usize;
+    let holes_filled =
+        fill_small_holes(g.width, g.height, field.mask, field.height, &mut footprint, &mut h_face, max_hole);
     let options = DeformOptions::with_alpha(prior.alpha);
     let seam = seam_cells(&g, field.mask, &footprint, flattened);
     let (heights, deform) = pull(&g, field.height, &h_face, &footprint, &seam, &options, solver)?;
@@ -322,6 +334,7 @@ pub fn apply_face_prior(
         deform,
         footprint_of_surface: checks.of_surface,
         footprint_of_face: checks.of_face,
+        holes_filled,
         relative_fit_rms: checks.relative_rms,
         warnings: checks.warnings,
     };
@@ -368,9 +381,10 @@ fn pull(
         return deform_at(g.width, g.height, surface, face, footprint, options, solver, None, true);
     };
     let size = (r1 - r0 + 1).max(c1 - c0 + 1);
-    let factor = ((size as Real / FACE_SOLVE_CELLS as Real).round() as usize).max(1);
-    let blocks = FaceBlocks { factor, fade: (SEAM_FADE * size as Real / factor as Real).max(2.0) };
-    let margin = ((blocks.fade + 4.0) * factor as Real).ceil() as usize;
+    let area = footprint.iter().filter(|&&f| f).count() as Real;
+    let scale = (area.sqrt() / FACE_SOLVE_SIDE).max(1.0);
+    let blocks = FaceBlocks { scale, fade: (SEAM_FADE * size as Real / scale).max(2.0) };
+    let margin = ((blocks.fade + 4.0) * scale).ceil() as usize;
     let (top, left) = (r0.saturating_sub(margin), c0.saturating_sub(margin));
     let (rows, cols) = ((r1 + margin).min(g.height - 1) + 1 - top, (c1 + margin).min(g.width - 1) + 1 - left);
     let window = [top, left, rows, cols];

@@ -96,7 +96,7 @@ fn largest_second_difference(relief: &Relief, band: f64) -> f64 {
 fn alpha_acts_the_same_at_every_resolution() {
     let Some(fs) = space() else { return };
     let mut figures = Vec::new();
-    for resolution in [256, 1024] {
+    for resolution in [256, 2048] {
         let (field, placed) = expression_example(&fs, &["happiness", "sadness"], resolution);
         let (_, _, report) = reliefs(&fs, &field, placed, 0.2);
         let d = report.prior.expect("the prior ran").deform;
@@ -112,10 +112,12 @@ fn alpha_acts_the_same_at_every_resolution() {
         figures.push((pull, d.relative_laplacian_change, d.solve_resolution));
     }
     let (low, high) = (figures[0], figures[1]);
-    // The same face on 4 × 4 times the cells: solved on blocks of about the same size relative to the face
-    // (a whole number of cells each: the face spans 85 to 190 of them, with a margin around it).
-    assert!([low.2, high.2].iter().all(|r| (85..=230).contains(r)), "{figures:?}");
-    // The same relative Laplacian change (within 20 %) and the same pull.
+    // The same face on 8 × 8 times the cells: solved on blocks of the same size relative to the face (its
+    // footprint covers 103² of them; measured 139 and 135 along the window's longer side, with the margin).
+    assert!([low.2, high.2].iter().all(|r| (120..=160).contains(r)), "{figures:?}");
+    assert!(low.2.abs_diff(high.2) <= 8, "{figures:?}");
+    // The same relative Laplacian change (within 20 %: measured 0.337 and 0.271, the rest is Ŝ's own
+    // difference at the mouth's corners) and the same pull (42.7 % and 47.6 %).
     assert!((high.1 / low.1 - 1.0).abs() <= 0.2, "relative Laplacian change {} vs {}", low.1, high.1);
     assert!((high.0 / low.0 - 1.0).abs() <= 0.2, "pull {} vs {}", low.0, high.0);
     assert!(low.0 > 0.4 && low.1 < 1.0, "visible, not dominating: {figures:?}");
