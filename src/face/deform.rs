@@ -16,13 +16,14 @@
 //! to the face alone: `ν = 22 ν_F`, with `ν_F = 1ᵀ L 1 / 1ᵀ 1` the Rayleigh quotient of the footprint's own
 //! indicator (its outline over its area, about 0.05 of a block for a face 128 blocks across), the same for
 //! any difference on the same face. At α = 0.2 the distance to the fitted face falls by 40.9 % on eos'
-//! `sfm_reference.obj` (256²), 56 % on a front crop of the mean, 46 % on the mean with shuffled vertices
-//! and 42.2 % on the Mona Lisa at 512 (relative Laplacian change 0.95); on the Surrey smile example by
-//! 42.7 % and 47.6 % at 256² and 2048² with a relative Laplacian change (on the blocks) of 0.337 and 0.271
-//! (0.264 and 0.274 at 512² and 1024²): visible, not dominating. What is left between 256² and the finer
-//! grids is in Ŝ itself: at the mouth's corners, where the lips' slit lies on λ = 0, eq. 10 gives a Ŝ up
-//! to 9 mm off the 2048² one at 256² (1.7 mm RMS over the face; 0.6 mm at 512²), which the pull then
-//! moves. The crease along λ = 0 is 0.84–1.10 times the plain relief's largest second difference.
+//! `sfm_reference.obj` (256²), 59 % on a front crop of the mean, 47 % on the mean with shuffled vertices
+//! and 42.2 % on the Mona Lisa at 512 (relative Laplacian change 0.95). On the Surrey smile example the
+//! relative Laplacian change (on the blocks) is 0.357 at 256² and 0.367 at 2048², and the distance falls
+//! by 37.4 % and 29.6 % over the footprint: 50 % and 57 % away from the seams; within two blocks of them
+//! the difference is Ŝ's rim at the face's outline, finer than a block and steeper on finer cells, which
+//! eq. 7 keeps. (Before the raster covered the pinholes of the mesh's lips, Ŝ was pinned to the plane in
+//! them, pits up to 11 mm deep at 2048², and the pull's figures moved with the resolution by 25 %.) The
+//! crease along λ = 0 is 0.84–1.10 times the plain relief's largest second difference.
 //!
 //! **Solve.** With `d = h − ĥ` (0 outside the footprint) and `β = α ν²`, the normal equations are
 //! `(L² + β) d = β e`. They are
@@ -222,9 +223,9 @@ pub(crate) fn deform_on_blocks(
 }
 
 /// The face prior's ν in units of the footprint's own scale ([`footprint_scale`]): the smallest whole
-/// factor that takes the distance to the fitted face down by 40 % at α = 0.2 on the four faces of issue 20
-/// (eos' reference mesh 40.2 %, the smile example 43.9 % at 256², the Mona Lisa 42.2 %; 21 leaves the
-/// reference mesh at 40.0 %).
+/// factor that takes the distance to the fitted face down by 40 % at α = 0.2 on the faces of issue 20's
+/// items 1 and 2 (now eos' reference mesh 40.9 %, the Mona Lisa 42.2 %; when it was chosen, on whole-cell
+/// blocks, 21 left the reference mesh at 40.0 %).
 pub(crate) const FOOTPRINT_SCALE_FACTOR: Real = 22.0;
 
 /// The Rayleigh quotient `1ᵀ L 1 / 1ᵀ 1` of the footprint's indicator: the footprint's edges to cells off it

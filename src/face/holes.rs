@@ -3,6 +3,7 @@
 //! Left out of the footprint they would be seams, where the pull fades to nothing over two blocks and leaves
 //! a dimple; filled, the pull goes over them like over the face around.
 
+use crate::heightfield::holes::{enclosed_holes, fill_from_rim};
 use crate::math::Real;
 
 /// The largest hole filled, as a share of the footprint's cells: holes larger than this are where the face
@@ -23,102 +24,16 @@ pub(crate) fn fill_small_holes(
     face: &mut [Real],
     max_cells: usize,
 ) -> usize {
-    let n = width * height;
-    let mut seen = vec![false; n];
+    let holes = enclosed_holes(width, height, |c| mask[c] && !footprint[c], |c| !mask[c]);
     let mut filled = 0;
-    for start in 0..n {
-        if seen[start] || !mask[start] || footprint[start] {
-            continue;
-        }
-        let (hole, enclosed) = component(width, height, mask, footprint, &mut seen, start);
-        if enclosed && hole.len() <= max_cells {
-            carry_in(width, height, surface, footprint, face, &hole);
-            filled += hole.len();
-        }
+    for hole in holes.iter().filter(|h| h.cells.len() <= max_cells) {
+        fill_from_rim(width, height, footprint, &hole.cells, |c, from| {
+            let e = from.iter().map(|&n| face[n] - surface[n]).sum::<Real>() / from.len() as Real;
+            face[c] = surface[c] + e;
+        });
+        filled += hole.cells.len();
     }
     filled
-}
-
-/// The 4-connected set of mask cells off the footprint from `start`, in breadth-first order, and whether it
-/// is enclosed (touches no cell off the mask and not the grid's border).
-fn component(
-    width: usize,
-    height: usize,
-    mask: &[bool],
-    footprint: &[bool],
-    seen: &mut [bool],
-    start: usize,
-) -> (Vec<usize>, bool) {
-    let mut cells = vec![start];
-    seen[start] = true;
-    let mut enclosed = true;
-    let mut next = 0;
-    while next < cells.len() {
-        let c = cells[next];
-        next += 1;
-        let (i, j) = (c / width, c % width);
-        if i == 0 || j == 0 || i + 1 == height || j + 1 == width {
-            enclosed = false;
-        }
-        let neighbours = [
-            (j > 0).then(|| c - 1),
-            (j + 1 < width).then(|| c + 1),
-            (i > 0).then(|| c - width),
-            (i + 1 < height).then(|| c + width),
-        ];
-        for nb in neighbours.into_iter().flatten() {
-            if !mask[nb] {
-                enclosed = false;
-            } else if !footprint[nb] && !seen[nb] {
-                seen[nb] = true;
-                cells.push(nb);
-            }
-        }
-    }
-    (cells, enclosed)
-}
-
-/// Gives the hole's cells the difference of their known 8-neighbours, rim first, and adds them to the
-/// footprint.
-fn carry_in(
-    width: usize,
-    height: usize,
-    surface: &[Real],
-    footprint: &mut [bool],
-    face: &mut [Real],
-    hole: &[usize],
-) {
-    let mut left: Vec<usize> = hole.to_vec();
-    while !left.is_empty() {
-        // One layer: the cells with a known neighbour, each given the mean of the layer before's.
-        let layer: Vec<(usize, Real)> = left
-            .iter()
-            .filter_map(|&c| {
-                let (i, j) = ((c / width) as isize, (c % width) as isize);
-                let (mut sum, mut count) = (0.0, 0);
-                for (di, dj) in [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)] {
-                    let (y, x) = (i + di, j + dj);
-                    if y < 0 || x < 0 || y >= height as isize || x >= width as isize {
-                        continue;
-                    }
-                    let nb = y as usize * width + x as usize;
-                    if footprint[nb] {
-                        sum += face[nb] - surface[nb];
-                        count += 1;
-                    }
-                }
-                (count > 0).then(|| (c, sum / count as Real))
-            })
-            .collect();
-        if layer.is_empty() {
-            break;
-        }
-        for &(c, e) in &layer {
-            face[c] = surface[c] + e;
-            footprint[c] = true;
-        }
-        left.retain(|c| !footprint[*c]);
-    }
 }
 
 #[cfg(test)]

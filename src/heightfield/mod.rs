@@ -4,6 +4,7 @@
 //! `(i, j)` has its centre at `origin + ((j + 0.5) s, −(i + 0.5) s)` with square cells of size `s`.
 //! Heights stand on the background plane: `h = 0` outside the mask.
 
+pub(crate) mod holes;
 mod raster;
 mod regions;
 mod to_mesh;

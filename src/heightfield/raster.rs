@@ -21,6 +21,13 @@ pub struct RasterOptions {
     pub margin: usize,
     /// Rotation applied to the mesh before it is seen from +Z, for meshes that face elsewhere. Default value: identity.
     pub view_rotation: Mat3,
+    /// Enclosed gaps of the raster (cells no triangle covers, surrounded by covered ones) whose mean width
+    /// (twice their area over their outline) is at most this fraction of the object's longer side are
+    /// covered, their heights, weights and colours carried in from their rim: the pinholes and slits of a
+    /// mesh's cracks or nearly closed lips. Left open, each would be pinned to the background plane and
+    /// pull the relief down into a pit there, deeper on finer grids. 0 keeps every gap. Default value:
+    /// [`RasterOptions::DEFAULT_MAX_HOLE_WIDTH`].
+    pub max_hole_width: Real,
 }
 
 impl RasterOptions {
@@ -28,6 +35,9 @@ impl RasterOptions {
     pub const DEFAULT_RESOLUTION: usize = 1024;
     /// Default margin, in cells.
     pub const DEFAULT_MARGIN: usize = 2;
+    /// Default largest gap covered: 1 % of the object's size (1.8 mm on a face 180 mm tall; a real opening,
+    /// such as the space between a handle and a cup, is wider).
+    pub const DEFAULT_MAX_HOLE_WIDTH: Real = 0.01;
     /// Largest resolution accepted (a 16384² grid needs several GiB).
     pub const MAX_RESOLUTION: usize = 16384;
 
@@ -50,6 +60,7 @@ impl Default for RasterOptions {
             resolution: Self::DEFAULT_RESOLUTION,
             margin: Self::DEFAULT_MARGIN,
             view_rotation: Mat3::identity(),
+            max_hole_width: Self::DEFAULT_MAX_HOLE_WIDTH,
         }
     }
 }
@@ -72,6 +83,10 @@ pub struct RasterReport {
     /// The z (after the view rotation) of the background plane: a visible point at z stands `z − base_z`
     /// above the plane.
     pub base_z: Real,
+    /// Enclosed gaps covered ([`RasterOptions::max_hole_width`]).
+    pub holes_filled: usize,
+    /// Their cells (not in `covered_cells`).
+    pub hole_cells_filled: usize,
 }
 
 /// The grid that [`rasterize`] uses for a mesh (its cell count is what the stages after it allocate).
@@ -183,6 +198,7 @@ pub fn rasterize(
             "the mesh covers no cell seen from the viewer (+Z): it is seen edge-on",
         ));
     }
+    let (holes_filled, hole_cells_filled) = fill_pinholes(&mut field, options.max_hole_width);
     let mut warnings = Vec::new();
     let back_facing_fraction = if covered > 0 { back as Real / covered as Real } else { 0.0 };
     if back_facing_fraction > 0.5 {
@@ -202,8 +218,49 @@ pub fn rasterize(
         depth: if covered > 0 { zmax - zmin } else { 0.0 },
         back_facing_fraction,
         base_z: if covered > 0 { zmin } else { 0.0 },
+        holes_filled,
+        hole_cells_filled,
     };
     Ok((field, report, warnings))
+}
+
+/// Covers the enclosed gaps of the field's mask whose mean width is at most `max_width` times the object's
+/// longer side (in cells), carrying the heights, weights and colours in from their rims. Returns the gaps
+/// and the cells covered.
+fn fill_pinholes(field: &mut HeightField, max_width: Real) -> (usize, usize) {
+    let g = field.grid;
+    let (w, h) = (g.width, g.height);
+    let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
+    for (k, _) in field.mask.iter().enumerate().filter(|(_, m)| **m) {
+        (r0, r1, c0, c1) = (r0.min(k / w), r1.max(k / w), c0.min(k % w), c1.max(k % w));
+    }
+    if r0 > r1 || max_width.is_nan() || max_width <= 0.0 {
+        return (0, 0);
+    }
+    let limit = max_width * ((r1 - r0 + 1).max(c1 - c0 + 1)) as Real;
+    let mask = &field.mask;
+    let holes: Vec<_> = super::holes::enclosed_holes(w, h, |c| !mask[c], |_| false)
+        .into_iter()
+        .filter(|hole| hole.mean_width() <= limit)
+        .collect();
+    let mut known = std::mem::take(&mut field.mask);
+    let (height, weight, albedo) = (&mut field.height, &mut field.weight, &mut field.albedo);
+    for hole in &holes {
+        super::holes::fill_from_rim(w, h, &mut known, &hole.cells, |c, from| {
+            let mean = |v: &[Real]| from.iter().map(|&n| v[n]).sum::<Real>() / from.len() as Real;
+            height[c] = mean(height);
+            weight[c] = mean(weight);
+            if let Some(albedo) = albedo.as_mut() {
+                let mut sum = [0.0f32; 3];
+                for &n in from {
+                    sum.iter_mut().zip(albedo[n]).for_each(|(s, a)| *s += a);
+                }
+                albedo[c] = sum.map(|s| s / from.len() as f32);
+            }
+        });
+    }
+    field.mask = known;
+    (holes.len(), holes.iter().map(|h| h.cells.len()).sum())
 }
 
 /// The front-most z of triangles at every cell centre of a grid (`−∞` where none covers it), with the
@@ -326,6 +383,62 @@ mod tests {
         ];
         Mesh::new(MeshParts { positions, triangles: vec![[0, 1, 2], [0, 2, 3]], ..Default::default() })
             .unwrap()
+    }
+
+    /// A 10 × 10 plate of quads, z = x / 10, with a slit 0.03 wide and 4 long (a crack) and a 2 × 2 hole
+    /// (an opening) left out.
+    fn plate_with_gaps() -> Mesh {
+        let xs = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 5.03, 6.0, 7.0, 8.0, 9.0, 10.0];
+        let mut positions = Vec::new();
+        for y in 0..=10 {
+            for &x in &xs {
+                positions.push(Vec3::new(x, y as Real, x / 10.0));
+            }
+        }
+        let row = xs.len() as u32;
+        let mut triangles = Vec::new();
+        for r in 0..10u32 {
+            for c in 0..row - 1 {
+                let slit = c == 5 && (3..7).contains(&r);
+                let opening = (1..3).contains(&c) && (6..8).contains(&r);
+                if slit || opening {
+                    continue;
+                }
+                let a = r * row + c;
+                triangles.push([a, a + 1, a + row + 1]);
+                triangles.push([a, a + row + 1, a + row]);
+            }
+        }
+        Mesh::new(MeshParts { positions, triangles, ..Default::default() }).unwrap()
+    }
+
+    #[test]
+    fn a_crack_is_covered_and_an_opening_kept() {
+        let mesh = plate_with_gaps();
+        let weights: Vec<Real> = mesh.positions().iter().map(|p| p.x / 10.0).collect();
+        let options = RasterOptions::default().with_resolution(404);
+        let (field, report, _) = rasterize(&mesh, &weights, &options).unwrap();
+        let g = field.grid;
+        let at = |x: Real, y: Real| {
+            let (r, c) = g.to_cell(x, y);
+            g.index(r.round() as usize, c.round() as usize)
+        };
+        // The slit's cells are covered (a cell wide or less, it falls apart into pieces), with the heights
+        // and weights of the plate around them.
+        assert!(report.holes_filled >= 1 && report.hole_cells_filled > 100, "{report:?}");
+        for y in [3.5, 5.0, 6.5] {
+            let k = at(5.015, y);
+            assert!(field.mask[k], "the crack at y = {y} is covered");
+            assert!((field.height[k] - 0.5015).abs() < 0.01, "height {}", field.height[k]);
+            assert!((field.weight[k] - 0.5015).abs() < 0.01, "weight {}", field.weight[k]);
+        }
+        // The opening stays open.
+        assert!(!field.mask[at(2.0, 7.0)]);
+        // With the option off, the crack stays too.
+        let keep = RasterOptions { max_hole_width: 0.0, ..options };
+        let (field, report, _) = rasterize(&mesh, &weights, &keep).unwrap();
+        assert!(!field.mask[at(5.015, 5.0)]);
+        assert_eq!((report.holes_filled, report.hole_cells_filled), (0, 0));
     }
 
     #[test]
