@@ -38,6 +38,57 @@ pub fn angle_axis(r: &Mat3) -> (Real, Vec3) {
     }
 }
 
+/// A bracket of a root for regula falsi, Illinois variant: two points `(x, f(x))` where `f` has opposite
+/// signs, in either order on `x`. [`Illinois::guess`] is the secant's zero; [`Illinois::update`] replaces the
+/// end on the new value's side and, when the same end is replaced twice in a row, halves the other end's
+/// `f`, which keeps the convergence superlinear where plain regula falsi would stall on one side.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Illinois {
+    /// The end whose `f` has the first point's sign, and its `f`.
+    pub first: (Real, Real),
+    /// The other end.
+    pub second: (Real, Real),
+    repeated: i32,
+}
+
+impl Illinois {
+    /// The bracket of two points; `f` must differ in sign between them (the first's sign, strictly, marks
+    /// its side: a later zero goes to the second's).
+    pub fn new(first: (Real, Real), second: (Real, Real)) -> Illinois {
+        Illinois { first, second, repeated: 0 }
+    }
+
+    /// The secant's zero between the ends, or their midpoint where the secant leaves the bracket.
+    pub fn guess(&self) -> Real {
+        let ((a, fa), (b, fb)) = (self.first, self.second);
+        let x = (a * fb - b * fa) / (fb - fa);
+        if x.is_finite() && x > a.min(b) && x < a.max(b) { x } else { 0.5 * (a + b) }
+    }
+
+    /// Takes `f(x)`: `x` replaces the end on its side.
+    pub fn update(&mut self, x: Real, fx: Real) {
+        let first_side = if self.first.1 > 0.0 { fx > 0.0 } else { fx < 0.0 };
+        if first_side {
+            self.first = (x, fx);
+            if self.repeated == 1 {
+                self.second.1 /= 2.0;
+            }
+            self.repeated = 1;
+        } else {
+            self.second = (x, fx);
+            if self.repeated == -1 {
+                self.first.1 /= 2.0;
+            }
+            self.repeated = -1;
+        }
+    }
+
+    /// The distance between the ends.
+    pub fn width(&self) -> Real {
+        (self.first.0 - self.second.0).abs()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -48,6 +99,25 @@ mod tests {
         let (angle, got) = angle_axis(&rotation(axis, 0.7));
         assert!((angle - 0.7).abs() < 1e-12);
         assert!((got - axis).norm() < 1e-12);
+    }
+
+    #[test]
+    fn illinois_finds_a_root_from_either_side() {
+        // f(x) = x³ − 2 from (0, −2) and (2, 6), and −f from the ends swapped: the same root.
+        for (sign, first, second) in [(1.0, 0.0, 2.0), (-1.0, 2.0, 0.0)] {
+            let f = |x: Real| sign * (x * x * x - 2.0);
+            let mut b = Illinois::new((first, f(first)), (second, f(second)));
+            let mut steps = 0;
+            while b.width() > 1e-12 && steps < 60 {
+                let x = b.guess();
+                b.update(x, f(x));
+                steps += 1;
+            }
+            let root = (2.0 as Real).cbrt();
+            assert!((b.first.0 - root).abs() < 1e-9 || (b.second.0 - root).abs() < 1e-9, "{b:?}");
+            // Superlinear: plain regula falsi takes far more steps here.
+            assert!(steps < 20, "{steps} steps");
+        }
     }
 
     #[test]

@@ -28,7 +28,7 @@ use crate::detail::{DetailBand, band_pass_rms};
 use crate::error::{Error, ErrorKind, Result};
 use crate::gradient::EdgeField;
 use crate::heightfield::HeightField;
-use crate::math::Real;
+use crate::math::{Illinois, Real};
 use crate::relief::Relief;
 use crate::solver::{PoissonOptions, PoissonSolver};
 use targets::{Detail, Eq8, Slopes, divergence_of, eq8_factor, median_detail_slope};
@@ -504,30 +504,14 @@ fn illinois(
     depth_at: &mut impl FnMut(Real) -> Result<Real>,
 ) -> Result<(Real, Real)> {
     let target = options.target_depth;
-    let [(mut x_lo, mut f_lo), (mut x_hi, mut f_hi)] = bracket;
-    let (mut best, mut depth) = (x_hi, target * f_hi.exp());
-    let mut side = 0i32;
+    let mut b = Illinois::new(bracket[0], bracket[1]);
+    let (mut best, mut depth) = (bracket[1].0, target * bracket[1].1.exp());
     while (depth - target).abs() > options.tolerance * target && steps < options.max_steps {
-        let x = (x_lo * f_hi - x_hi * f_lo) / (f_hi - f_lo);
-        let inside = x.is_finite() && x > x_lo.min(x_hi) && x < x_lo.max(x_hi);
-        let x = if inside { x } else { 0.5 * (x_lo + x_hi) };
+        let x = b.guess();
         depth = depth_at(x)?;
-        let fx = (depth.max(Real::MIN_POSITIVE) / target).ln();
         (best, last) = (x, x);
         steps += 1;
-        if fx > 0.0 {
-            (x_lo, f_lo) = (x, fx);
-            if side == 1 {
-                f_hi /= 2.0;
-            }
-            side = 1;
-        } else {
-            (x_hi, f_hi) = (x, fx);
-            if side == -1 {
-                f_lo /= 2.0;
-            }
-            side = -1;
-        }
+        b.update(x, (depth.max(Real::MIN_POSITIVE) / target).ln());
     }
     if last != best {
         // The last solve was another point of the bracket: solve again for the chosen one.

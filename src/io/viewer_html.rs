@@ -11,6 +11,10 @@ use crate::preview::viewer::ViewerScene;
 use base64::Engine;
 use serde_json::json;
 
+/// What the depth shown is: a relief folder keeps the relief's own depth, which a print compresses.
+const DEPTH_NOTE: &str = "That depth is the input's own: for a relief folder, the relief before any print. \
+    The print command makes it shallower (1/40 of its height by default: 2.5 mm on a 100 mm print) and keeps \
+    the turn of the hollow parts; preview the printed STL to see the print itself.";
 const TEMPLATE: &str = include_str!("../../assets/viewer/viewer.html");
 const SCRIPT: &str = include_str!("../../assets/viewer/viewer.js");
 
@@ -108,6 +112,7 @@ pub fn encode_viewer(scene: &ViewerScene, title: &str) -> Result<Vec<u8>> {
     let fill = [
         ("{{TITLE}}", escape(title)),
         ("{{SIZE}}", format!("{w:.0} × {h:.0} mm, {d:.1} mm deep")),
+        ("{{DEPTH_NOTE}}", escape(DEPTH_NOTE)),
         ("{{ONE_EYE}}", escape(one_eye)),
         ("{{GUIDE}}", list(guide.lines.clone()) + &list(guide.derivation.clone())),
         ("{{POSES}}", poses),

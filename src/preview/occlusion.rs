@@ -33,7 +33,7 @@
 //!   step at an outline keeps its area, so this angle converges where the single-cell onset falls.
 
 use crate::heightfield::HeightField;
-use crate::math::Real;
+use crate::math::{Illinois, Real};
 use rayon::prelude::*;
 
 /// The first step of the area onset's scan over θ, in degrees.
@@ -208,36 +208,20 @@ fn area_onset(field: &HeightField, side: ViewSide, start: Real, share: Real) -> 
 /// The angle within `lo .. hi` (where `excess` is negative and not) at which `excess` crosses 0, to
 /// [`AREA_ONSET_TOLERANCE_DEGREES`]: regula falsi (Illinois) on the smooth share, falling back on bisection
 /// where it stalls; the end of the bracket that reaches the share.
-fn refine_onset(
-    (mut lo, mut e_lo): (Real, Real),
-    (mut hi, mut e_hi): (Real, Real),
-    excess: &impl Fn(Real) -> Real,
-) -> Real {
-    let mut side = 0i32;
+fn refine_onset(lo: (Real, Real), hi: (Real, Real), excess: &impl Fn(Real) -> Real) -> Real {
+    let mut b = Illinois::new(lo, hi);
     for _ in 0..60 {
-        if hi - lo <= AREA_ONSET_TOLERANCE_DEGREES {
+        if b.width() <= AREA_ONSET_TOLERANCE_DEGREES {
             break;
         }
-        let guess = lo + (hi - lo) * (-e_lo / (e_hi - e_lo));
         // Keep each try a little inside the bracket, so that one side's end moves every time.
         let margin = 0.25 * AREA_ONSET_TOLERANCE_DEGREES;
-        let mid = if guess.is_finite() { guess.clamp(lo + margin, hi - margin) } else { 0.5 * (lo + hi) };
-        let e = excess(mid);
-        if e >= 0.0 {
-            (hi, e_hi) = (mid, e);
-            if side == 1 {
-                e_lo /= 2.0;
-            }
-            side = 1;
-        } else {
-            (lo, e_lo) = (mid, e);
-            if side == -1 {
-                e_hi /= 2.0;
-            }
-            side = -1;
-        }
+        let (l, h) = (b.first.0.min(b.second.0), b.first.0.max(b.second.0));
+        let x = b.guess().clamp(l + margin, h - margin);
+        b.update(x, excess(x));
     }
-    hi
+    // The end where the excess is not negative (a zero goes to the bracket's second end, `hi`'s side).
+    b.second.0
 }
 
 /// The share of the object's visible area that the surface hides from an orthographic viewer turned by
