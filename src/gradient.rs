@@ -126,49 +126,83 @@ fn is_jump(
     !(before.is_some_and(|p| continues(p, a)) || after.is_some_and(|q| continues(b, q)))
 }
 
+/// How [`gradients`] treats the edge from `a` to `b` (the cells `before` `a` and `after` `b` along its line,
+/// `None` off the grid).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Edge {
+    /// Between two cells outside the mask.
+    Outside,
+    /// Between a masked and an unmasked cell.
+    Silhouette,
+    /// Steeper than the threshold and not continued (or steeper than vertical): an occlusion.
+    Jump,
+    /// Kept, with its slope and whether it is steeper than the threshold.
+    Kept(Real, bool),
+}
+
+fn classify(
+    field: &HeightField,
+    before: Option<usize>,
+    (a, b): (usize, usize),
+    after: Option<usize>,
+    options: &GradientOptions,
+) -> Edge {
+    match (field.mask[a], field.mask[b]) {
+        (true, true) => {
+            let slope = (field.height[b] - field.height[a]) * (1.0 / field.grid.cell_size);
+            let steep = slope.abs() > options.discontinuity_slope;
+            if steep
+                && (slope.abs() > options.vertical_slope
+                    || is_jump(field, before, (a, b), after, slope, options))
+            {
+                Edge::Jump
+            } else {
+                Edge::Kept(slope, steep)
+            }
+        }
+        (false, false) => Edge::Outside,
+        _ => Edge::Silhouette,
+    }
+}
+
+/// Calls `visit(a, to_right, before, (a, b), after)` for every edge of the grid, rows in order.
+fn for_each_edge(g: &Grid, mut visit: impl FnMut(usize, bool, Option<usize>, (usize, usize), Option<usize>)) {
+    let w = g.width;
+    for i in 0..g.height {
+        for j in 0..w {
+            let a = g.index(i, j);
+            if j + 1 < w {
+                visit(a, true, (j > 0).then(|| a - 1), (a, a + 1), (j + 2 < w).then(|| a + 2));
+            }
+            if i + 1 < g.height {
+                visit(a, false, (i > 0).then(|| a - w), (a, a + w), (i + 2 < g.height).then(|| a + 2 * w));
+            }
+        }
+    }
+}
+
 /// The edge gradients of a height field, with jumps removed.
 pub fn gradients(field: &HeightField, options: &GradientOptions) -> (EdgeField, GradientReport) {
     let g = &field.grid;
     let n = g.cell_count();
     let mut out = EdgeField { gx: vec![0.0; n], gy: vec![0.0; n] };
     let mut report = GradientReport::default();
-    let inv = 1.0 / g.cell_size;
-    let edge = |before: Option<usize>,
-                (a, b): (usize, usize),
-                after: Option<usize>,
-                slot: &mut Real,
-                report: &mut GradientReport| match (field.mask[a], field.mask[b]) {
-        (true, true) => {
-            let slope = (field.height[b] - field.height[a]) * inv;
-            if slope.abs() > options.discontinuity_slope {
-                if slope.abs() > options.vertical_slope
-                    || is_jump(field, before, (a, b), after, slope, options)
-                {
-                    report.discontinuity_edges += 1;
-                    return;
-                }
+    for_each_edge(g, |a, right, before, edge, after| match classify(field, before, edge, after, options) {
+        Edge::Kept(slope, steep) => {
+            if steep {
                 report.steep_edges_kept += 1;
             }
-            *slot = slope;
+            if right {
+                out.gx[a] = slope;
+            } else {
+                out.gy[a] = slope;
+            }
             report.max_slope = report.max_slope.max(slope.abs());
         }
-        (false, false) => {}
-        _ => report.silhouette_edges += 1,
-    };
-    let w = g.width;
-    for i in 0..g.height {
-        for j in 0..w {
-            let a = g.index(i, j);
-            if j + 1 < w {
-                let (before, after) = ((j > 0).then(|| a - 1), (j + 2 < w).then(|| a + 2));
-                edge(before, (a, a + 1), after, &mut out.gx[a], &mut report);
-            }
-            if i + 1 < g.height {
-                let (before, after) = ((i > 0).then(|| a - w), (i + 2 < g.height).then(|| a + 2 * w));
-                edge(before, (a, a + w), after, &mut out.gy[a], &mut report);
-            }
-        }
-    }
+        Edge::Jump => report.discontinuity_edges += 1,
+        Edge::Silhouette => report.silhouette_edges += 1,
+        Edge::Outside => {}
+    });
     (out, report)
 }
 
@@ -178,29 +212,14 @@ pub const FLAT_RIGHT: u8 = 1;
 pub const FLAT_DOWN: u8 = 2;
 
 /// The edges [`gradients`] sets to 0 as jumps (a silhouette: one cell outside the mask; an occlusion: a slope
-/// above the threshold), per cell: [`FLAT_RIGHT`] and [`FLAT_DOWN`] bits. Edges at the grid's border and
-/// between two cells outside the mask are not jumps. Rows in parallel.
+/// above the threshold that its neighbours along the line do not continue, or one above vertical), per
+/// cell: [`FLAT_RIGHT`] and [`FLAT_DOWN`] bits. Edges at the grid's border and between two cells outside the
+/// mask are not jumps; steep edges that [`gradients`] keeps are not either.
 pub fn flattened_edges(field: &HeightField, options: &GradientOptions) -> Vec<u8> {
-    let g = &field.grid;
-    let (w, inv) = (g.width, 1.0 / g.cell_size);
-    let jump = |a: usize, b: usize| match (field.mask[a], field.mask[b]) {
-        (true, true) => ((field.height[b] - field.height[a]) * inv).abs() > options.discontinuity_slope,
-        (false, false) => false,
-        _ => true,
-    };
-    let mut out = vec![0u8; g.cell_count()];
-    if w == 0 {
-        return out;
-    }
-    out.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
-        for (j, v) in row.iter_mut().enumerate() {
-            let a = i * w + j;
-            if j + 1 < w && jump(a, a + 1) {
-                *v |= FLAT_RIGHT;
-            }
-            if i + 1 < g.height && jump(a, a + w) {
-                *v |= FLAT_DOWN;
-            }
+    let mut out = vec![0u8; field.grid.cell_count()];
+    for_each_edge(&field.grid, |a, right, before, edge, after| {
+        if matches!(classify(field, before, edge, after, options), Edge::Jump | Edge::Silhouette) {
+            out[a] |= if right { FLAT_RIGHT } else { FLAT_DOWN };
         }
     });
     out
@@ -390,6 +409,38 @@ mod tests {
             gradients(&field(1024, &wall), &plain).1.discontinuity_edges,
         );
         assert!(a > 0 && b as Real > 3.5 * a as Real, "{a} → {b}");
+    }
+
+    #[test]
+    fn the_flattened_edges_are_those_the_gradients_zero() {
+        // The steep wall is kept (not flattened), the disc's step and the outline are flattened: the same
+        // edges as `gradients` sets to 0, where the source's own slope is not 0.
+        let wall_and_disc = |x: Real, y: Real| {
+            0.8 * (10.0 * x).tanh() + if (x - 0.5).powi(2) + y * y < 0.04 { 0.3 } else { 0.0 }
+        };
+        let mut f = field(256, &wall_and_disc);
+        for (c, m) in f.mask.iter_mut().enumerate() {
+            *m = c % 256 > 3;
+        }
+        let options = GradientOptions::default();
+        let (g, report) = gradients(&f, &options);
+        assert!(report.steep_edges_kept > 0 && report.discontinuity_edges > 0, "{report:?}");
+        let flat = flattened_edges(&f, &options);
+        let w = 256;
+        for (a, &flags) in flat.iter().enumerate() {
+            let (i, j) = (a / w, a % w);
+            for (bit, b, slot, inside) in [
+                (FLAT_RIGHT, a + 1, g.gx[a], j + 1 < w),
+                (FLAT_DOWN, a + w, g.gy.get(a).copied().unwrap_or(0.0), i + 1 < w),
+            ] {
+                if !inside || !(f.mask[a] || f.mask[b]) {
+                    assert_eq!(flags & bit, 0);
+                    continue;
+                }
+                let zeroed = slot == 0.0 && f.height[b] != f.height[a] || f.mask[a] != f.mask[b];
+                assert_eq!(flags & bit != 0, zeroed, "edge {a} → {b}");
+            }
+        }
     }
 
     #[test]

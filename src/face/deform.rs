@@ -15,13 +15,15 @@
 //! edge weighs more on finer cells), fades towards the seams over a width measured on the cells, and ties ν
 //! to the face alone: `ν = 22 ν_F`, with `ν_F = 1ᵀ L 1 / 1ᵀ 1` the Rayleigh quotient of the footprint's own
 //! indicator (its outline over its area, about 0.05 of a block for a face 128 blocks across), the same for
-//! any difference on the same face. At α = 0.2 the distance to the fitted face falls by 40.9 % on eos'
-//! `sfm_reference.obj` (256²), 59 % on a front crop of the mean, 47 % on the mean with shuffled vertices
+//! any difference on the same face. At α = 0.2 the distance to the fitted face falls by 40.7 % on eos'
+//! `sfm_reference.obj` (256²), 59 % on a front crop of the mean, 46 % on the mean with shuffled vertices
 //! and 42.2 % on the Mona Lisa at 512 (relative Laplacian change 0.95). On the Surrey smile example the
-//! relative Laplacian change (on the blocks) is 0.357 at 256² and 0.367 at 2048², and the distance falls
-//! by 37.4 % and 29.6 % over the footprint: 50 % and 57 % away from the seams; within two blocks of them
-//! the difference is Ŝ's rim at the face's outline, finer than a block and steeper on finer cells, which
-//! eq. 7 keeps. (Before the raster covered the pinholes of the mesh's lips, Ŝ was pinned to the plane in
+//! relative Laplacian change (on the blocks) is 0.400 at 256² and 0.373 at 2048², and the distance falls
+//! by 32.8 % and 29.1 % over the footprint. Most of what is left lies within two blocks of the seams,
+//! where the face ends inside the surface and the pull fades out: there the difference is Ŝ's rim at the
+//! face's outline, finer than a block and steeper on finer cells, which eq. 7 keeps (with the seams at
+//! the edges the relief flattens only, before the steep edges it keeps were seams too: 50 % and 57 % of
+//! the distance away from the seams, 2.2 and 2.7 mm RMS left within them). (Before the raster covered the pinholes of the mesh's lips, Ŝ was pinned to the plane in
 //! them, pits up to 11 mm deep at 2048², and the pull's figures moved with the resolution by 25 %.) The
 //! crease along λ = 0 is 0.84–1.10 times the plain relief's largest second difference.
 //!
@@ -224,7 +226,7 @@ pub(crate) fn deform_on_blocks(
 
 /// The face prior's ν in units of the footprint's own scale ([`footprint_scale`]): the smallest whole
 /// factor that takes the distance to the fitted face down by 40 % at α = 0.2 on the faces of issue 20's
-/// items 1 and 2 (now eos' reference mesh 40.9 %, the Mona Lisa 42.2 %; when it was chosen, on whole-cell
+/// items 1 and 2 (now eos' reference mesh 40.7 %, the Mona Lisa 42.2 %; when it was chosen, on whole-cell
 /// blocks, 21 left the reference mesh at 40.0 %).
 pub(crate) const FOOTPRINT_SCALE_FACTOR: Real = 22.0;
 

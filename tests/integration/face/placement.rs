@@ -151,7 +151,7 @@ fn assert_acts(what: &str, prior: &PriorReport, reduction: f64) {
 fn the_prior_places_eos_reference_mesh() {
     let Some(fs) = space() else { return };
     let Some(animation) = reference(&fs) else { return };
-    // Issue 20's 40 %: measured 1.738 -> 1.027 (40.9 %) with ν from the footprint's own scale.
+    // Issue 20's 40 %: measured 1.738 -> 1.031 (40.7 %) with ν from the footprint's own scale.
     assert_acts("sfm_reference.obj", &prior_on(&fs, &animation).unwrap(), 0.4);
 }
 
@@ -166,7 +166,7 @@ fn the_prior_places_a_front_crop_of_the_mean() {
 #[test]
 fn the_prior_places_the_mean_with_shuffled_vertices() {
     let Some(fs) = space() else { return };
-    // Measured: 1.609 → 0.847 (47.4 %) at 256².
+    // Measured: 1.609 → 0.873 (45.7 %) at 256².
     assert_acts("shuffled mean", &prior_on(&fs, &shuffled(&fs)).unwrap(), 0.4);
 }
 

@@ -116,12 +116,12 @@ fn alpha_acts_the_same_at_every_resolution() {
     // footprint covers 103² of them; measured 139 and 135 along the window's longer side, with the margin).
     assert!([low.2, high.2].iter().all(|r| (120..=160).contains(r)), "{figures:?}");
     assert!(low.2.abs_diff(high.2) <= 8, "{figures:?}");
-    // The same relative Laplacian change (within 20 %: measured 0.357 and 0.367).
+    // The same relative Laplacian change (within 20 %: measured 0.400 and 0.373).
     assert!((high.1 / low.1 - 1.0).abs() <= 0.2, "relative Laplacian change {} vs {}", low.1, high.1);
-    // The pull, over the whole footprint: 37.4 % and 29.6 %. Away from the seams it is 50 % and 57 %; within
-    // two blocks of them, where the face ends inside the surface and the pull fades out, the difference
-    // to the face is 2.2 and 2.7 mm RMS, finer than a block (Ŝ's rim at the face's outline, steeper on finer
-    // cells), and eq. 7 keeps what is finer than a block.
+    // The pull, over the whole footprint: 32.8 % and 29.1 %. Most of what is left lies within two blocks of
+    // the seams, where the face ends inside the surface and the pull fades out: there the difference to the
+    // face is finer than a block (Ŝ's rim at the face's outline, steeper on finer cells), and eq. 7 keeps
+    // what is finer than a block.
     assert!((high.0 / low.0 - 1.0).abs() <= 0.25, "pull {} vs {}", low.0, high.0);
     assert!(
         low.0 > 0.25 && high.0 > 0.25 && low.1 < 1.0 && high.1 < 1.0,
