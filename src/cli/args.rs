@@ -86,6 +86,11 @@ pub struct ReliefTuning {
     /// Grid cells along the longer side.
     #[arg(long, default_value_t = hollowface::heightfield::RasterOptions::DEFAULT_RESOLUTION)]
     pub resolution: usize,
+    /// Gaps in the mesh seen from the front (cracks, nearly closed lips) whose mean width is at most this
+    /// fraction of the object's size are covered from their rim instead of left as holes to the background
+    /// plane, which would pull the relief into a pit; 0 keeps every gap open.
+    #[arg(long, value_name = "FRACTION", default_value_t = hollowface::heightfield::RasterOptions::DEFAULT_MAX_HOLE_WIDTH)]
+    pub fill_gaps: f64,
     /// Relative residual at which the Poisson solve stops.
     #[arg(long, default_value_t = 1e-8)]
     pub tolerance: f64,

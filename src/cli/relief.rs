@@ -157,10 +157,28 @@ fn build(
         .into());
     }
     let view = rotation(Vec3::x(), tuning.pitch.to_radians()) * rotation(Vec3::y(), tuning.yaw.to_radians());
-    let raster_options = RasterOptions::default().with_resolution(tuning.resolution).with_view_rotation(view);
+    if !(tuning.fill_gaps.is_finite() && (0.0..=1.0).contains(&tuning.fill_gaps)) {
+        return Err(Error::new(
+            ErrorKind::InvalidOptions,
+            format!("--fill-gaps {} must be a fraction of the object's size in [0, 1]", tuning.fill_gaps),
+        )
+        .into());
+    }
+    let raster_options = RasterOptions::default()
+        .with_resolution(tuning.resolution)
+        .with_view_rotation(view)
+        .with_max_hole_width(tuning.fill_gaps);
     let (field, raster_report, warnings) = rasterize(animation.rest(), &weights, &raster_options)?;
+    let gaps = match raster_report.holes_filled {
+        0 => String::new(),
+        n => format!(
+            "; {n} gap{} in the mesh covered ({} cells; --fill-gaps 0 keeps them)",
+            if n == 1 { "" } else { "s" },
+            raster_report.hole_cells_filled
+        ),
+    };
     stage.done(format!(
-        "{}×{} cells of {:.4}, {} covered",
+        "{}×{} cells of {:.4}, {} covered{gaps}",
         raster_report.width, raster_report.height, raster_report.cell_size, raster_report.covered_cells
     ));
     ui.warnings(&warnings);

@@ -47,6 +47,12 @@ impl RasterOptions {
         self
     }
 
+    /// Sets the largest gap covered ([`RasterOptions::max_hole_width`]).
+    pub fn with_max_hole_width(mut self, fraction: Real) -> Self {
+        self.max_hole_width = fraction;
+        self
+    }
+
     /// Sets the view rotation.
     pub fn with_view_rotation(mut self, rotation: Mat3) -> Self {
         self.view_rotation = rotation;

@@ -208,6 +208,10 @@ fn bad_input_is_reported_clearly() {
             vec!["relief", "--mesh", "tri.obj", "--resolution", "1", "--pose", "tri_moved.obj", "-o", "out"],
             "resolution 1",
         ),
+        (
+            vec!["relief", "--mesh", "tri.obj", "--fill-gaps", "2", "--pose", "tri_moved.obj", "-o", "out"],
+            "--fill-gaps 2 must be a fraction",
+        ),
         (vec!["relief", "--mesh", "three.obj", "--weights", "w.txt", "--bogus", "-o", "out"], "--bogus"),
         (vec!["demo", "-o", "a_file/out"], "a_file"),
         (vec!["demo", "-o", "a_file"], "a_file"),
