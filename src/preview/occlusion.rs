@@ -29,8 +29,9 @@
 //!   single-cell onset (below which nothing is hidden) to the first step whose share reaches the target, the
 //!   steps [`AREA_SCAN_STEP_DEGREES`] at first and doubling up to [`AREA_SCAN_MAX_STEP_DEGREES`] (what is
 //!   hidden at θ stays hidden at any larger θ, the sight lines only getting lower, so only the facing area's
-//!   change can make the share fall), then within that step to [`AREA_ONSET_TOLERANCE_DEGREES`] by regula falsi. As the cells shrink, a
-//!   step at an outline keeps its area, so this angle converges where the single-cell onset falls.
+//!   change can make the share fall), then within that step to [`AREA_ONSET_TOLERANCE_DEGREES`] by
+//!   regula falsi. As the cells shrink, a step at an outline keeps its area, so this angle converges where
+//!   the single-cell onset falls.
 
 use crate::heightfield::HeightField;
 use crate::math::{Illinois, Real};
@@ -206,8 +207,8 @@ fn area_onset(field: &HeightField, side: ViewSide, start: Real, share: Real) -> 
 }
 
 /// The angle within `lo .. hi` (where `excess` is negative and not) at which `excess` crosses 0, to
-/// [`AREA_ONSET_TOLERANCE_DEGREES`]: regula falsi (Illinois) on the smooth share, falling back on bisection
-/// where it stalls; the end of the bracket that reaches the share.
+/// [`AREA_ONSET_TOLERANCE_DEGREES`]: regula falsi ([`Illinois`]) on the smooth share, each try kept a little
+/// inside the bracket; the end of the bracket that reaches the share.
 fn refine_onset(lo: (Real, Real), hi: (Real, Real), excess: &impl Fn(Real) -> Real) -> Real {
     let mut b = Illinois::new(lo, hi);
     for _ in 0..60 {

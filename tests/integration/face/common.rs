@@ -18,6 +18,14 @@ pub fn sfm_dir() -> Option<PathBuf> {
     }
 }
 
+/// The Surrey face model with its expression blendshapes, or `None` (with a printed reason) when the data is
+/// absent.
+pub fn surrey_space() -> Option<hollowface::face::FaceSpace> {
+    let dir = sfm_dir()?;
+    let (shape, blendshapes) = (dir.join("sfm_shape_3448.bin"), dir.join("expression_blendshapes_3448.bin"));
+    Some(hollowface::io::face_space::load_face_space(&shape, Some(&blendshapes)).unwrap())
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub enum NpyData {
     F32(Vec<f32>),

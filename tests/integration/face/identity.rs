@@ -3,10 +3,9 @@
 //! (+2, +2, +2) on the first three components gives ~(2, 2, 2), each within 0.5σ.
 //! Skips when `../shared/data/sfm` is absent (the model is non-commercial and never copied here).
 
-use super::common::sfm_dir;
+use super::common::surrey_space;
 use hollowface::face::{Alignment, Expression, FacePrior, FaceSpace};
 use hollowface::heightfield::{RasterOptions, rasterize};
-use hollowface::io::face_space::load_face_space;
 use hollowface::math::Vec3;
 use hollowface::mesh::{Animation, Mesh, MeshParts, Pose};
 use hollowface::relief::{ReliefOptions, make_relief};
@@ -54,10 +53,7 @@ fn fitted(fs: &FaceSpace, shape: &[f64]) -> Vec<f64> {
 
 #[test]
 fn the_fit_recovers_the_shape_of_an_instance() {
-    let Some(dir) = sfm_dir() else { return };
-    let fs =
-        load_face_space(&dir.join("sfm_shape_3448.bin"), Some(&dir.join("expression_blendshapes_3448.bin")))
-            .unwrap();
+    let Some(fs) = surrey_space() else { return };
     for shape in [[0.0; 3], [2.0; 3]] {
         let got = fitted(&fs, &shape);
         assert!(got.len() >= 3, "{got:?}");

@@ -6,24 +6,15 @@
 //! footprint over 80 % of the surface. A surface that is no face is an error or a warning, never a silent
 //! prior. Skips when `../shared/data/sfm` is absent (the model is non-commercial and never copied here).
 
-use super::common::sfm_dir;
+use super::common::{sfm_dir, surrey_space};
 use hollowface::face::place::is_instance;
 use hollowface::face::{Alignment, Expression, FacePrior, FaceSpace, PriorReport};
 use hollowface::heightfield::{RasterOptions, rasterize};
-use hollowface::io::face_space::load_face_space;
 use hollowface::math::Vec3;
 use hollowface::mesh::{Animation, Mesh, MeshParts, Pose};
 use hollowface::relief::{ReliefOptions, make_relief};
 use hollowface::solver::PoissonSolver;
 use hollowface::weights::{WeightsOptions, solve_weights};
-
-fn space() -> Option<FaceSpace> {
-    let dir = sfm_dir()?;
-    Some(
-        load_face_space(&dir.join("sfm_shape_3448.bin"), Some(&dir.join("expression_blendshapes_3448.bin")))
-            .unwrap(),
-    )
-}
 
 /// The offsets of an expression, per face-space vertex.
 fn offsets(fs: &FaceSpace, name: &str) -> Vec<Vec3> {
@@ -149,7 +140,7 @@ fn assert_acts(what: &str, prior: &PriorReport, reduction: f64) {
 
 #[test]
 fn the_prior_places_eos_reference_mesh() {
-    let Some(fs) = space() else { return };
+    let Some(fs) = surrey_space() else { return };
     let Some(animation) = reference(&fs) else { return };
     // Issue 20's 40 %: measured 1.738 -> 1.031 (40.7 %) with ν from the footprint's own scale.
     assert_acts("sfm_reference.obj", &prior_on(&fs, &animation).unwrap(), 0.4);
@@ -157,7 +148,7 @@ fn the_prior_places_eos_reference_mesh() {
 
 #[test]
 fn the_prior_places_a_front_crop_of_the_mean() {
-    let Some(fs) = space() else { return };
+    let Some(fs) = surrey_space() else { return };
     let animation = front_crop(&fs);
     assert!(animation.rest().vertex_count() < fs.vertex_count() * 9 / 10);
     assert_acts("front crop", &prior_on(&fs, &animation).unwrap(), 0.4);
@@ -165,14 +156,14 @@ fn the_prior_places_a_front_crop_of_the_mean() {
 
 #[test]
 fn the_prior_places_the_mean_with_shuffled_vertices() {
-    let Some(fs) = space() else { return };
+    let Some(fs) = surrey_space() else { return };
     // Measured: 1.609 → 0.873 (45.7 %) at 256².
     assert_acts("shuffled mean", &prior_on(&fs, &shuffled(&fs)).unwrap(), 0.4);
 }
 
 #[test]
 fn only_a_real_instance_takes_the_correspondence_path() {
-    let Some(fs) = space() else { return };
+    let Some(fs) = surrey_space() else { return };
     let m = fs.mean_vertices();
     assert!(is_instance(&fs, &m, &fs.triangles));
     // A +2σ face turned, moved and scaled is still one, with its triangles in another order.
@@ -195,7 +186,7 @@ fn only_a_real_instance_takes_the_correspondence_path() {
 
 #[test]
 fn a_surface_that_is_no_face_fails_loudly() {
-    let Some(fs) = space() else { return };
+    let Some(fs) = surrey_space() else { return };
     // A low dome (a spherical cap) of the face's size: no pose of a face fits it.
     let (n, r) = (40usize, 90.0f64);
     let mut positions = Vec::new();
@@ -250,7 +241,7 @@ fn write_objs(dir: &std::path::Path, animation: &Animation) {
 
 #[test]
 fn the_command_line_places_a_shuffled_mesh_and_says_how() {
-    let Some(fs) = space() else { return };
+    let Some(fs) = surrey_space() else { return };
     let Some(dir) = sfm_dir() else { return };
     let tmp = crate::util::TempDir::new("face-placement-cli");
     write_objs(tmp.path(), &shuffled(&fs));

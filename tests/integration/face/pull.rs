@@ -3,12 +3,11 @@
 //! Lisa), whose face covers a small part of the picture. Skips when `../shared/data/sfm` (non-commercial,
 //! never copied here) or `../shared/data/portrait` is absent.
 
-use super::common::sfm_dir;
+use super::common::{sfm_dir, surrey_space};
 use hollowface::face::align::{parse_landmark_map, parse_model_contours};
 use hollowface::face::fit2d::LandmarkFitOptions;
 use hollowface::face::{Alignment, Expression, FacePrior, FaceSpace};
 use hollowface::heightfield::{HeightField, RasterOptions, rasterize};
-use hollowface::io::face_space::load_face_space;
 use hollowface::io::image::decode_picture;
 use hollowface::io::landmarks::decode_landmarks;
 use hollowface::math::Vec3;
@@ -17,14 +16,6 @@ use hollowface::portrait::{PortraitPoses, fit_portrait, portrait_scene};
 use hollowface::relief::{Relief, ReliefOptions, ReliefReport, make_relief};
 use hollowface::solver::PoissonSolver;
 use hollowface::weights::{WeightsOptions, solve_weights};
-
-fn space() -> Option<FaceSpace> {
-    let dir = sfm_dir()?;
-    Some(
-        load_face_space(&dir.join("sfm_shape_3448.bin"), Some(&dir.join("expression_blendshapes_3448.bin")))
-            .unwrap(),
-    )
-}
 
 fn vec3(v: Vec<[f64; 3]>) -> Vec<Vec3> {
     v.into_iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect()
@@ -94,7 +85,7 @@ fn largest_second_difference(relief: &Relief, band: f64) -> f64 {
 
 #[test]
 fn alpha_acts_the_same_at_every_resolution() {
-    let Some(fs) = space() else { return };
+    let Some(fs) = surrey_space() else { return };
     let mut figures = Vec::new();
     for resolution in [256, 2048] {
         let (field, placed) = expression_example(&fs, &["happiness", "sadness"], resolution);
@@ -131,7 +122,7 @@ fn alpha_acts_the_same_at_every_resolution() {
 
 #[test]
 fn the_prior_adds_no_crease_along_lambda_zero() {
-    let Some(fs) = space() else { return };
+    let Some(fs) = surrey_space() else { return };
     // Eq. 11's sign is blended over |λ| < 0.5: the crease measure covers the λ = 0 curve itself, and that
     // band up to its edge.
     for poses in [&["happiness", "sadness"][..], &["surprise"], &["fear"]] {
@@ -160,7 +151,7 @@ fn the_prior_adds_no_crease_along_lambda_zero() {
 
 #[test]
 fn the_prior_acts_on_a_portrait() {
-    let Some(fs) = space() else { return };
+    let Some(fs) = surrey_space() else { return };
     let Some(dir) = sfm_dir() else { return };
     let portrait = dir.join("../portrait");
     if !portrait.join("monalisa.jpg").is_file() {

@@ -3,9 +3,8 @@
 //! displacement, so the mouth corners move and the forehead stays nearly still. Skips when
 //! `../shared/data/sfm` is absent (the model is non-commercial and never copied here).
 
-use super::common::sfm_dir;
+use super::common::surrey_space;
 use hollowface::face::Expression;
-use hollowface::io::face_space::load_face_space;
 use hollowface::math::Vec3;
 use hollowface::mesh::{Animation, Mesh, MeshParts, Pose};
 use hollowface::weights::{RegionModel, WeightsOptions, solve_weights};
@@ -16,10 +15,7 @@ const EYEBROWS: [usize; 10] = [225, 229, 233, 2086, 157, 590, 2091, 666, 662, 65
 
 #[test]
 fn the_smile_moves_the_mouth_corners_and_not_the_forehead() {
-    let Some(dir) = sfm_dir() else { return };
-    let fs =
-        load_face_space(&dir.join("sfm_shape_3448.bin"), Some(&dir.join("expression_blendshapes_3448.bin")))
-            .unwrap();
+    let Some(fs) = surrey_space() else { return };
     let to_vec3 = |v: Vec<[f64; 3]>| v.into_iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect::<Vec<_>>();
     let Some(Expression::Blendshapes(shapes)) = &fs.expression else { panic!("blendshapes") };
     let only = |name: &str| shapes.iter().map(|s| if s.name == name { 1.0 } else { 0.0 }).collect::<Vec<_>>();
