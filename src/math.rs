@@ -30,12 +30,22 @@ pub fn rotation(axis: Vec3, angle: Real) -> Mat3 {
 /// Angle (radians, in [0, π]) and unit axis of a rotation matrix.
 ///
 /// The axis is +Y for the identity, where any axis would do.
+///
+/// The angle is `atan2(sin, cos)` from the antisymmetric part and the trace (clamped), so a fitted rotation
+/// a rounding away from the identity (its trace just above 3, where `acos` gives NaN) has angle 0.
 pub fn angle_axis(r: &Mat3) -> (Real, Vec3) {
-    let rot = nalgebra::Rotation3::from_matrix_unchecked(*r);
-    match rot.axis_angle() {
-        Some((axis, angle)) => (angle, axis.into_inner()),
-        None => (0.0, Vec3::y()),
+    let cos = ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0);
+    let sin = 0.5 * Vec3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]);
+    let angle = sin.norm().atan2(cos);
+    if angle.is_nan() || angle <= 1e-12 {
+        return (0.0, Vec3::y());
     }
+    if sin.norm() > 1e-6 {
+        return (angle, sin.normalize());
+    }
+    // Near a half turn the antisymmetric part vanishes: the axis from the symmetric part.
+    let rot = nalgebra::Rotation3::from_matrix_unchecked(*r);
+    (angle, rot.axis_angle().map_or(Vec3::y(), |(axis, _)| axis.into_inner()))
 }
 
 /// A bracket of a root for regula falsi, Illinois variant: two points `(x, f(x))` where `f` has opposite
@@ -99,6 +109,21 @@ mod tests {
         let (angle, got) = angle_axis(&rotation(axis, 0.7));
         assert!((angle - 0.7).abs() < 1e-12);
         assert!((got - axis).norm() < 1e-12);
+    }
+
+    #[test]
+    fn a_rotation_a_rounding_from_the_identity_has_angle_zero() {
+        // Trace just above 3: acos would give NaN.
+        let mut r = Mat3::identity();
+        r[(0, 0)] += 4e-16;
+        r[(1, 0)] = 1e-17;
+        let (angle, _) = angle_axis(&r);
+        assert_eq!(angle, 0.0);
+        // A half turn keeps its axis.
+        let axis = Vec3::new(0.0, 0.6, 0.8);
+        let (angle, got) = angle_axis(&rotation(axis, std::f64::consts::PI));
+        assert!((angle - std::f64::consts::PI).abs() < 1e-9);
+        assert!((got.dot(&axis).abs() - 1.0).abs() < 1e-9, "{got:?}");
     }
 
     #[test]
