@@ -248,8 +248,24 @@ fn build(
     let demo_field = preview.is_some().then(|| field.clone());
     let (relief, relief_report) = make_relief_owned(field, &options, &mut PoissonSolver::new())?;
     let prior_warnings = relief_report.prior.as_ref().map(|p| p.warnings.clone()).unwrap_or_default();
+    // The face prior, when given: how it was placed and what it did, so that a run shows it engaged.
+    let prior_summary = relief_report.prior.as_ref().map_or(String::new(), |p| {
+        let d = &p.deform;
+        let pulled = if d.distance_before > 0.0 { 1.0 - d.distance_after / d.distance_before } else { 0.0 };
+        format!(
+            "; face prior placed by {}, scale {:.3}, over {:.0} % of the surface: distance to the face {:.3} → {:.3} ({:.0} % at α = {}), Laplacian change {:.2}",
+            p.alignment,
+            p.scale,
+            100.0 * p.footprint_of_surface,
+            d.distance_before,
+            d.distance_after,
+            100.0 * pulled,
+            d.alpha,
+            d.relative_laplacian_change
+        )
+    });
     stage.done(format!(
-        "{} mode, λ in [{:.2}, {:.2}], depth {:.4}, {} jumps flattened ({} steep edges kept); solver {} iterations, residual {:.1e}",
+        "{} mode, λ in [{:.2}, {:.2}], depth {:.4}, {} jumps flattened ({} steep edges kept); solver {} iterations, residual {:.1e}{prior_summary}",
         mode.name(),
         relief_report.lambda_range[0],
         relief_report.lambda_range[1],

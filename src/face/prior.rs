@@ -95,6 +95,10 @@ pub struct PriorReport {
 
 /// The fitted face must lie on the surface by at least this fraction of its render, or the placement failed.
 const MIN_FOOTPRINT_OF_FACE: Real = 0.5;
+/// A fitted shape coefficient beyond this many standard deviations is reported: no real face lies there (the
+/// fits of issue 20's faces stay within 3.4, where the shape takes some of Ŝ's bend; a misplaced face on eos'
+/// reference mesh with a jaw pose reached 9.4 at scale 1.77, the right scale being 0.97).
+const MAX_PLAUSIBLE_COEFFICIENT: Real = 5.0;
 /// A fit whose RMS height residual is above this fraction of the face's size is reported as poor.
 const MAX_RELATIVE_FIT_RMS: Real = 0.03;
 
@@ -486,6 +490,20 @@ fn check_placement(
                  relief.prior in report.json, or give --face-landmarks",
                 100.0 * relative_rms,
                 100.0 * MAX_RELATIVE_FIT_RMS
+            ),
+        ));
+    }
+    if let Some((k, &c)) = fit.coefficients.iter().enumerate().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        && c.abs() > MAX_PLAUSIBLE_COEFFICIENT
+    {
+        warnings.push(Warning::new(
+            "face prior",
+            format!(
+                "the fitted face is not a plausible face ({alignment}, scale {scale:.3}): its shape coefficient \
+                 {} is {c:.1} standard deviations (a face lies within about 3); the placement may have gone \
+                 wrong (a relief whose λ = 0 bands cross the face flattens Ŝ there): check relief.prior in \
+                 report.json, or give --face-landmarks",
+                k + 1
             ),
         ));
     }

@@ -162,6 +162,42 @@ fn the_prior_places_the_mean_with_shuffled_vertices() {
 }
 
 #[test]
+fn a_misplaced_face_is_reported_as_implausible() {
+    let Some(fs) = surrey_space() else { return };
+    let Some(dir) = sfm_dir() else { return };
+    // eos' reference mesh with its lower third sheared down and forward (a jaw drop): λ = 0 runs across the
+    // face, Ŝ is flat along it, and the search lands at 1.67 times the face's size (0.97 with the smile's
+    // poses). The fit then needs a shape no face has, and says so.
+    let (mesh, _) = hollowface::io::obj::load_obj(&dir.join("sfm_reference.obj")).unwrap();
+    let (lo, hi) = mesh
+        .positions()
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let cut = lo + 0.35 * (hi - lo);
+    let jaw = mesh
+        .positions()
+        .iter()
+        .map(|p| {
+            let t = ((cut - p.y) / (cut - lo)).max(0.0);
+            Vec3::new(p.x, p.y - 8.0 * t, p.z + 4.0 * t)
+        })
+        .collect();
+    let animation = Animation::new(mesh, vec![Pose { name: "jaw".into(), positions: jaw }]).unwrap();
+    let prior = prior_on(&fs, &animation).unwrap();
+    let largest = prior.pulled_coefficients.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+    println!(
+        "jaw: scale {:.3}, largest coefficient {largest:.1}σ, warnings {:?}",
+        prior.scale, prior.warnings
+    );
+    assert!(largest > 5.0, "the case misplaces the face: {prior:?}");
+    assert!(
+        prior.warnings.iter().any(|w| w.to_string().contains("not a plausible face")),
+        "{:?}",
+        prior.warnings
+    );
+}
+
+#[test]
 fn only_a_real_instance_takes_the_correspondence_path() {
     let Some(fs) = surrey_space() else { return };
     let m = fs.mean_vertices();
